@@ -1,0 +1,52 @@
+"""Build small matrices from scalar entries that may be floats or CasADi symbols.
+
+Element functions write their physics with plain arithmetic on scalars; :func:`matrix`
+turns the nested rows into a numpy array when every entry is a number, and into a CasADi
+matrix of the entries' kind otherwise, so one function serves analysis and optimisation.
+"""
+
+from __future__ import annotations
+
+from numbers import Real
+from typing import Any, Sequence
+
+import numpy as np
+
+
+def is_numeric(value: Any) -> bool:
+    """True for plain numbers (Python or numpy), False for CasADi expressions."""
+    return isinstance(value, (Real, np.number))
+
+
+def matrix(rows: Sequence[Sequence[Any]]) -> Any:
+    """A matrix from its rows of scalar entries.
+
+    Examples
+    --------
+    >>> matrix([[1.0, 2.0], [3.0, 4.0]]).shape
+    (2, 2)
+    >>> import casadi
+    >>> x = casadi.SX.sym("x")
+    >>> matrix([[x, 0.0], [0.0, 2 * x]]).shape
+    (2, 2)
+    """
+    if all(is_numeric(entry) for row in rows for entry in row):
+        return np.array(rows, dtype=float)
+    import casadi
+
+    return casadi.vertcat(*[casadi.horzcat(*row) for row in rows])
+
+
+def zeros(n: int, like: Any = 0.0) -> Any:
+    """An n x n zero matrix of the same kind as ``like`` (numpy for numbers)."""
+    if is_numeric(like) or isinstance(like, np.ndarray):
+        return np.zeros((n, n))
+    import casadi
+
+    kind = type(like) if isinstance(like, (casadi.SX, casadi.MX)) else casadi.SX
+    return kind.zeros(n, n)
+
+
+def entry(a: Any, i: int, j: int) -> Any:
+    """Entry (i, j) of a numpy or CasADi matrix as a scalar."""
+    return a[i, j]

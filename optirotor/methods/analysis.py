@@ -1,0 +1,79 @@
+"""`analyze`: every analysis of a problem, as one AnalysisResult."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from optirotor.methods.checks import margin_checks
+from optirotor.methods.critical import critical_speeds, speed_grid
+from optirotor.methods.csmap import critical_speed_map
+from optirotor.methods.modal import campbell, modal_analysis
+from optirotor.methods.unbalance import unbalance_sweep
+from optirotor.methods.whirl import major_semi_axis
+from optirotor.model.assembly import assemble
+from optirotor.results.analysis import AnalysisResult
+from optirotor.spec.problem import Problem
+
+MAP_STIFFNESS_N_PER_M = np.logspace(5, 10, 51)
+"""Bearing stiffness values of the undamped critical speed map."""
+
+
+def analyze(problem: Problem) -> AnalysisResult:
+    """Natural frequencies, Campbell diagram, critical speeds, unbalance response, bearing
+    forces, margin checks and the undamped critical speed map of a problem.
+
+    Examples
+    --------
+    >>> import optirotor
+    >>> result = analyze(optirotor.load_problem("problems/jeffcott.toml"))
+    >>> [round(f, 2) for f in result.critical_speeds_hz]
+    [48.02]
+    """
+    model = assemble(problem)
+    settings = problem.analysis
+    rest = modal_analysis(model, 0.0, damped=False, modes=settings.modes)
+    diagram = campbell(model, settings.campbell_speeds_hz, settings.modes)
+    found, warnings = critical_speeds(model, settings.speed_range_hz, settings.speed_step_hz)
+    criticals = [c.speed_hz for c in found]
+    grid = speed_grid(settings.speed_range_hz, settings.speed_step_hz)
+    sweep = unbalance_sweep(model, grid)
+    amplitude, phase = {}, {}
+    points = [(d.name, d.position) for d in problem.disks]
+    points += [(b.name, b.position) for b in problem.bearings]
+    for name, z in points:
+        x, y = sweep.displacement[:, model.dofs.translation(model.mesh.node_at(z))].T
+        amplitude[name] = major_semi_axis(x, y)
+        phase[name] = np.degrees(np.angle(x))
+    forces = {name: major_semi_axis(f[:, 0], f[:, 1]) for name, f in sweep.bearing_force.items()}
+    checks = margin_checks(problem, criticals, grid, amplitude, forces)
+    peak_index = {name: int(np.argmax(f)) for name, f in forces.items()}
+    extras = {
+        "model": {"element": problem.element, "nodes_z_m": model.mesh.nodes_z.tolist(),
+                  "shaft_length_m": problem.shaft_length, "elements": len(model.mesh.element_lengths),
+                  "supports_condensed": [s.name for s in problem.supports if s.mass == 0.0]},
+        "critical_speeds": [{"speed_hz": c.speed_hz, "speed_rpm": 60.0 * c.speed_hz,
+                             "log_dec": c.log_dec, "forward_fraction": c.forward_fraction}
+                            for c in found],
+        "warnings": warnings,
+        "zero_speed_modes": rest.to_dict(),
+        "critical_speed_map": {
+            "bearing_stiffness_n_per_m": MAP_STIFFNESS_N_PER_M.tolist(),
+            "critical_speeds_hz": critical_speed_map(problem, MAP_STIFFNESS_N_PER_M,
+                                                     math.inf),
+            "actual_stiffness_n_per_m": {b.name: [b.stiffness[0][0], b.stiffness[1][1]]
+                                         for b in problem.bearings}},
+    }
+    return AnalysisResult(
+        name=problem.name, dof=model.lateral_dof_count,
+        natural_frequencies_hz=rest.natural_hz, campbell=diagram,
+        critical_speeds_hz=criticals,
+        unbalance_response={"frequency_hz": grid.tolist(),
+                            "amplitude_m": {k: v.tolist() for k, v in amplitude.items()},
+                            "phase_deg": {k: v.tolist() for k, v in phase.items()}},
+        bearing_forces={"frequency_hz": grid.tolist(),
+                        "amplitude_n": {k: v.tolist() for k, v in forces.items()},
+                        "peak_n": {k: float(forces[k][i]) for k, i in peak_index.items()},
+                        "peak_frequency_hz": {k: float(grid[i]) for k, i in peak_index.items()}},
+        checks=checks, passed=all(c["passed"] for c in checks), extras=extras)

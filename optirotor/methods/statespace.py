@@ -1,0 +1,112 @@
+"""First-order form of M q'' + (C + Omega G) q' + K q = 0, built once per model.
+
+Massless dofs (supports without mass) are handled exactly, never with a singular M:
+those with no damping coupling are condensed statically (q_s = -K_ss^-1 K_sa q_a); those
+with damping become first-order states (C_ss q_s' = -K_sa q_a - C_sa q_a' - K_ss q_s).
+The state is z = [q_m, q_m', q_1]; the system matrix is S0 + Omega S1.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from optirotor.model.assembly import RotorModel
+from optirotor.spec.errors import NumericalError
+
+OVERDAMPED_TOLERANCE = 1e-7
+"""Roots with Im(lambda) <= this * |lambda| count as real (overdamped) and are left out."""
+
+
+@dataclass(frozen=True)
+class Roots:
+    """Underdamped roots (Im > 0), ascending by Im, and their displacement vectors."""
+
+    eigenvalues: np.ndarray
+    """lambda = sigma + i omega_d, rad/s."""
+    vectors: np.ndarray
+    """Displacement part of each eigenvector on every dof (columns)."""
+
+
+def condense_static(K: np.ndarray, static: list[int], kept: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """Exact static condensation of massless, undamped dofs.
+
+    Returns the reduced stiffness on ``kept`` and the recovery matrix R (q_static = R q_kept).
+    """
+    if not static:
+        return K[np.ix_(kept, kept)], np.zeros((0, len(kept)))
+    try:
+        recovery = -np.linalg.solve(K[np.ix_(static, static)], K[np.ix_(static, kept)])
+    except np.linalg.LinAlgError:
+        raise NumericalError("a massless support has zero total stiffness (bearing + "
+                             "support): its dofs cannot be condensed") from None
+    return K[np.ix_(kept, kept)] + K[np.ix_(kept, static)] @ recovery, recovery
+
+
+class StateSpace:
+    """The state-space system of one model, with or without damping."""
+
+    def __init__(self, model: RotorModel, damped: bool = True) -> None:
+        n = model.dofs.size
+        C = model.C if damped else np.zeros((n, n))
+        massless = set(model.massless.tolist())
+        static = [i for i in sorted(massless) if not C[i].any() and not C[:, i].any()]
+        first = [i for i in sorted(massless) if i not in static]
+        massive = [i for i in range(n) if i not in massless]
+        kept = massive + first
+        K_red, recovery = condense_static(model.K, static, kept)
+        nm, n1 = len(massive), len(first)
+        m_, f_ = slice(0, nm), slice(nm, nm + n1)
+        B = np.zeros((2 * nm + n1,) * 2)
+        A0 = np.zeros_like(B)
+        A1 = np.zeros_like(B)
+        Ck = C[np.ix_(kept, kept)]
+        v = slice(nm, 2 * nm)
+        q1 = slice(2 * nm, 2 * nm + n1)
+        B[m_, m_] = np.eye(nm)
+        B[v, v] = model.M[np.ix_(massive, massive)]
+        B[v, q1] = Ck[m_, f_]
+        B[q1, q1] = Ck[f_, f_]
+        A0[m_, v] = np.eye(nm)
+        A0[v, m_] = -K_red[m_, m_]
+        A0[v, v] = -Ck[m_, m_]
+        A0[v, q1] = -K_red[m_, f_]
+        A0[q1, m_] = -K_red[f_, m_]
+        A0[q1, v] = -Ck[f_, m_]
+        A0[q1, q1] = -K_red[f_, f_]
+        A1[v, v] = -model.G[np.ix_(massive, massive)]
+        try:
+            lu = scipy.linalg.lu_factor(B)
+        except (ValueError, np.linalg.LinAlgError):
+            raise NumericalError("the state-space mass matrix is singular") from None
+        self.S0 = scipy.linalg.lu_solve(lu, A0)
+        self.S1 = scipy.linalg.lu_solve(lu, A1)
+        self.n = n
+        self.kept = np.array(kept, dtype=int)
+        self.static = np.array(static, dtype=int)
+        self.recovery = recovery
+        self.displacement_rows = np.r_[np.arange(nm), 2 * nm + np.arange(n1)]
+
+    def roots(self, speed_rad_s: float) -> Roots:
+        """Underdamped roots at spin speed ``speed_rad_s`` with displacement vectors."""
+        values, vectors = scipy.linalg.eig(self.S0 + speed_rad_s * self.S1,
+                                           check_finite=False, overwrite_a=True)
+        keep = values.imag > OVERDAMPED_TOLERANCE * np.abs(values)
+        values, vectors = values[keep], vectors[:, keep]
+        order = np.argsort(values.imag)
+        values, vectors = values[order], vectors[:, order]
+        q_kept = vectors[self.displacement_rows]
+        full = np.zeros((self.n, len(values)), dtype=complex)
+        full[self.kept] = q_kept
+        if len(self.static):
+            full[self.static] = self.recovery @ q_kept
+        return Roots(values, full)
+
+    def eigenvalues(self, speed_rad_s: float) -> np.ndarray:
+        """Underdamped eigenvalues only, ascending by Im."""
+        values = scipy.linalg.eigvals(self.S0 + speed_rad_s * self.S1, check_finite=False,
+                                      overwrite_a=True)
+        values = values[values.imag > OVERDAMPED_TOLERANCE * np.abs(values)]
+        return values[np.argsort(values.imag)]

@@ -1,0 +1,80 @@
+"""Unbalance response and bearing reaction forces: one exact complex solve per speed.
+
+(K - W^2 M + i W (C + W G)) Q = F, F from every unbalance m e W^2 e^{i phase} on x and
+-i m e W^2 e^{i phase} on y (force m e W^2 (cos(W t + phase), sin(W t + phase))).
+Massless support dofs stay in the system (the dynamic stiffness matrix is regular).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from optirotor.model.assembly import RotorModel
+
+TWO_PI = 2.0 * math.pi
+BATCH_BYTES = 64 * 2 ** 20
+"""Largest batch of dynamic stiffness matrices built at once."""
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """Complex steady-state response over a speed grid (rows: speeds)."""
+
+    frequency_hz: np.ndarray
+    """Spin speed = excitation frequency, Hz."""
+    displacement: np.ndarray
+    """Complex amplitude of every dof, shape (speeds, dofs)."""
+    bearing_force: dict[str, np.ndarray]
+    """Complex (Fx, Fy) transmitted through each bearing, shape (speeds, 2)."""
+
+
+def unbalance_forces(model: RotorModel, omega: np.ndarray) -> np.ndarray:
+    """Complex force vectors, shape (speeds, dofs), of the problem's unbalances."""
+    unit = np.zeros(model.dofs.size, dtype=complex)
+    for u in model.problem.unbalances:
+        x, y = model.dofs.translation(model.mesh.node_at(u.position))
+        rotation = u.magnitude * np.exp(1j * math.radians(u.phase_deg))
+        unit[x] += rotation
+        unit[y] += -1j * rotation
+    return (omega ** 2)[:, None] * unit[None, :]
+
+
+def dynamic_stiffness_matrices(model: RotorModel, omega: np.ndarray) -> np.ndarray:
+    """K - W^2 M + i W (C + W G) for every W in ``omega``, shape (speeds, dofs, dofs)."""
+    w = omega[:, None, None]
+    Z = np.empty((len(omega),) + model.K.shape, dtype=complex)
+    Z.real[...] = model.K - w ** 2 * model.M
+    Z.imag[...] = w * model.C + w ** 2 * model.G
+    return Z
+
+
+def unbalance_sweep(model: RotorModel, frequency_hz: np.ndarray) -> Sweep:
+    """Response to the problem's unbalances at every speed of ``frequency_hz``."""
+    frequency_hz = np.asarray(frequency_hz, dtype=float)
+    omega = TWO_PI * frequency_hz
+    n = model.dofs.size
+    batch = max(1, BATCH_BYTES // (16 * n * n))
+    displacement = np.empty((len(omega), n), dtype=complex)
+    for start in range(0, len(omega), batch):
+        chunk = omega[start:start + batch]
+        rhs = unbalance_forces(model, chunk)[:, :, None]
+        displacement[start:start + batch] = np.linalg.solve(
+            dynamic_stiffness_matrices(model, chunk), rhs)[:, :, 0]
+    return Sweep(frequency_hz, displacement, bearing_forces(model, omega, displacement))
+
+
+def bearing_forces(model: RotorModel, omega: np.ndarray, displacement: np.ndarray
+                   ) -> dict[str, np.ndarray]:
+    """(K_b + i W C_b)(u_journal - u_support) of every bearing, shape (speeds, 2)."""
+    forces = {}
+    for b in model.problem.bearings:
+        relative = displacement[:, model.journal(b.name)]
+        if b.support is not None:
+            relative = relative - displacement[:, model.dofs.support(b.support)]
+        K, C = np.asarray(b.stiffness), np.asarray(b.damping)
+        impedance = K[None] + 1j * omega[:, None, None] * C[None]
+        forces[b.name] = np.einsum("fij,fj->fi", impedance, relative)
+    return forces

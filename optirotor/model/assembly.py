@@ -1,0 +1,126 @@
+"""Dof map and assembly of the global M, K, C, G matrices.
+
+Dofs: 4 per shaft node (u_x, u_y, phi_x, phi_y), then 2 (x, y) per support, in the order
+the problem declares them. Massless supports keep their dofs here (frequency-domain solves
+use them directly); eigen-solvers condense them (:mod:`optirotor.methods.statespace`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from optirotor.elements.bearing import diagonal, ground_element, link_element, support_mass
+from optirotor.elements.disk import disk_element
+from optirotor.elements.shaft import shaft_element
+from optirotor.model.mesh import Mesh, build_mesh
+from optirotor.spec.problem import Problem
+
+DOFS_PER_NODE = 4
+
+
+@dataclass(frozen=True)
+class DofMap:
+    """Where every component's dofs sit in the global vectors."""
+
+    n_nodes: int
+    """Number of shaft nodes."""
+    support_names: tuple[str, ...]
+    """Supports in dof order."""
+
+    @property
+    def size(self) -> int:
+        """Total number of dofs (massless supports included)."""
+        return DOFS_PER_NODE * self.n_nodes + 2 * len(self.support_names)
+
+    def node(self, index: int) -> list[int]:
+        """(u_x, u_y, phi_x, phi_y) dofs of shaft node ``index``."""
+        return [DOFS_PER_NODE * index + k for k in range(DOFS_PER_NODE)]
+
+    def translation(self, index: int) -> list[int]:
+        """(u_x, u_y) dofs of shaft node ``index``."""
+        return self.node(index)[:2]
+
+    def support(self, name: str) -> list[int]:
+        """(x, y) dofs of a support."""
+        start = DOFS_PER_NODE * self.n_nodes + 2 * self.support_names.index(name)
+        return [start, start + 1]
+
+
+@dataclass(frozen=True)
+class RotorModel:
+    """The assembled linear model M q'' + (C + Omega G) q' + K q = f."""
+
+    problem: Problem
+    """What it was built from."""
+    mesh: Mesh
+    """Shaft nodes."""
+    dofs: DofMap
+    """Dof map."""
+    M: np.ndarray
+    """Mass matrix."""
+    K: np.ndarray
+    """Stiffness matrix."""
+    C: np.ndarray
+    """Damping matrix."""
+    G: np.ndarray
+    """Gyroscopic matrix per unit spin speed (rad/s)."""
+
+    @property
+    def massless(self) -> np.ndarray:
+        """Indices of dofs without mass (massless supports)."""
+        return np.flatnonzero(np.diag(self.M) == 0.0)
+
+    @property
+    def lateral_dof_count(self) -> int:
+        """CONTRACT `dof`: 4 per shaft node and 2 per support with mass."""
+        return self.dofs.size - len(self.massless)
+
+    def journal(self, bearing_name: str) -> list[int]:
+        """(u_x, u_y) dofs of a bearing's journal node."""
+        bearing = next(b for b in self.problem.bearings if b.name == bearing_name)
+        return self.dofs.translation(self.mesh.node_at(bearing.position))
+
+
+def _components(problem: Problem, mesh: Mesh, dofs: DofMap):
+    """Yield (global dofs, {"M"|"K"|"C"|"G": element matrix}) for every component."""
+    shear = problem.element == "timoshenko"
+    for e, (length, seg) in enumerate(zip(mesh.element_lengths, mesh.element_segment)):
+        s = problem.shaft[seg]
+        m = s.material
+        yield dofs.node(e) + dofs.node(e + 1), shaft_element(
+            length, s.outer_diameter, s.inner_diameter, m.E, m.G, m.rho, m.nu, shear)
+    for d in problem.disks:
+        yield dofs.node(mesh.node_at(d.position)), disk_element(d.mass, d.Id, d.Ip)
+    for b in problem.bearings:
+        journal = dofs.translation(mesh.node_at(b.position))
+        if b.support is None:
+            yield journal, {"K": ground_element(b.stiffness), "C": ground_element(b.damping)}
+        else:
+            yield journal + dofs.support(b.support), {"K": link_element(b.stiffness),
+                                                      "C": link_element(b.damping)}
+    for s in problem.supports:
+        yield dofs.support(s.name), {"M": support_mass(s.mass),
+                                     "K": ground_element(diagonal(s.stiffness)),
+                                     "C": ground_element(diagonal(s.damping))}
+
+
+def assemble(problem: Problem) -> RotorModel:
+    """Build the mesh, dof map and global matrices of a problem.
+
+    Examples
+    --------
+    >>> import optirotor
+    >>> model = assemble(optirotor.load_problem("problems/jeffcott.toml"))
+    >>> model.M.shape == model.K.shape == (model.dofs.size, model.dofs.size)
+    True
+    """
+    mesh = build_mesh(problem)
+    dofs = DofMap(len(mesh.nodes_z), tuple(s.name for s in problem.supports))
+    n = dofs.size
+    globals_ = {name: np.zeros((n, n)) for name in ("M", "K", "C", "G")}
+    for index, matrices in _components(problem, mesh, dofs):
+        for name, local in matrices.items():
+            globals_[name][np.ix_(index, index)] += local
+    return RotorModel(problem, mesh, dofs, **globals_)

@@ -1,0 +1,86 @@
+"""The result of `optirotor analyze`: the CONTRACT fields, saved as and loaded from JSON."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from optirotor.results.modal import CampbellResult
+
+SCHEMA = "optirotor.result/1"
+
+
+@dataclass
+class AnalysisResult:
+    """Everything `optirotor analyze` computes (SI; names ending _hz/_rpm in that unit)."""
+
+    name: str
+    """Problem name."""
+    dof: int
+    """Lateral dofs: 4 per shaft node, 2 per support with mass."""
+    natural_frequencies_hz: list[float]
+    """Zero speed, damping removed, |lambda| / 2 pi ascending, each whirl mode listed."""
+    campbell: CampbellResult
+    """Modes over the Campbell speeds."""
+    critical_speeds_hz: list[float]
+    """Forward synchronous critical speeds in the speed range, ascending."""
+    unbalance_response: dict
+    """{frequency_hz, amplitude_m: {NAME: [...]}, phase_deg: {NAME: [...]}}."""
+    bearing_forces: dict
+    """{frequency_hz, amplitude_n, peak_n, peak_frequency_hz}."""
+    checks: list[dict]
+    """[{name, kind, passed, value, required}]."""
+    passed: bool
+    """True when every check passed."""
+    extras: dict = field(default_factory=dict)
+    """Fields beyond the CONTRACT core (model summary, critical-speed detail, map, ...)."""
+
+    def to_dict(self) -> dict:
+        """The result-file fields (CONTRACT core first, then the extras)."""
+        core = {"schema": SCHEMA, "name": self.name, "dof": self.dof,
+                "natural_frequencies_hz": self.natural_frequencies_hz,
+                "campbell": self.campbell.to_dict(),
+                "critical_speeds_hz": self.critical_speeds_hz,
+                "unbalance_response": self.unbalance_response,
+                "bearing_forces": self.bearing_forces,
+                "checks": self.checks, "passed": self.passed}
+        return {**core, **self.extras}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> AnalysisResult:
+        """Inverse of :meth:`to_dict`."""
+        if data.get("schema") != SCHEMA:
+            raise ValueError(f"not an optirotor result (schema {data.get('schema')!r}, "
+                             f"expected {SCHEMA!r})")
+        core = ("name", "dof", "natural_frequencies_hz", "critical_speeds_hz",
+                "unbalance_response", "bearing_forces", "checks", "passed")
+        extras = {k: v for k, v in data.items() if k not in core + ("schema", "campbell")}
+        return cls(campbell=CampbellResult.from_dict(data["campbell"]),
+                   extras=extras, **{k: data[k] for k in core})
+
+    def save(self, path: str | Path) -> None:
+        """Write the JSON file atomically (nothing half-written on failure)."""
+        write_json_atomic(path, self.to_dict())
+
+    @classmethod
+    def load(cls, path: str | Path) -> AnalysisResult:
+        """Read a result file written by :meth:`save`."""
+        return cls.from_dict(json.loads(Path(path).read_text(encoding="utf-8")))
+
+
+def write_json_atomic(path: str | Path, data: dict) -> None:
+    """Write ``data`` as JSON to a temporary file beside ``path``, then rename it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    try:
+        with os.fdopen(handle, "w", encoding="utf-8") as stream:
+            json.dump(data, stream, indent=1, allow_nan=False)
+            stream.write("\n")
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise

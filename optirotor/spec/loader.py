@@ -1,0 +1,380 @@
+"""Load a TOML problem file into a validated :class:`~optirotor.spec.problem.Problem`.
+
+Every refusal is a :class:`ProblemError` naming the file, the table (``rotor.disk[2]`` is
+the second ``[[rotor.disk]]``, counting from 1) and the field, and saying what is valid.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+
+from optirotor.spec.errors import ProblemError
+from optirotor.spec.fields import TableReader
+from optirotor.spec.problem import (Analysis, Bearing, DesignVariable, Disk, ForceLimit,
+                                    Material, OperatingBand, Optimize, Problem, ShaftSegment,
+                                    Support, Unbalance)
+
+ELEMENTS = ("timoshenko", "euler_bernoulli")
+OBJECTIVES = ("min_support_mass", "max_margin", "min_peak_force")
+TOP_LEVEL = {"name", "materials", "rotor", "bearing", "support", "unbalance", "analysis",
+             "operating_band", "force_limit", "optimize"}
+
+
+def load_problem(path: str | Path) -> Problem:
+    """Read and validate a problem file.
+
+    Parameters
+    ----------
+    path : str or Path
+        TOML problem file (names as in the project's CONTRACT).
+
+    Returns
+    -------
+    Problem
+
+    Raises
+    ------
+    ProblemError
+        Naming file, table and field of the first thing that is wrong.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ProblemError(f"cannot read the problem file ({exc.strerror})", str(path)) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ProblemError(f"is not valid TOML: {exc}", str(path)) from None
+    return problem_from_dict(data, str(path), source=path)
+
+
+def problem_from_dict(data: dict, file: str = "<problem>", source: Path | None = None) -> Problem:
+    """Validate an already parsed problem (as ``tomllib`` returns it)."""
+    top = TableReader(data, "top level", file, TOP_LEVEL)
+    name = top.string("name")
+    materials = _materials(top, file)
+    rotor = TableReader(top.raw("rotor"), "rotor", file, {"element", "shaft", "disk"}) \
+        if top.has("rotor") else None
+    if rotor is None:
+        raise top.error("rotor", "is required: a [rotor] table with [[rotor.shaft]] segments")
+    element = rotor.string("element", "timoshenko", ELEMENTS)
+    shaft = _shaft(rotor, materials, file)
+    length = sum(s.length for s in shaft)
+    disks = tuple(_disk(d, i, materials, length, file)
+                  for i, d in enumerate(rotor.sub_tables("disk"), 1))
+    rotor.finish()
+    supports = tuple(_support(s, i, file) for i, s in enumerate(top.sub_tables("support"), 1))
+    bearings = tuple(_bearing(b, i, length, file) for i, b in enumerate(top.sub_tables("bearing"), 1))
+    _check_names(disks, bearings, supports, file)
+    unbalances = tuple(_unbalance(u, i, disks, length, file)
+                       for i, u in enumerate(top.sub_tables("unbalance"), 1))
+    if not top.has("analysis"):
+        raise top.error("analysis", "is required: an [analysis] table with speed_range_hz")
+    analysis = _analysis(top.raw("analysis"), file)
+    bands = tuple(_band(b, i, file) for i, b in enumerate(top.sub_tables("operating_band"), 1))
+    limits = tuple(_force_limit(f, i, bearings, file)
+                   for i, f in enumerate(top.sub_tables("force_limit"), 1))
+    optimize = _optimize(top.raw("optimize"), disks, bearings, supports, file) \
+        if top.has("optimize") else None
+    top.finish()
+    return Problem(name=name, element=element, shaft=shaft, disks=disks, bearings=bearings,
+                   supports=supports, unbalances=unbalances, analysis=analysis,
+                   operating_bands=bands, force_limits=limits, optimize=optimize,
+                   materials=tuple(materials.values()), source=source)
+
+
+def _materials(top: TableReader, file: str) -> dict[str, Material]:
+    table = top.raw("materials", {})
+    if not isinstance(table, dict) or not table:
+        raise top.error("materials", "is required: at least one [materials.NAME] table")
+    materials = {}
+    for name, body in table.items():
+        reader = TableReader(body, f"materials.{name}", file, {"E", "rho", "G", "nu"})
+        E = reader.number("E", strictly_positive=True)
+        rho = reader.number("rho", strictly_positive=True)
+        if reader.has("G") == reader.has("nu"):
+            raise reader.error("G", "give exactly one of 'G' (shear modulus, Pa) and 'nu'")
+        if reader.has("G"):
+            G = reader.number("G", strictly_positive=True)
+        else:
+            G = E / (2.0 * (1.0 + reader.number("nu", minimum=-0.999, maximum=0.5)))
+        if not -1.0 < E / (2.0 * G) - 1.0 <= 0.5:
+            raise reader.error("G", f"gives Poisson's ratio E/(2G)-1 = {E / (2 * G) - 1:.3g}, "
+                                    "outside (-1, 0.5]")
+        reader.finish()
+        materials[name] = Material(name, E, rho, G)
+    return materials
+
+
+def _material(reader: TableReader, materials: dict[str, Material]) -> Material:
+    name = reader.string("material")
+    if name not in materials:
+        raise reader.error("material", f"{name!r} is not declared; declared materials: "
+                                       f"{', '.join(sorted(materials))}")
+    return materials[name]
+
+
+def _diameters(reader: TableReader) -> tuple[float, float]:
+    outer = reader.number("outer_diameter", strictly_positive=True)
+    inner = reader.number("inner_diameter", 0.0, minimum=0.0)
+    if inner >= outer:
+        raise reader.error("inner_diameter", f"{inner:g} m must be smaller than "
+                                             f"outer_diameter {outer:g} m")
+    return outer, inner
+
+
+def _shaft(rotor: TableReader, materials: dict[str, Material], file: str) -> tuple[ShaftSegment, ...]:
+    tables = rotor.sub_tables("shaft")
+    if not tables:
+        raise rotor.error("shaft", "is required: at least one [[rotor.shaft]] segment")
+    segments = []
+    for i, body in enumerate(tables, 1):
+        reader = TableReader(body, f"rotor.shaft[{i}]", file,
+                             {"length", "outer_diameter", "inner_diameter", "material",
+                              "elements"})
+        length = reader.number("length", strictly_positive=True)
+        outer, inner = _diameters(reader)
+        material = _material(reader, materials)
+        elements = reader.integer("elements", 1)
+        reader.finish()
+        segments.append(ShaftSegment(length, outer, inner, material, elements))
+    return tuple(segments)
+
+
+def _position(reader: TableReader, length: float, key: str = "position") -> float:
+    position = reader.number(key)
+    if not 0.0 <= position <= length * (1 + 1e-12):
+        raise reader.error(key, f"{position:g} m is outside the shaft (0 to {length:g} m)")
+    return min(position, length)
+
+
+def _disk(body, index: int, materials: dict[str, Material], length: float, file: str) -> Disk:
+    geometry = {"width", "outer_diameter", "inner_diameter", "material"}
+    values = {"mass", "Id", "Ip"}
+    reader = TableReader(body, f"rotor.disk[{index}]", file, {"name", "position"} | geometry | values)
+    name = reader.string("name")
+    position = _position(reader, length)
+    given_geometry = geometry & set(reader.data)
+    given_values = values & set(reader.data)
+    if given_geometry and given_values:
+        raise reader.error(sorted(given_values)[0], "give either the geometry (width, "
+                           "outer_diameter, inner_diameter, material) or mass, Id, Ip, not both")
+    if given_values or not given_geometry:
+        mass = reader.number("mass", strictly_positive=True)
+        Id = reader.number("Id", minimum=0.0)
+        Ip = reader.number("Ip", minimum=0.0)
+    else:
+        width = reader.number("width", strictly_positive=True)
+        outer, inner = _diameters(reader)
+        material = _material(reader, materials)
+        mass, Id, Ip = disk_inertia(material.rho, width, outer, inner)
+    reader.finish()
+    return Disk(name, position, mass, Id, Ip)
+
+
+def disk_inertia(rho: float, width: float, outer: float, inner: float) -> tuple[float, float, float]:
+    """Mass, diametral and polar inertia of a uniform annular disk.
+
+    m = rho pi/4 (D^2 - d^2) w,  Ip = m (D^2 + d^2) / 8,  Id = Ip / 2 + m w^2 / 12.
+
+    Examples
+    --------
+    >>> m, Id, Ip = disk_inertia(7810.0, 0.07, 0.28, 0.0)
+    >>> round(m, 3), round(Ip / (m * 0.28**2 / 8), 12)
+    (33.654, 1.0)
+    """
+    mass = rho * math.pi / 4.0 * (outer ** 2 - inner ** 2) * width
+    Ip = mass * (outer ** 2 + inner ** 2) / 8.0
+    Id = Ip / 2.0 + mass * width ** 2 / 12.0
+    return mass, Id, Ip
+
+
+def _matrix2(reader: TableReader, symbol: str, required: bool) -> tuple[tuple[float, float], tuple[float, float]]:
+    """[[sxx, sxy], [syx, syy]] from `s` (isotropic) or `sxx` and `syy` (+ cross terms)."""
+    iso, xx, yy = symbol, symbol + "xx", symbol + "yy"
+    for key in (iso, xx, yy, symbol + "xy", symbol + "yx"):
+        reader.allowed.add(key)
+    if reader.has(iso) and (reader.has(xx) or reader.has(yy)):
+        raise reader.error(iso, f"give either '{iso}' (isotropic) or '{xx}' and '{yy}', not both")
+    if reader.has(iso) or not (reader.has(xx) or reader.has(yy)):
+        if not reader.has(iso) and not required:
+            diagonal = (0.0, 0.0)
+        else:
+            value = reader.number(iso, minimum=0.0)
+            diagonal = (value, value)
+    else:
+        if not (reader.has(xx) and reader.has(yy)):
+            missing = yy if reader.has(xx) else xx
+            raise reader.error(missing, f"is required when '{xx if missing == yy else yy}' is given")
+        diagonal = (reader.number(xx, minimum=0.0), reader.number(yy, minimum=0.0))
+    cross = (reader.number(symbol + "xy", 0.0), reader.number(symbol + "yx", 0.0))
+    return (diagonal[0], cross[0]), (cross[1], diagonal[1])
+
+
+def _bearing(body, index: int, length: float, file: str) -> Bearing:
+    reader = TableReader(body, f"bearing[{index}]", file, {"name", "position", "support"})
+    name = reader.string("name")
+    position = _position(reader, length)
+    stiffness = _matrix2(reader, "k", required=True)
+    damping = _matrix2(reader, "c", required=False)
+    support = reader.string("support") if reader.has("support") else None
+    reader.finish()
+    return Bearing(name, position, stiffness, damping, support)
+
+
+def _support(body, index: int, file: str) -> Support:
+    reader = TableReader(body, f"support[{index}]", file, {"name", "mass"})
+    name = reader.string("name")
+    if reader.has("dynamic_stiffness") or reader.has("dynamic_stiffness_y"):
+        raise reader.error("dynamic_stiffness", "frequency-dependent (tabulated) supports are "
+                           "not available in this version; give mass, k (or kxx, kyy) and c")
+    mass = reader.number("mass", 0.0, minimum=0.0)
+    (kxx, _), (_, kyy) = _support_diagonal(reader, "k", required=True)
+    (cxx, _), (_, cyy) = _support_diagonal(reader, "c", required=False)
+    for key, value in (("k", kxx), ("k", kyy)):
+        if value <= 0.0:
+            raise reader.error(key if reader.has(key) else key + ("xx" if kxx <= 0 else "yy"),
+                               "support stiffness to ground must be > 0")
+    reader.finish()
+    return Support(name, mass, (kxx, kyy), (cxx, cyy))
+
+
+def _support_diagonal(reader: TableReader, symbol: str, required: bool):
+    matrix = _matrix2(reader, symbol, required)
+    for key in (symbol + "xy", symbol + "yx"):
+        if reader.data.get(key):
+            raise reader.error(key, "a support has no cross-coupling; give "
+                                    f"'{symbol}' or '{symbol}xx' and '{symbol}yy'")
+    return matrix
+
+
+def _check_names(disks, bearings, supports, file: str) -> None:
+    seen: dict[str, str] = {}
+    for kind, items in (("rotor.disk", disks), ("bearing", bearings), ("support", supports)):
+        for i, item in enumerate(items, 1):
+            if item.name in seen:
+                raise ProblemError(f"{item.name!r} is already used by {seen[item.name]}; "
+                                   "disk, bearing and support names must be unique",
+                                   file, f"{kind}[{i}]", "name")
+            seen[item.name] = f"{kind}[{i}]"
+    served: dict[str, str] = {}
+    support_names = {s.name for s in supports}
+    for i, bearing in enumerate(bearings, 1):
+        if bearing.support is None:
+            continue
+        if bearing.support not in support_names:
+            valid = ", ".join(sorted(support_names)) or "none declared"
+            raise ProblemError(f"{bearing.support!r} is not a declared [[support]] "
+                               f"(declared: {valid})", file, f"bearing[{i}]", "support")
+        if bearing.support in served:
+            raise ProblemError(f"support {bearing.support!r} already serves bearing "
+                               f"{served[bearing.support]!r}; a support serves one bearing",
+                               file, f"bearing[{i}]", "support")
+        served[bearing.support] = bearing.name
+    for i, support in enumerate(supports, 1):
+        if support.name not in served:
+            raise ProblemError(f"support {support.name!r} serves no bearing; name it in a "
+                               "[[bearing]] with support = ...", file, f"support[{i}]", "name")
+
+
+def _unbalance(body, index: int, disks, length: float, file: str) -> Unbalance:
+    reader = TableReader(body, f"unbalance[{index}]", file, {"disk", "position", "magnitude",
+                                                            "phase_deg"})
+    if reader.has("disk") == reader.has("position"):
+        raise reader.error("disk", "give exactly one of 'disk' (a disk name) and 'position' (m)")
+    disk_name = None
+    if reader.has("disk"):
+        disk_name = reader.string("disk")
+        names = {d.name: d for d in disks}
+        if disk_name not in names:
+            raise reader.error("disk", f"{disk_name!r} is not a disk; disks: "
+                                       f"{', '.join(sorted(names)) or 'none'}")
+        position = names[disk_name].position
+    else:
+        position = _position(reader, length)
+    magnitude = reader.number("magnitude", minimum=0.0)
+    phase = reader.number("phase_deg", 0.0)
+    reader.finish()
+    return Unbalance(position, magnitude, phase, disk_name)
+
+
+def _analysis(body, file: str) -> Analysis:
+    reader = TableReader(body, "analysis", file, {"modes"})
+    key, value = reader.hz_or_rpm("speed_range")
+    lo, hi = (reader.to_hz(key, v) for v in reader.numbers(key, 2))
+    if lo < 0.0:
+        raise reader.error(key, f"lower speed must be >= 0, got {lo:g}")
+    if hi <= lo:
+        raise reader.error(key, f"must be [low, high] with high > low, got {value}")
+    step = reader.hz_or_rpm("speed_step", required=False)
+    step_hz = (hi - lo) / 500.0 if step is None else reader.to_hz(step[0], reader.number(
+        step[0], strictly_positive=True))
+    campbell = reader.hz_or_rpm("campbell_speeds", required=False)
+    if campbell is None:
+        speeds = tuple(hi * i / 10.0 for i in range(11))
+    else:
+        speeds = tuple(reader.to_hz(campbell[0], v) for v in reader.numbers(campbell[0]))
+        if not speeds or any(s < 0 for s in speeds) or list(speeds) != sorted(set(speeds)):
+            raise reader.error(campbell[0], "must be a non-empty list of ascending, distinct "
+                                            "speeds >= 0")
+    modes = reader.integer("modes", 12)
+    reader.finish()
+    return Analysis((lo, hi), step_hz, speeds, modes)
+
+
+def _band(body, index: int, file: str) -> OperatingBand:
+    reader = TableReader(body, f"operating_band[{index}]", file, {"name", "margin",
+                                                                 "min_hz", "max_hz",
+                                                                 "min_rpm", "max_rpm"})
+    name = reader.string("name", f"band{index}")
+    edges = []
+    for stem in ("min", "max"):
+        key, _ = reader.hz_or_rpm(stem)
+        edges.append(reader.to_hz(key, reader.number(key, minimum=0.0)))
+    if edges[1] <= edges[0]:
+        raise reader.error("max_hz", f"band top {edges[1]:g} Hz must be above its bottom "
+                                     f"{edges[0]:g} Hz")
+    margin_raw = reader.raw("margin", 0.0)
+    if isinstance(margin_raw, str):
+        margin = reader.string("margin", choices=("api684",))
+    else:
+        margin = reader.number("margin", minimum=0.0, maximum=0.99)
+    reader.finish()
+    return OperatingBand(name, edges[0], edges[1], margin)
+
+
+def _force_limit(body, index: int, bearings, file: str) -> ForceLimit:
+    reader = TableReader(body, f"force_limit[{index}]", file, {"bearing", "max_n", "over"})
+    bearing = reader.string("bearing")
+    names = [b.name for b in bearings]
+    if bearing not in names:
+        raise reader.error("bearing", f"{bearing!r} is not a bearing; bearings: {', '.join(names)}")
+    limit = ForceLimit(bearing, reader.number("max_n", strictly_positive=True),
+                       reader.string("over", "operating", ("operating", "range")))
+    reader.finish()
+    return limit
+
+
+def _optimize(body, disks, bearings, supports, file: str) -> Optimize:
+    reader = TableReader(body, "optimize", file, {"objective", "variable"})
+    objective = reader.string("objective", choices=OBJECTIVES)
+    valid = {f"support.{s.name}.{q}" for s in supports for q in ("k", "mass", "c")}
+    valid |= {f"bearing.{b.name}.{q}" for b in bearings for q in ("k", "c")}
+    valid |= {f"disk.{d.name}.position" for d in disks}
+    variables = []
+    for i, var in enumerate(reader.sub_tables("variable"), 1):
+        item = TableReader(var, f"optimize.variable[{i}]", file, {"target", "lower", "upper"})
+        target = item.string("target")
+        if target not in valid:
+            raise item.error("target", f"{target!r} is not a design variable of this problem; "
+                                       f"valid: {', '.join(sorted(valid))}")
+        lower, upper = item.number("lower"), item.number("upper")
+        if upper <= lower:
+            raise item.error("upper", f"{upper:g} must be above lower {lower:g}")
+        item.finish()
+        variables.append(DesignVariable(target, lower, upper))
+    reader.finish()
+    return Optimize(objective, tuple(variables))

@@ -1,0 +1,208 @@
+"""What the user declared: frozen dataclasses, SI units inside.
+
+Nothing here computes; the loader (:mod:`optirotor.spec.loader`) builds these from a
+TOML problem file and validates every field on the way in.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+
+@dataclass(frozen=True)
+class Material:
+    """An isotropic elastic material."""
+
+    name: str
+    """Name of the ``[materials.NAME]`` table."""
+    E: float
+    """Young's modulus, Pa."""
+    rho: float
+    """Density, kg/m^3."""
+    G: float
+    """Shear modulus, Pa (given, or E / (2 (1 + nu)))."""
+
+    @property
+    def nu(self) -> float:
+        """Poisson's ratio E / (2 G) - 1."""
+        return self.E / (2.0 * self.G) - 1.0
+
+
+@dataclass(frozen=True)
+class ShaftSegment:
+    """A uniform hollow or solid circular shaft section."""
+
+    length: float
+    """Axial length, m."""
+    outer_diameter: float
+    """Outer diameter, m."""
+    inner_diameter: float
+    """Inner diameter, m (0 for a solid shaft)."""
+    material: Material
+    """Material of the section."""
+    elements: int
+    """Number of uniform finite elements the segment is cut into (before extra nodes)."""
+
+
+@dataclass(frozen=True)
+class Disk:
+    """A rigid disk attached at one shaft node."""
+
+    name: str
+    """Unique name (shared namespace with bearings)."""
+    position: float
+    """Axial position from the left shaft end, m."""
+    mass: float
+    """Mass, kg."""
+    Id: float
+    """Diametral moment of inertia, kg m^2."""
+    Ip: float
+    """Polar moment of inertia, kg m^2."""
+
+
+@dataclass(frozen=True)
+class Bearing:
+    """Linear bearing: force on the journal -K (u_j - u_s) - C d/dt (u_j - u_s)."""
+
+    name: str
+    """Unique name (shared namespace with disks)."""
+    position: float
+    """Axial position from the left shaft end, m."""
+    stiffness: tuple[tuple[float, float], tuple[float, float]]
+    """[[kxx, kxy], [kyx, kyy]], N/m."""
+    damping: tuple[tuple[float, float], tuple[float, float]]
+    """[[cxx, cxy], [cyx, cyy]], N s/m."""
+    support: str | None = None
+    """Name of the support the bearing sits on; None means ground."""
+
+
+@dataclass(frozen=True)
+class Support:
+    """A pedestal or casing between one bearing and ground (mass on spring and damper)."""
+
+    name: str
+    """Unique support name."""
+    mass: float
+    """Mass, kg (0: massless, condensed into its bearing)."""
+    stiffness: tuple[float, float]
+    """(kxx, kyy) to ground, N/m."""
+    damping: tuple[float, float]
+    """(cxx, cyy) to ground, N s/m."""
+
+
+@dataclass(frozen=True)
+class Unbalance:
+    """A rotating unbalance force m e W^2 (cos(W t + phase), sin(W t + phase))."""
+
+    position: float
+    """Axial position, m (the disk's position when given by disk name)."""
+    magnitude: float
+    """m e, kg m."""
+    phase_deg: float
+    """Angle from the x axis in the direction of rotation, degrees."""
+    disk: str | None = None
+    """Disk the unbalance sits on, if it was given by disk name."""
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """What the analyses sweep and report."""
+
+    speed_range_hz: tuple[float, float]
+    """Lowest and highest speed of the sweep, Hz."""
+    speed_step_hz: float
+    """Grid step, Hz; the grid lo, lo + step, ... includes hi."""
+    campbell_speeds_hz: tuple[float, ...]
+    """Speeds of the Campbell diagram, Hz."""
+    modes: int = 12
+    """How many lowest modes to report."""
+
+
+@dataclass(frozen=True)
+class OperatingBand:
+    """A speed band that every critical speed must stay clear of by its margin."""
+
+    name: str
+    """Name of the band (reports and check names use it)."""
+    min_hz: float
+    """Lower edge, Hz."""
+    max_hz: float
+    """Upper edge, Hz."""
+    margin: float | str
+    """Separation margin as a fraction, or "api684"."""
+
+
+@dataclass(frozen=True)
+class ForceLimit:
+    """A cap on the amplitude of a bearing's reaction force."""
+
+    bearing: str
+    """Bearing name."""
+    max_n: float
+    """Largest allowed force amplitude (major semi-axis), N."""
+    over: str = "operating"
+    """"operating" (within the operating bands) or "range" (the whole sweep)."""
+
+
+@dataclass(frozen=True)
+class DesignVariable:
+    """One design variable of ``[optimize]`` (used by the optimiser)."""
+
+    target: str
+    """What it changes, e.g. "support.S1.k"."""
+    lower: float
+    """Lower bound (SI)."""
+    upper: float
+    """Upper bound (SI)."""
+
+
+@dataclass(frozen=True)
+class Optimize:
+    """The ``[optimize]`` table."""
+
+    objective: str
+    """min_support_mass | max_margin | min_peak_force."""
+    variables: tuple[DesignVariable, ...]
+    """The design variables with their bounds."""
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A whole problem file, validated, in SI units."""
+
+    name: str
+    """Problem name."""
+    element: str
+    """"timoshenko" or "euler_bernoulli"."""
+    shaft: tuple[ShaftSegment, ...]
+    """Shaft segments from left (z = 0) to right."""
+    disks: tuple[Disk, ...]
+    """Rigid disks."""
+    bearings: tuple[Bearing, ...]
+    """Bearings."""
+    supports: tuple[Support, ...]
+    """Supports (each serves one bearing)."""
+    unbalances: tuple[Unbalance, ...]
+    """Unbalances of the response sweep."""
+    analysis: Analysis
+    """Sweep settings."""
+    operating_bands: tuple[OperatingBand, ...] = ()
+    """Operating bands to check criticals against."""
+    force_limits: tuple[ForceLimit, ...] = ()
+    """Bearing force caps."""
+    optimize: Optimize | None = None
+    """The optimisation statement, if any."""
+    materials: tuple[Material, ...] = ()
+    """Every declared material."""
+    source: Path | None = field(default=None, compare=False)
+    """File the problem was read from."""
+
+    @property
+    def shaft_length(self) -> float:
+        """Total shaft length, m."""
+        return sum(segment.length for segment in self.shaft)
+
+    def support(self, name: str) -> Support:
+        """The support called ``name``."""
+        return next(s for s in self.supports if s.name == name)

@@ -9,12 +9,23 @@ Examples
 44
 """
 
-from optirotor.methods.analysis import analyze
-from optirotor.model.assembly import RotorModel, assemble
-from optirotor.results.analysis import AnalysisResult
-from optirotor.spec.errors import NumericalError, OptirotorError, ProblemError
-from optirotor.spec.loader import load_problem
-from optirotor.spec.problem import Problem
+import os
+import sys
+
+if "numpy" not in sys.modules:  # must precede the first numpy import to take effect
+    # optirotor's dense matrices are small (10^2-10^3 dofs): threaded BLAS gains nothing
+    # there, and with the other core busy a 2-thread OpenBLAS made one 172 x 172 eigen-
+    # solve 90x slower (0.97 s against 0.011 s, measured). Parallel work belongs in
+    # process pools. Set OPENBLAS_NUM_THREADS yourself to override.
+    for _variable in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS"):
+        os.environ.setdefault(_variable, "1")
+
+from optirotor.methods.analysis import analyze  # noqa: E402
+from optirotor.model.assembly import RotorModel, assemble  # noqa: E402
+from optirotor.results.analysis import AnalysisResult  # noqa: E402
+from optirotor.spec.errors import NumericalError, OptirotorError, ProblemError  # noqa: E402
+from optirotor.spec.loader import load_problem  # noqa: E402
+from optirotor.spec.problem import Problem  # noqa: E402
 
 __all__ = ["AnalysisResult", "NumericalError", "OptirotorError", "Problem", "ProblemError",
            "RotorModel", "analyze", "assemble", "check", "load_problem"]

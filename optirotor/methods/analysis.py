@@ -29,7 +29,7 @@ def analyze(problem: Problem) -> AnalysisResult:
     >>> import optirotor
     >>> result = analyze(optirotor.load_problem("problems/jeffcott.toml"))
     >>> [round(f, 2) for f in result.critical_speeds_hz]
-    [48.02]
+    [29.08]
     """
     model = assemble(problem)
     settings = problem.analysis

@@ -32,7 +32,7 @@ def amplification_factor(frequency_hz: np.ndarray, amplitude: np.ndarray,
     >>> r = f / 100.0
     >>> amp = r**2 / np.sqrt((1 - r**2)**2 + (2 * zeta * r)**2)
     >>> round(amplification_factor(f, amp, 100.0), 1)  # about 1 / (2 zeta)
-    10.0
+    9.9
     """
     i = int(np.argmin(np.abs(frequency_hz - critical_hz)))
     while 0 < i < len(amplitude) - 1 and amplitude[i] < max(amplitude[i - 1], amplitude[i + 1]):

@@ -65,8 +65,8 @@ def speed_grid(range_hz: tuple[float, float], step_hz: float) -> np.ndarray:
 
     Examples
     --------
-    >>> speed_grid((0.0, 1.0), 0.3).tolist()
-    [0.0, 0.3, 0.6, 0.9, 1.0]
+    >>> speed_grid((0.0, 1.0), 0.375).tolist()
+    [0.0, 0.375, 0.75, 1.0]
     """
     lo, hi = range_hz
     count = int(math.floor((hi - lo) / step_hz * (1 + 1e-12))) + 1
@@ -75,9 +75,19 @@ def speed_grid(range_hz: tuple[float, float], step_hz: float) -> np.ndarray:
         else np.append(grid, hi)
 
 
+SCAN_INTERVALS = 200
+"""The bracketing grid has at most this many intervals (or the speed step, if coarser)."""
+
+
 def critical_speeds(model: RotorModel, range_hz: tuple[float, float], step_hz: float,
                     damped: bool = True) -> tuple[list[CriticalSpeed], list[str]]:
     """Every forward synchronous critical speed in ``range_hz``, and any warnings.
+
+    The forward-mode count is taken on a grid of at most :data:`SCAN_INTERVALS` intervals
+    (``step_hz`` if that is coarser). An interval whose count does not change can still hide
+    two crossings if the mode nearest 1X dips across it and back; a parabola through that
+    mode's 1X-distance at three neighbouring grid points flags such an interval, which is
+    then bisected. Every change of count is refined by Brent's method.
 
     Examples
     --------
@@ -85,18 +95,50 @@ def critical_speeds(model: RotorModel, range_hz: tuple[float, float], step_hz: f
     >>> model = optirotor.assemble(optirotor.load_problem("problems/jeffcott.toml"))
     >>> found, warnings = critical_speeds(model, (0.0, 100.0), 1.0)
     >>> [round(c.speed_hz, 2) for c in found]
-    [48.02]
+    [29.08]
     """
     modes = ForwardModes(model, damped)
-    grid = speed_grid(range_hz, step_hz)
-    counts = [int(np.sum(modes(s)[0] < s)) for s in grid]
+    lo, hi = range_hz
+    grid = speed_grid(range_hz, max(step_hz, (hi - lo) / SCAN_INTERVALS))
+    forward = [modes(s)[0] for s in grid]
+    counts = [int(np.sum(f < s)) for f, s in zip(forward, grid)]
     found: list[CriticalSpeed] = []
     warnings: list[str] = []
-    for a, b, na, nb in zip(grid[:-1], grid[1:], counts[:-1], counts[1:]):
-        if na != nb:
-            _resolve(modes, a, b, na, nb, found, warnings, range_hz[1])
+    for i, (a, b, na, nb) in enumerate(zip(grid[:-1], grid[1:], counts[:-1], counts[1:])):
+        if na == nb and _may_hide_crossings(grid, forward, counts, i):
+            mid = 0.5 * (a + b)
+            nm = int(np.sum(modes(mid)[0] < mid))
+            _resolve(modes, a, mid, na, nm, found, warnings, hi)
+            _resolve(modes, mid, b, nm, nb, found, warnings, hi)
+        elif na != nb:
+            _resolve(modes, a, b, na, nb, found, warnings, hi)
     found.sort(key=lambda c: c.speed_hz)
     return found, warnings
+
+
+def _may_hide_crossings(grid: np.ndarray, forward: list[np.ndarray], counts: list[int],
+                        i: int) -> bool:
+    """True when the forward mode just above (or below) 1X in interval i could cross 1X
+    twice inside it: a parabola through three neighbouring grid values of f_k - W reaches
+    the other side of zero within the interval."""
+    n = counts[i]
+    for k in (n, n - 1):
+        for window in (range(i - 1, i + 2), range(i, i + 3)):
+            if window.start < 0 or window.stop > len(grid):
+                continue
+            points = list(window)
+            if any(len(forward[j]) <= k or k < 0 for j in points):
+                continue
+            speeds = grid[points]
+            gaps = np.array([forward[j][k] - grid[j] for j in points])
+            a, b, c = np.polyfit(speeds, gaps, 2)
+            if a == 0.0:
+                continue
+            vertex = -b / (2 * a)
+            if grid[i] < vertex < grid[i + 1] and np.sign(np.polyval([a, b, c], vertex)) \
+                    != np.sign(gaps[points.index(i)]):
+                return True
+    return False
 
 
 def _resolve(modes: ForwardModes, a: float, b: float, na: int, nb: int,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from numbers import Integral, Real
 from typing import Any
 
 from optirotor.spec.errors import ProblemError
@@ -67,11 +68,11 @@ class TableReader:
         value = self.raw(key, default)
         if value is None:
             raise self.error(key, "is required (an integer)")
-        if isinstance(value, bool) or not isinstance(value, int):
+        if isinstance(value, bool) or not isinstance(value, Integral):
             raise self.error(key, f"must be an integer, got {_kind(value)}")
         if value < minimum:
             raise self.error(key, f"must be >= {minimum}, got {value}")
-        return value
+        return int(value)
 
     def numbers(self, key: str, length: int | None = None) -> list[float]:
         """A list of finite numbers (of a given length)."""
@@ -116,7 +117,7 @@ class TableReader:
             raise self.error(unknown[0], f"is not a known field here; valid fields: {valid}")
 
     def _as_number(self, key: str, value: Any) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
+        if isinstance(value, bool) or not isinstance(value, Real):
             raise self.error(key, f"must be a number, got {_kind(value)} {value!r}")
         if not math.isfinite(value):
             raise self.error(key, f"must be finite, got {value}")

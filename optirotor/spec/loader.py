@@ -44,6 +44,9 @@ def load_problem(path: str | Path) -> Problem:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ProblemError(f"cannot read the problem file ({exc.strerror})", str(path)) from None
+    except UnicodeDecodeError as exc:
+        raise ProblemError(f"is not UTF-8 text (byte {exc.start}); TOML files are UTF-8",
+                           str(path)) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -184,7 +187,7 @@ def disk_inertia(rho: float, width: float, outer: float, inner: float) -> tuple[
     --------
     >>> m, Id, Ip = disk_inertia(7810.0, 0.07, 0.28, 0.0)
     >>> round(m, 3), round(Ip / (m * 0.28**2 / 8), 12)
-    (33.654, 1.0)
+    (33.663, 1.0)
     """
     mass = rho * math.pi / 4.0 * (outer ** 2 - inner ** 2) * width
     Ip = mass * (outer ** 2 + inner ** 2) / 8.0
@@ -202,6 +205,8 @@ def _matrix2(reader: TableReader, symbol: str, required: bool) -> tuple[tuple[fl
     if reader.has(iso) or not (reader.has(xx) or reader.has(yy)):
         if not reader.has(iso) and not required:
             diagonal = (0.0, 0.0)
+        elif not reader.has(iso):
+            raise reader.error(iso, f"is required: give '{iso}' (isotropic) or '{xx}' and '{yy}'")
         else:
             value = reader.number(iso, minimum=0.0)
             diagonal = (value, value)
@@ -330,13 +335,14 @@ def _band(body, index: int, file: str) -> OperatingBand:
                                                                  "min_hz", "max_hz",
                                                                  "min_rpm", "max_rpm"})
     name = reader.string("name", f"band{index}")
-    edges = []
+    edges, keys = [], []
     for stem in ("min", "max"):
         key, _ = reader.hz_or_rpm(stem)
+        keys.append(key)
         edges.append(reader.to_hz(key, reader.number(key, minimum=0.0)))
     if edges[1] <= edges[0]:
-        raise reader.error("max_hz", f"band top {edges[1]:g} Hz must be above its bottom "
-                                     f"{edges[0]:g} Hz")
+        raise reader.error(keys[1], f"band top {edges[1]:g} Hz must be above its bottom "
+                                    f"{edges[0]:g} Hz")
     margin_raw = reader.raw("margin", 0.0)
     if isinstance(margin_raw, str):
         margin = reader.string("margin", choices=("api684",))

@@ -442,20 +442,48 @@ def critical_speeds(model: RossModel, lo_hz: float, hi_hz: float):
 
 
 def ross_critical_speeds(model: RossModel, lo_hz: float, hi_hz: float):
+    """ROSS's own rotor.run_critical_speed.
+
+    The documented way to get the criticals in a range is
+    run_critical_speed(speed_range=(lo, hi)); in ROSS 3.1.0 that runs a Newton
+    iteration for *every* mode of the model (num_modes = 2*(ndof-4)) and
+    raises RuntimeError when one of the high modes does not converge.  If it
+    does, fall back to run_critical_speed(num_modes=N), raising N until the
+    result reaches past hi_hz, and keep the entries inside [lo_hz, hi_hz].
+    """
     r = model.rotor
+    attempts = []
+    res = None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        res = r.run_critical_speed(speed_range=(TWO_PI * lo_hz, TWO_PI * hi_hz))
+        try:
+            res = r.run_critical_speed(speed_range=(TWO_PI * lo_hz, TWO_PI * hi_hz))
+            call = f"rotor.run_critical_speed(speed_range=(2*pi*{lo_hz}, 2*pi*{hi_hz}))"
+        except RuntimeError as e:
+            attempts.append(f"run_critical_speed(speed_range=(2*pi*{lo_hz}, 2*pi*{hi_hz})) "
+                            f"raised RuntimeError: {e}")
+        if res is None:
+            for nm in (12, 24, 36, 48):
+                try:
+                    res = r.run_critical_speed(num_modes=nm)
+                except RuntimeError as e:
+                    attempts.append(f"run_critical_speed(num_modes={nm}) raised RuntimeError: {e}")
+                    res = None
+                    continue
+                call = f"rotor.run_critical_speed(num_modes={nm}), then kept {lo_hz} <= wd <= {hi_hz} Hz"
+                if np.max(res.wd()) / TWO_PI > hi_hz:
+                    break
     wd = np.asarray(res.wd()) / TWO_PI
     wn = np.asarray(res.wn()) / TWO_PI
-    order = np.argsort(wd)
     whirl = [None if w is None else str(w) for w in np.asarray(res.whirl_direction)]
+    keep = [i for i in np.argsort(wd) if lo_hz <= wd[i] <= hi_hz]
     return dict(
-        call=f"rotor.run_critical_speed(speed_range=(2*pi*{lo_hz}, 2*pi*{hi_hz}))",
-        wd_hz=[float(wd[i]) for i in order],
-        wn_hz=[float(wn[i]) for i in order],
-        log_dec=[float(np.asarray(res.log_dec)[i]) for i in order],
-        whirl=[whirl[i] for i in order],
+        call=call,
+        failed_attempts=attempts,
+        wd_hz=[float(wd[i]) for i in keep],
+        wn_hz=[float(wn[i]) for i in keep],
+        log_dec=[float(np.asarray(res.log_dec)[i]) for i in keep],
+        whirl=[whirl[i] for i in keep],
     )
 
 

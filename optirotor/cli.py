@@ -1,0 +1,103 @@
+"""Command line: `optirotor analyze | check`. Thin: parse, call the library, print, exit.
+
+Exit codes: 0 success (check: every check passed), 1 a check failed, 2 invalid problem
+file or data (the message names file, table and field), 3 numerical failure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import traceback
+
+from optirotor.spec.errors import NumericalError, ProblemError
+
+EXIT_OK, EXIT_CHECK_FAILED, EXIT_INVALID, EXIT_NUMERICAL = 0, 1, 2, 3
+
+
+def _summary(result) -> str:
+    from optirotor.reporting.summary import analysis_summary
+
+    return analysis_summary(result)
+
+
+def cmd_analyze(args: argparse.Namespace) -> int:
+    """Run every analysis of a problem, print a summary, write the result JSON."""
+    import optirotor
+
+    result = optirotor.analyze(optirotor.load_problem(args.problem))
+    if args.json:
+        result.save(args.json)
+    if not args.quiet:
+        print(_summary(result))
+        if args.json:
+            print(f"result written to {args.json}")
+    return EXIT_OK
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    """Run the analysis and every declared check; exit 1 when one fails."""
+    import optirotor
+
+    worst = EXIT_OK
+    for path in args.problems:
+        result = optirotor.analyze(optirotor.load_problem(path))
+        if args.json and len(args.problems) == 1:
+            result.save(args.json)
+        print(f"{path}:")
+        for c in result.checks:
+            print(f"  {'PASS' if c['passed'] else 'FAIL'}  {c['name']}: value {c['value']:.4g}, "
+                  f"required {c['required']:.4g}")
+        if not result.checks:
+            print("  (no checks declared)")
+        worst = max(worst, EXIT_OK if result.passed else EXIT_CHECK_FAILED)
+    return worst
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with its subcommands."""
+    parser = argparse.ArgumentParser(
+        prog="optirotor", description="Rotor-bearing-support analysis and design.",
+        epilog="example: optirotor analyze problems/jeffcott.toml --json result.json")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
+    sub = parser.add_subparsers(dest="command", required=True)
+    analyze = sub.add_parser(
+        "analyze", help="natural frequencies, Campbell, critical speeds, unbalance response",
+        description="Analyse a problem file and print a summary.",
+        epilog="example: optirotor analyze problems/jeffcott.toml --json result.json")
+    analyze.add_argument("problem", help="TOML problem file")
+    analyze.add_argument("--json", metavar="FILE", help="write the result fields to FILE")
+    analyze.add_argument("--quiet", action="store_true", help="print nothing")
+    analyze.set_defaults(run=cmd_analyze)
+    check = sub.add_parser(
+        "check", help="margin checks; exit 0 pass, 1 fail, 2 invalid input, 3 numerical",
+        description="Run every check the problem files declare.",
+        epilog="example: optirotor check problems/jeffcott.toml")
+    check.add_argument("problems", nargs="+", help="TOML problem files")
+    check.add_argument("--json", metavar="FILE", help="write the result (one problem only)")
+    check.set_defaults(run=cmd_check)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the `optirotor` console script."""
+    args = build_parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except ProblemError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        code = EXIT_INVALID
+    except NumericalError as exc:
+        print(f"numerical failure: {exc}", file=sys.stderr)
+        code = EXIT_NUMERICAL
+    except Exception as exc:  # noqa: BLE001 - the user gets one line, --debug the traceback
+        print(f"internal error: {type(exc).__name__}: {exc} (run with --debug for details)",
+              file=sys.stderr)
+        code = EXIT_NUMERICAL
+    if args.debug:
+        traceback.print_exc()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

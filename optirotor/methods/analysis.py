@@ -57,6 +57,8 @@ def analyze(problem: Problem) -> AnalysisResult:
                              "log_dec": c.log_dec, "forward_fraction": c.forward_fraction}
                             for c in found],
         "warnings": warnings,
+        "operating_bands": [{"name": b.name, "min_hz": b.min_hz, "max_hz": b.max_hz,
+                             "margin": b.margin} for b in problem.operating_bands],
         "zero_speed_modes": rest.to_dict(),
         "critical_speed_map": {
             "bearing_stiffness_n_per_m": MAP_STIFFNESS_N_PER_M.tolist(),

@@ -1,0 +1,130 @@
+"""Figures from saved results (no recomputation). Imported lazily; every function returns a
+matplotlib Figure and works on an AnalysisResult loaded from JSON."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover
+    from matplotlib.figure import Figure
+
+    from optirotor.results.analysis import AnalysisResult
+
+WHIRL_STYLE = {"forward": ("tab:blue", "-"), "backward": ("tab:red", "--"),
+               "mixed": ("tab:gray", ":")}
+
+
+def _figure(size=(7.0, 4.5)):
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=size, layout="constrained")
+    return figure, figure.add_subplot()
+
+
+def campbell_figure(result: AnalysisResult, title: str | None = None) -> Figure:
+    """Damped natural frequencies against speed by mode track, the 1X line, the critical
+    speeds and the operating bands (if the result's checks name any)."""
+    figure, ax = _figure()
+    c = result.campbell
+    speed_hz = np.array(c.speed_rpm) / 60.0
+    tracks: dict[int, list[tuple[float, float, str]]] = {}
+    for s, freqs, whirls, ids in zip(speed_hz, c.damped_hz, c.whirl, c.track):
+        for f, w, t in zip(freqs, whirls, ids):
+            tracks.setdefault(t, []).append((s, f, w))
+    seen = set()
+    for points in tracks.values():
+        s, f, w = zip(*points)
+        whirl = max(set(w), key=w.count)
+        color, style = WHIRL_STYLE[whirl]
+        ax.plot(np.array(s) * 60, f, style, color=color, marker=".",
+                label=whirl if whirl not in seen else None)
+        seen.add(whirl)
+    top = max(speed_hz.max(), max(result.critical_speeds_hz, default=0.0)) * 1.05
+    ax.plot([0, top * 60], [0, top], "k-", lw=1, label="1X")
+    for i, critical in enumerate(result.critical_speeds_hz):
+        ax.plot(critical * 60, critical, "o", mfc="none", mec="k", ms=9,
+                label="critical speed" if i == 0 else None)
+        ax.annotate(f"{critical:.1f} Hz", (critical * 60, critical), textcoords="offset points",
+                    xytext=(6, -12), fontsize=8)
+    for band in result.extras.get("operating_bands", []):
+        ax.axvspan(band["min_hz"] * 60, band["max_hz"] * 60, color="tab:orange", alpha=0.15,
+                   label=f"band {band['name']}")
+    ax.set_xlim(0, top * 60)
+    ymax = max(max(row) for row in c.damped_hz if row)
+    ax.set_ylim(0, min(ymax, 3 * top) * 1.05)
+    ax.set_xlabel("rotor speed (rpm)")
+    ax.set_ylabel("damped natural frequency (Hz)")
+    ax.set_title(title or f"Campbell diagram: {result.name}")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left")
+    return figure
+
+
+def unbalance_figure(result: AnalysisResult) -> Figure:
+    """Unbalance response (orbit major semi-axis) at disks and journals, log scale, with the
+    bearing forces on a second panel."""
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(7.0, 6.0), layout="constrained")
+    top, bottom = figure.subplots(2, 1, sharex=True)
+    u, b = result.unbalance_response, result.bearing_forces
+    for name, amplitude in u["amplitude_m"].items():
+        top.semilogy(u["frequency_hz"], np.array(amplitude) * 1e6, label=name)
+    for name, force in b["amplitude_n"].items():
+        bottom.semilogy(b["frequency_hz"], force, label=name)
+    for critical in result.critical_speeds_hz:
+        for ax in (top, bottom):
+            ax.axvline(critical, color="k", lw=0.6, ls=":")
+    top.set_ylabel("response, major semi-axis (µm)")
+    bottom.set_ylabel("bearing force amplitude (N)")
+    bottom.set_xlabel("speed = excitation frequency (Hz)")
+    top.set_title(f"Unbalance response: {result.name}")
+    for ax in (top, bottom):
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+    return figure
+
+
+def critical_speed_map_figure(result: AnalysisResult) -> Figure:
+    """Undamped forward critical speeds against bearing stiffness (log-log), with the
+    problem's bearing stiffness marked."""
+    figure, ax = _figure()
+    data = result.extras["critical_speed_map"]
+    k = np.array(data["bearing_stiffness_n_per_m"])
+    rows = data["critical_speeds_hz"]
+    for mode in range(max(len(r) for r in rows)):
+        values = np.array([r[mode] if len(r) > mode else np.nan for r in rows])
+        ax.loglog(k, values, "-", label=f"mode {mode + 1}")
+    for name, (kxx, kyy) in data["actual_stiffness_n_per_m"].items():
+        ax.axvline(kxx, color="k", ls="--", lw=0.8)
+        ax.annotate(name, (kxx, ax.get_ylim()[0]), rotation=90, fontsize=8,
+                    xytext=(3, 5), textcoords="offset points")
+    ax.set_xlabel("bearing stiffness, all bearings (N/m)")
+    ax.set_ylabel("undamped forward critical speed (Hz)")
+    ax.set_title(f"Undamped critical speed map: {result.name}")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    return figure
+
+
+def mode_shapes_figure(result: AnalysisResult, count: int = 6) -> Figure:
+    """Zero-speed undamped mode shapes (x and y displacement, real parts) along the shaft."""
+    from optirotor.results.modal import ModalResult
+
+    modes = ModalResult.from_dict(result.extras["zero_speed_modes"])
+    figure, ax = _figure()
+    z = np.array(modes.nodes_z)
+    for k in range(0, min(count * 2, len(modes.natural_hz)), 2):  # one of each whirl pair
+        shape = modes.shape_x[k] if np.abs(modes.shape_x[k]).max() >= np.abs(modes.shape_y[k]).max() \
+            else modes.shape_y[k]
+        real = np.real(shape * np.exp(-1j * np.angle(shape[np.argmax(np.abs(shape))])))
+        ax.plot(z, real / np.abs(real).max(), marker=".", label=f"{modes.natural_hz[k]:.1f} Hz")
+    ax.axhline(0, color="k", lw=0.6)
+    ax.set_xlabel("axial position (m)")
+    ax.set_ylabel("normalised lateral displacement")
+    ax.set_title(f"Mode shapes at rest (undamped): {result.name}")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return figure

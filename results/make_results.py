@@ -1,0 +1,38 @@
+"""Regenerate results/: run from the repository root as `python results/make_results.py`.
+
+Analyses every problem named below with `optirotor analyze`'s library call, saves its JSON,
+then draws the figures from the saved JSON (the same path a user's script would take).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import optirotor
+from optirotor import plotting
+from optirotor.results.analysis import AnalysisResult
+
+ROOT = Path(__file__).resolve().parent.parent
+PROBLEMS = ["problems/two_disk_rotor.toml", "problems/jeffcott.toml"]
+FIGURES = {"campbell": plotting.campbell_figure, "unbalance": plotting.unbalance_figure,
+           "critical_speed_map": plotting.critical_speed_map_figure,
+           "mode_shapes": plotting.mode_shapes_figure}
+
+
+def main() -> int:
+    out = ROOT / "results"
+    for relative in PROBLEMS:
+        problem = optirotor.load_problem(ROOT / relative)
+        path = out / f"{problem.name}.json"
+        optirotor.analyze(problem).save(path)
+        result = AnalysisResult.load(path)
+        for kind, draw in FIGURES.items():
+            figure = draw(result)
+            figure.savefig(out / f"{problem.name}_{kind}.png", dpi=110)
+        print(f"{relative}: {path.name} and {len(FIGURES)} figures", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,111 @@
+"""Round trips (problem -> model -> result JSON -> loaded result) and the CLI as a user runs it."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import optirotor
+from builders import STEEL, bearing, rotor_problem, section, segment
+from optirotor.methods.csmap import critical_speed_map
+from optirotor.results.analysis import SCHEMA, AnalysisResult
+
+ROOT = Path(__file__).resolve().parent.parent
+JEFFCOTT = ROOT / "problems" / "jeffcott.toml"
+CONTRACT_FIELDS = {"schema", "name", "dof", "natural_frequencies_hz", "campbell",
+                   "critical_speeds_hz", "unbalance_response", "bearing_forces", "checks",
+                   "passed"}
+
+
+@pytest.fixture(scope="module")
+def jeffcott_result():
+    return optirotor.analyze(optirotor.load_problem(JEFFCOTT))
+
+
+def test_result_json_round_trip_is_exact(jeffcott_result, tmp_path):
+    path = tmp_path / "result.json"
+    jeffcott_result.save(path)
+    loaded = AnalysisResult.load(path)
+    assert loaded.to_dict() == json.loads(path.read_text())
+    assert loaded.to_dict() == jeffcott_result.to_dict()  # floats survive JSON exactly
+    assert CONTRACT_FIELDS <= set(json.loads(path.read_text()))
+    assert loaded.to_dict()["schema"] == SCHEMA
+
+
+def test_loading_a_problem_twice_builds_the_same_model():
+    a, b = (optirotor.assemble(optirotor.load_problem(JEFFCOTT)) for _ in range(2))
+    for name in ("M", "K", "C", "G"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+
+
+def test_result_fields_are_consistent(jeffcott_result):
+    r = jeffcott_result.to_dict()
+    assert r["dof"] == 4 * 11  # 11 shaft nodes, no supports
+    assert r["natural_frequencies_hz"] == sorted(r["natural_frequencies_hz"])
+    assert len(r["campbell"]["damped_hz"]) == len(r["campbell"]["speed_rpm"])
+    peak = r["bearing_forces"]["peak_n"]["B1"]
+    assert peak == max(r["bearing_forces"]["amplitude_n"]["B1"])
+    # the unbalance response peaks at the critical speed (0.5 Hz grid, light damping)
+    amplitude = np.array(r["unbalance_response"]["amplitude_m"]["disk"])
+    at = r["unbalance_response"]["frequency_hz"][int(np.argmax(amplitude))]
+    assert at == pytest.approx(r["critical_speeds_hz"][0], abs=0.5)
+
+
+def test_saving_never_leaves_a_half_written_file(jeffcott_result, tmp_path):
+    path = tmp_path / "result.json"
+    jeffcott_result.save(path)
+    before = path.read_text()
+    broken = AnalysisResult(**{**jeffcott_result.__dict__, "extras": {"bad": math.nan}})
+    with pytest.raises(ValueError):
+        broken.save(path)  # NaN is not JSON: refused, old file intact, no temporary left
+    assert path.read_text() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["result.json"]
+
+
+def test_critical_speed_map_follows_the_jeffcott_series_formula():
+    light = {"steel": STEEL, "light": {"E": STEEL["E"], "rho": 1e-4, "G": STEEL["G"]}}
+    problem = rotor_problem([segment(1.0, 0.03, 8, "light")], materials=light,
+                            disks=[{"name": "d", "position": 0.5, "mass": 10.0, "Id": 0.0,
+                                    "Ip": 0.0}],
+                            bearings=[bearing("A", 0.0, 1e6), bearing("B", 1.0, 1e6)],
+                            element="euler_bernoulli")
+    k_shaft = 48 * STEEL["E"] * section(0.03)[1]
+    stiffness = np.logspace(4, 9, 6)
+    rows = critical_speed_map(problem, stiffness, math.inf, count=1)
+    expected = [math.sqrt(1 / (1 / k_shaft + 1 / (2 * k)) / 10.0) / (2 * math.pi) for k in stiffness]
+    # light shaft: 7e-8 kg against 10 kg, so ~1e-8
+    np.testing.assert_allclose([r[0] for r in rows], expected, rtol=1e-7)
+
+
+def run_cli(*args, cwd=ROOT):
+    script = Path(sys.executable).with_name("optirotor")
+    command = [str(script)] if script.exists() else [sys.executable, "-m", "optirotor.cli"]
+    return subprocess.run(command + list(args), capture_output=True, text=True, cwd=cwd,
+                          timeout=300)
+
+
+def test_cli_analyze_prints_a_summary_and_writes_the_contract_json(tmp_path):
+    out = tmp_path / "r.json"
+    done = run_cli("analyze", str(JEFFCOTT), "--json", str(out))
+    assert done.returncode == 0, done.stderr
+    assert "forward critical speeds in 0-100 Hz: 29.08 Hz" in done.stdout
+    assert "44 lateral dofs" in done.stdout
+    data = json.loads(out.read_text())
+    assert CONTRACT_FIELDS <= set(data)
+
+
+def test_cli_check_exit_codes(tmp_path):
+    assert run_cli("check", str(JEFFCOTT)).returncode == 0
+    failing = tmp_path / "fail.toml"
+    failing.write_text(JEFFCOTT.read_text().replace("min_hz = 60.0", "min_hz = 25.0"))
+    done = run_cli("check", str(failing))
+    assert done.returncode == 1
+    assert "FAIL  running: critical 29.08 Hz" in done.stdout
+    # several files: the exit code is the worst of them
+    assert run_cli("check", str(JEFFCOTT), str(failing)).returncode == 1

@@ -75,7 +75,7 @@ def speed_grid(range_hz: tuple[float, float], step_hz: float) -> np.ndarray:
         else np.append(grid, hi)
 
 
-SCAN_INTERVALS = 200
+SCAN_INTERVALS = 100
 """The bracketing grid has at most this many intervals (or the speed step, if coarser)."""
 
 

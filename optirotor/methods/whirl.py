@@ -64,16 +64,13 @@ def clusters(eigenvalues: np.ndarray) -> list[tuple[int, int]]:
     >>> clusters(np.array([1j, 1j * (1 + 1e-9), 2j]))
     [(0, 2), (2, 3)]
     """
+    if len(eigenvalues) == 0:
+        return []
     scale = np.maximum(np.abs(eigenvalues), 1.0)
-    runs, start = [], 0
-    while start < len(eigenvalues):
-        stop = start + 1
-        while stop < len(eigenvalues) and abs(eigenvalues[stop] - eigenvalues[start]) \
-                < DEGENERATE_TOLERANCE * scale[start]:
-            stop += 1
-        runs.append((start, stop))
-        start = stop
-    return runs
+    new_run = np.abs(np.diff(eigenvalues)) >= DEGENERATE_TOLERANCE * scale[:-1]
+    starts = np.r_[0, np.flatnonzero(new_run) + 1]
+    stops = np.r_[starts[1:], len(eigenvalues)]
+    return [(int(a), int(b)) for a, b in zip(starts, stops)]
 
 
 def separate_degenerate(eigenvalues: np.ndarray, vectors: np.ndarray, x_rows: np.ndarray,

@@ -1,0 +1,120 @@
+"""Analysis benchmark (issue 2): optirotor against ROSS and against bare LAPACK, in one run.
+
+    python benchmarks/bench_analysis.py [--ross-python /work/ross-venv/bin/python]
+
+Times (best of 3) the modal analysis at 10000 rpm, the Campbell diagram (11 speeds), the
+critical speeds over the speed range and the 500-point unbalance sweep with bearing forces of
+problems/two_disk_rotor.toml; the bare batched LAPACK solve (numpy.linalg.solve) of the same
+500 dynamic stiffness matrices; and, when a Python with ROSS is given (or OPTIROTOR_ROSS_PYTHON
+is set), the same calls in ROSS (benchmarks/ross_timing.py, run as a subprocess right after).
+Both sides run with one BLAS thread. Prints a table of times and ratios; the committed output
+is results/benchmark_analysis.txt. The machine is shared: read ratios, not absolute times.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import optirotor
+from optirotor.methods.critical import critical_speeds, speed_grid
+from optirotor.methods.modal import campbell, modal_analysis
+from optirotor.methods.unbalance import (dynamic_stiffness_matrices, unbalance_forces,
+                                         unbalance_sweep)
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+PROBLEM = ROOT / "problems" / "two_disk_rotor.toml"
+REPEATS = 3
+
+
+def best_time(function) -> float:
+    """Best wall time of REPEATS calls, s."""
+    times = []
+    for _ in range(REPEATS):
+        start = time.perf_counter()
+        function()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def optirotor_times() -> dict[str, float]:
+    problem = optirotor.load_problem(PROBLEM)
+    settings = problem.analysis
+    grid = speed_grid(settings.speed_range_hz, settings.speed_step_hz)
+
+    def build():
+        return optirotor.assemble(problem)
+
+    model = build()
+    omega = 2 * math.pi * grid
+    Z = dynamic_stiffness_matrices(model, omega)
+    F = unbalance_forces(model, omega)[:, :, None]
+    return {
+        "dof": model.lateral_dof_count, "speeds": len(grid),
+        "modal_s": best_time(lambda: modal_analysis(build(), 10000 / 60.0, modes=settings.modes)),
+        "campbell_s": best_time(lambda: campbell(build(), settings.campbell_speeds_hz,
+                                                 settings.modes)),
+        "critical_speeds_s": best_time(lambda: critical_speeds(build(), settings.speed_range_hz,
+                                                               settings.speed_step_hz)),
+        "unbalance_s": best_time(lambda: unbalance_sweep(build(), grid)),
+        "bare_lapack_solve_s": best_time(lambda: np.linalg.solve(Z, F)),
+    }
+
+
+def ross_times(python: str) -> dict | None:
+    environment = dict(os.environ, OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1",
+                       OMP_NUM_THREADS="1")
+    done = subprocess.run([python, str(ROOT / "benchmarks" / "ross_timing.py"), str(PROBLEM)],
+                          capture_output=True, text=True, env=environment, cwd=ROOT)
+    if done.returncode != 0:
+        print(f"ROSS timing failed:\n{done.stderr[-2000:]}", file=sys.stderr)
+        return None
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--ross-python", default=os.environ.get("OPTIROTOR_ROSS_PYTHON"))
+    args = parser.parse_args()
+    ours = optirotor_times()
+    ross = ross_times(args.ross_python) if args.ross_python else None
+    lines = [f"benchmark: {PROBLEM.relative_to(ROOT)}, {ours['dof']} lateral dofs, "
+             f"{ours['speeds']} sweep speeds; best of {REPEATS}; one BLAS thread",
+             f"{'call':<34}{'optirotor s':>12}{'ROSS s':>12}{'ROSS/ours':>11}"]
+    total_ours = total_ross = 0.0
+    for key, label in (("modal_s", "modal analysis at 10000 rpm"),
+                       ("campbell_s", "Campbell, 11 speeds"),
+                       ("critical_speeds_s", "critical speeds over the range"),
+                       ("unbalance_s", "unbalance sweep + bearing forces")):
+        theirs = ross.get(key) if ross else None
+        total_ours += ours[key]
+        total_ross += theirs or 0.0
+        ratio = f"{theirs / ours[key]:>10.1f}x" if theirs else f"{'-':>11}"
+        shown = f"{theirs:>12.4f}" if theirs else f"{'-':>12}"
+        lines.append(f"{label:<34}{ours[key]:>12.4f}{shown}{ratio}")
+    if ross and all(ross.get(k) for k in ("modal_s", "campbell_s", "critical_speeds_s",
+                                          "unbalance_s")):
+        lines.append(f"{'whole analysis':<34}{total_ours:>12.4f}{total_ross:>12.4f}"
+                     f"{total_ross / total_ours:>10.1f}x   (target >= 20x)")
+    sweep_ratio = ours["unbalance_s"] / ours["bare_lapack_solve_s"]
+    lines.append(f"unbalance sweep / bare batched LAPACK solve of the same matrices: "
+                 f"{ours['unbalance_s']:.4f} / {ours['bare_lapack_solve_s']:.4f} s = "
+                 f"{sweep_ratio:.2f} (target <= 2)")
+    if ross:
+        lines.append(f"ROSS {ross.get('ross_version')}: {ross.get('notes', '')}")
+    else:
+        lines.append("ROSS: not measured (no --ross-python / OPTIROTOR_ROSS_PYTHON given)")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

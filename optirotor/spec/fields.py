@@ -49,6 +49,8 @@ class TableReader:
             raise self.error(key, "is required (a string)")
         if not isinstance(value, str):
             raise self.error(key, f"must be a string, got {_kind(value)}")
+        if not value.strip():
+            raise self.error(key, "must not be empty")
         if choices and value not in choices:
             raise self.error(key, f"is {value!r}; valid: {', '.join(map(repr, choices))}")
         return value
@@ -91,7 +93,8 @@ class TableReader:
         given = [key for key in (f"{stem}_hz", f"{stem}_rpm") if self.has(key)]
         self.allowed.update({f"{stem}_hz", f"{stem}_rpm"})
         if len(given) == 2:
-            raise self.error(f"{stem}_hz", f"and '{stem}_rpm' are both given; give exactly one")
+            raise self.error(f"{stem}_hz", f"'{stem}_hz' and '{stem}_rpm' are both given; "
+                                           "give exactly one")
         if not given:
             if required:
                 raise self.error(f"{stem}_hz", f"is required (or '{stem}_rpm')")

@@ -165,7 +165,10 @@ def _disk(body, index: int, materials: dict[str, Material], length: float, file:
     if given_geometry and given_values:
         raise reader.error(sorted(given_values)[0], "give either the geometry (width, "
                            "outer_diameter, inner_diameter, material) or mass, Id, Ip, not both")
-    if given_values or not given_geometry:
+    if not given_values and not given_geometry:
+        raise reader.error("mass", "give either mass, Id, Ip (kg, kg m^2) or the geometry "
+                                   "width, outer_diameter, inner_diameter, material")
+    if given_values:
         mass = reader.number("mass", strictly_positive=True)
         Id = reader.number("Id", minimum=0.0)
         Ip = reader.number("Ip", minimum=0.0)
@@ -357,7 +360,8 @@ def _force_limit(body, index: int, bearings, file: str) -> ForceLimit:
     bearing = reader.string("bearing")
     names = [b.name for b in bearings]
     if bearing not in names:
-        raise reader.error("bearing", f"{bearing!r} is not a bearing; bearings: {', '.join(names)}")
+        raise reader.error("bearing", f"{bearing!r} is not a bearing; bearings: "
+                                       f"{', '.join(names) or 'none declared'}")
     limit = ForceLimit(bearing, reader.number("max_n", strictly_positive=True),
                        reader.string("over", "operating", ("operating", "range")))
     reader.finish()

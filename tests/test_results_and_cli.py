@@ -109,3 +109,14 @@ def test_cli_check_exit_codes(tmp_path):
     assert "FAIL  running: critical 29.08 Hz" in done.stdout
     # several files: the exit code is the worst of them
     assert run_cli("check", str(JEFFCOTT), str(failing)).returncode == 1
+
+
+def test_modal_result_round_trips_through_json():
+    from optirotor.methods.modal import modal_analysis
+    from optirotor.results.modal import ModalResult
+
+    modes = modal_analysis(optirotor.assemble(optirotor.load_problem(JEFFCOTT)), 50.0, modes=4)
+    loaded = ModalResult.from_dict(json.loads(json.dumps(modes.to_dict())))
+    np.testing.assert_array_equal(loaded.shape_x, modes.shape_x)
+    np.testing.assert_array_equal(loaded.shape_y, modes.shape_y)
+    assert loaded.damped_hz == modes.damped_hz and loaded.whirl == modes.whirl

@@ -87,12 +87,13 @@ def unbalance_figure(result: AnalysisResult) -> Figure:
     return figure
 
 
-def critical_speed_map_figure(result: AnalysisResult) -> Figure:
-    """Undamped forward critical speeds against bearing stiffness (log-log), with the
-    problem's bearing stiffness marked."""
+def critical_speed_map_figure(result: AnalysisResult, key: str = "critical_speed_map") -> Figure:
+    """Undamped forward critical speeds against bearing (or, with
+    ``key="support_critical_speed_map"``, support) stiffness, log-log, with the problem's
+    actual stiffness marked."""
     figure, ax = _figure()
-    data = result.extras["critical_speed_map"]
-    k = np.array(data["bearing_stiffness_n_per_m"])
+    data = result.extras[key]
+    k = np.array(data["stiffness_n_per_m"])
     rows = data["critical_speeds_hz"]
     for mode in range(max(len(r) for r in rows)):
         values = np.array([r[mode] if len(r) > mode else np.nan for r in rows])
@@ -101,7 +102,7 @@ def critical_speed_map_figure(result: AnalysisResult) -> Figure:
         ax.axvline(kxx, color="k", ls="--", lw=0.8)
         ax.annotate(name, (kxx, ax.get_ylim()[0]), rotation=90, fontsize=8,
                     xytext=(3, 5), textcoords="offset points")
-    ax.set_xlabel("bearing stiffness, all bearings (N/m)")
+    ax.set_xlabel(f"{data['parameter']} stiffness, all {data['parameter']}s (N/m)")
     ax.set_ylabel("undamped forward critical speed (Hz)")
     ax.set_title(f"Undamped critical speed map: {result.name}")
     ax.grid(alpha=0.3, which="both")

@@ -30,6 +30,9 @@ def main() -> int:
         for kind, draw in FIGURES.items():
             figure = draw(result)
             figure.savefig(out / f"{problem.name}_{kind}.png", dpi=110)
+        if "support_critical_speed_map" in result.extras:
+            figure = plotting.critical_speed_map_figure(result, "support_critical_speed_map")
+            figure.savefig(out / f"{problem.name}_support_critical_speed_map.png", dpi=110)
         print(f"{relative}: {path.name} and {len(FIGURES)} figures", file=sys.stderr)
     return 0
 

@@ -120,3 +120,21 @@ def test_modal_result_round_trips_through_json():
     np.testing.assert_array_equal(loaded.shape_x, modes.shape_x)
     np.testing.assert_array_equal(loaded.shape_y, modes.shape_y)
     assert loaded.damped_hz == modes.damped_hz and loaded.whirl == modes.whirl
+
+
+def test_support_stiffness_map_tends_to_the_rigid_support_jeffcott_value():
+    light = {"steel": STEEL, "light": {"E": STEEL["E"], "rho": 1e-4, "G": STEEL["G"]}}
+    supports = [{"name": n, "mass": 0.0, "k": 1e6} for n in ("S1", "S2")]
+    problem = rotor_problem([segment(1.0, 0.03, 8, "light")], materials=light,
+                            disks=[{"name": "d", "position": 0.5, "mass": 10.0, "Id": 0.0,
+                                    "Ip": 0.0}], supports=supports,
+                            bearings=[bearing("A", 0.0, 2e6, support="S1"),
+                                      bearing("B", 1.0, 2e6, support="S2")],
+                            element="euler_bernoulli")
+    k_shaft = 48 * STEEL["E"] * section(0.03)[1]
+    stiffness = np.logspace(5, 9, 5)
+    rows = critical_speed_map(problem, stiffness, math.inf, count=1, parameter="support")
+    # massless supports in series with the bearings: 1/k = 1/k_shaft + 1/(2 k_b) + 1/(2 k_s)
+    expected = [math.sqrt(1 / (1 / k_shaft + 1 / 4e6 + 1 / (2 * k)) / 10.0) / (2 * math.pi)
+                for k in stiffness]
+    np.testing.assert_allclose([r[0] for r in rows], expected, rtol=1e-7)

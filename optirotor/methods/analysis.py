@@ -60,13 +60,10 @@ def analyze(problem: Problem) -> AnalysisResult:
         "operating_bands": [{"name": b.name, "min_hz": b.min_hz, "max_hz": b.max_hz,
                              "margin": b.margin} for b in problem.operating_bands],
         "zero_speed_modes": rest.to_dict(),
-        "critical_speed_map": {
-            "bearing_stiffness_n_per_m": MAP_STIFFNESS_N_PER_M.tolist(),
-            "critical_speeds_hz": critical_speed_map(problem, MAP_STIFFNESS_N_PER_M,
-                                                     math.inf),
-            "actual_stiffness_n_per_m": {b.name: [b.stiffness[0][0], b.stiffness[1][1]]
-                                         for b in problem.bearings}},
+        "critical_speed_map": _map(problem, "bearing"),
     }
+    if problem.supports:
+        extras["support_critical_speed_map"] = _map(problem, "support")
     return AnalysisResult(
         name=problem.name, dof=model.lateral_dof_count,
         natural_frequencies_hz=rest.natural_hz, campbell=diagram,
@@ -79,3 +76,14 @@ def analyze(problem: Problem) -> AnalysisResult:
                         "peak_n": {k: float(forces[k][i]) for k, i in peak_index.items()},
                         "peak_frequency_hz": {k: float(grid[i]) for k, i in peak_index.items()}},
         checks=checks, passed=all(c["passed"] for c in checks), extras=extras)
+
+
+def _map(problem: Problem, parameter: str) -> dict:
+    """Undamped critical speed map over bearing or support stiffness, with the actual values."""
+    items = problem.bearings if parameter == "bearing" else problem.supports
+    actual = {i.name: ([i.stiffness[0][0], i.stiffness[1][1]] if parameter == "bearing"
+                       else list(i.stiffness)) for i in items}
+    return {"parameter": parameter, "stiffness_n_per_m": MAP_STIFFNESS_N_PER_M.tolist(),
+            "critical_speeds_hz": critical_speed_map(problem, MAP_STIFFNESS_N_PER_M, math.inf,
+                                                     parameter=parameter),
+            "actual_stiffness_n_per_m": actual}

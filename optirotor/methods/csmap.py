@@ -41,23 +41,32 @@ def undamped_critical_speeds(model: RotorModel, max_hz: float) -> list[float]:
     return speeds[speeds <= max_hz].tolist()
 
 
-def with_bearing_stiffness(problem: Problem, stiffness: float) -> Problem:
-    """The problem with every bearing isotropic of ``stiffness`` and all damping removed."""
-    bearings = tuple(dataclasses.replace(b, stiffness=((stiffness, 0.0), (0.0, stiffness)),
-                                         damping=((0.0, 0.0), (0.0, 0.0)))
+def with_stiffness(problem: Problem, stiffness: float, parameter: str = "bearing") -> Problem:
+    """The problem with every bearing (or every support) isotropic of ``stiffness`` and all
+    damping removed."""
+    iso = ((stiffness, 0.0), (0.0, stiffness))
+    zero = ((0.0, 0.0), (0.0, 0.0))
+    bearings = tuple(dataclasses.replace(b, damping=zero, **({"stiffness": iso}
+                                         if parameter == "bearing" else {}))
                      for b in problem.bearings)
-    return dataclasses.replace(problem, bearings=bearings)
+    supports = tuple(dataclasses.replace(s, damping=(0.0, 0.0), **({"stiffness": (stiffness,) * 2}
+                                         if parameter == "support" else {}))
+                     for s in problem.supports)
+    return dataclasses.replace(problem, bearings=bearings, supports=supports)
 
 
 def critical_speed_map(problem: Problem, stiffness_n_per_m: np.ndarray, max_hz: float,
-                       count: int = 4) -> list[list[float]]:
-    """The lowest ``count`` undamped forward criticals (Hz) for each bearing stiffness.
+                       count: int = 4, parameter: str = "bearing") -> list[list[float]]:
+    """The lowest ``count`` undamped forward criticals (Hz) for each stiffness value of every
+    bearing (``parameter="bearing"``) or every support (``"support"``).
 
-    The matrices are affine in the bearing stiffness: K(k) = K(0) + k (K(1) - K(0)), so the
-    model is assembled twice, not once per stiffness value.
+    The matrices are affine in that stiffness: K(k) = K(0) + k (K(1) - K(0)), so the model is
+    assembled twice, not once per stiffness value.
     """
-    base = assemble(with_bearing_stiffness(problem, 0.0))
-    unit = assemble(with_bearing_stiffness(problem, 1.0)).K - base.K
+    if parameter not in ("bearing", "support"):
+        raise ValueError(f"parameter must be 'bearing' or 'support', got {parameter!r}")
+    base = assemble(with_stiffness(problem, 0.0, parameter))
+    unit = assemble(with_stiffness(problem, 1.0, parameter)).K - base.K
     rows = []
     for k in stiffness_n_per_m:
         model = dataclasses.replace(base, K=base.K + k * unit)

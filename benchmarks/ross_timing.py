@@ -35,6 +35,7 @@ def _load_builder():
     path = REPO / "tests" / "ross" / "make_golden.py"
     spec = importlib.util.spec_from_file_location("ross_make_golden", path)
     mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod  # dataclasses look the module up there
     spec.loader.exec_module(mod)
     return mod
 
@@ -43,9 +44,20 @@ mg = _load_builder()
 rs = mg.rs
 
 
-def best_of(fn, repeats=REPEATS):
+def clear_ross_caches(rotor):
+    """ROSS memoizes Rotor.run_modal and Rotor._run_freq_response
+    (methodtools.lru_cache, per instance); without clearing, repeats 2 and 3
+    (and run_critical_speed's Newton steps at already-seen speeds) are
+    cache hits."""
+    rotor.run_modal.cache_clear()
+    rotor._run_freq_response.cache_clear()
+
+
+def best_of(fn, repeats=REPEATS, rotor=None):
     times, out = [], None
     for _ in range(repeats):
+        if rotor is not None:
+            clear_ross_caches(rotor)
         t0 = time.perf_counter()
         out = fn()
         times.append(time.perf_counter() - t0)
@@ -66,8 +78,10 @@ def bearing_forces(model, resp, W):
 
 
 def main(argv):
+    try_speed_range = "--try-speed-range" in argv
+    argv = [a for a in argv if a != "--try-speed-range"]
     if len(argv) != 1:
-        sys.exit("usage: ross_timing.py PROBLEM.toml")
+        sys.exit("usage: ross_timing.py PROBLEM.toml [--try-speed-range]")
     problem = mg.load_problem(argv[0])
     model = mg.build_model(problem)
     rotor = model.rotor
@@ -89,27 +103,37 @@ def main(argv):
     rotor.run_modal(0.0)
     warm = time.perf_counter() - t0
 
-    modal_s, _, _ = best_of(lambda: rotor.run_modal(10000 * TWO_PI / 60.0))
-    campbell_s, _, _ = best_of(lambda: rotor.run_campbell(camp_w, frequencies=12))
+    modal_s, _, _ = best_of(lambda: rotor.run_modal(10000 * TWO_PI / 60.0), rotor=rotor)
+    campbell_s, _, _ = best_of(lambda: rotor.run_campbell(camp_w, frequencies=12), rotor=rotor)
 
-    # critical speeds: the speed_range form first (once; it may raise)
-    t0 = time.perf_counter()
-    try:
-        rotor.run_critical_speed(speed_range=(TWO_PI * lo, TWO_PI * hi))
-        crit_fn = lambda: rotor.run_critical_speed(speed_range=(TWO_PI * lo, TWO_PI * hi))  # noqa: E731
-        notes.append("critical_speeds_s: run_critical_speed(speed_range=analysis range)")
-    except RuntimeError as e:
-        t_fail = time.perf_counter() - t0
-        nm = 24
+    # critical speeds.  run_critical_speed(speed_range=...) Newton-iterates
+    # every mode of the 6-dof model: on double_disk.toml it raised
+    # RuntimeError after ~540 s (ROSS 3.1.0, this 2-core machine), so it is
+    # only tried with --try-speed-range.  Timed instead:
+    # run_critical_speed(num_modes=N), smallest N in 12, 24, ... whose highest
+    # critical lies above the range (found by an untimed first call).
+    crit_call = None
+    if try_speed_range:
+        t0 = time.perf_counter()
+        try:
+            rotor.run_critical_speed(speed_range=(TWO_PI * lo, TWO_PI * hi))
+            crit_call = "run_critical_speed(speed_range=analysis range)"
+            crit_fn = lambda: rotor.run_critical_speed(speed_range=(TWO_PI * lo, TWO_PI * hi))  # noqa: E731
+        except RuntimeError as e:
+            notes.append(f"run_critical_speed(speed_range=analysis range) raised RuntimeError "
+                         f"after {time.perf_counter() - t0:.0f} s ({str(e)[:50]})")
+    else:
+        notes.append("run_critical_speed(speed_range=analysis range) not run: in ROSS 3.1.0 it "
+                     "Newton-iterates all 2*(ndof-4) modes and raised RuntimeError after ~540 s "
+                     "on this rotor (measured once; --try-speed-range re-measures)")
+    if crit_call is None:
+        res, nm = mg.ross_critical_speed_num_modes(rotor, hi)
+        crit_call = f"run_critical_speed(num_modes={nm})"
         crit_fn = lambda: rotor.run_critical_speed(num_modes=nm)  # noqa: E731
-        res = crit_fn()
-        notes.append(
-            f"run_critical_speed(speed_range=analysis range) raised RuntimeError after "
-            f"{t_fail:.1f} s ({str(e)[:60]}...): it Newton-iterates all 2*(ndof-4) modes; "
-            f"critical_speeds_s times run_critical_speed(num_modes={nm}) instead "
-            f"(highest wd {float(np.max(res.wd())) / TWO_PI:.0f} Hz > {hi:.0f} Hz)"
-        )
-    critical_s, _, _ = best_of(crit_fn)
+        wd = np.sort(np.asarray(res.wd())) / TWO_PI
+        inside = [round(float(w), 2) for w in wd if lo <= w <= hi]
+        notes.append(f"critical_speeds_s times {crit_call} (all mode types; wd in range, Hz: {inside})")
+    critical_s, _, _ = best_of(crit_fn, rotor=rotor)
 
     def unbalance():
         resp = rotor.run_unbalance_response(nodes, mags, phases, speed_range=W)
@@ -118,8 +142,8 @@ def main(argv):
     def unbalance_only():
         return rotor.run_unbalance_response(nodes, mags, phases, speed_range=W)
 
-    unbalance_s, _, _ = best_of(unbalance)
-    ub_only_s, _, resp = best_of(unbalance_only)
+    unbalance_s, _, _ = best_of(unbalance, rotor=rotor)
+    ub_only_s, _, resp = best_of(unbalance_only, rotor=rotor)
     t0 = time.perf_counter()
     bearing_forces(model, resp, W)
     bf_s = time.perf_counter() - t0
@@ -132,7 +156,8 @@ def main(argv):
         f"best of {REPEATS}; ROSS {rs.__version__}; rotor ndof={rotor.ndof} "
         f"(6 dof/node); modal = run_modal(10000 rpm) with default num_modes=12 "
         f"(6 modes); campbell = run_campbell(11 speeds, frequencies=12); "
-        f"first-call numba warm-up {warm:.1f} s excluded"
+        f"first-call numba warm-up {warm:.1f} s excluded; ROSS's lru caches on run_modal "
+        f"and _run_freq_response cleared before every repeat"
     )
     print(json.dumps({
         "ross_version": rs.__version__,

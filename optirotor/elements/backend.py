@@ -13,9 +13,15 @@ from typing import Any, Sequence
 import numpy as np
 
 
+_NUMBER_TYPES = frozenset({float, int, np.float64, np.int64})
+
+
 def is_numeric(value: Any) -> bool:
-    """True for plain numbers (Python or numpy), False for CasADi expressions."""
-    return isinstance(value, (Real, np.number))
+    """True for plain numbers (Python or numpy), False for CasADi expressions.
+
+    (numpy would silently turn a CasADi SX into a float array, so the test is explicit.)
+    """
+    return type(value) in _NUMBER_TYPES or isinstance(value, (Real, np.number))
 
 
 def matrix(rows: Sequence[Sequence[Any]]) -> Any:

@@ -59,6 +59,31 @@ class ForwardModes:
         values = roots.eigenvalues[forward]
         return values.imag / TWO_PI, -TWO_PI * values.real / values.imag, fraction[forward]
 
+    def nearest_with_slope(self, speed_hz: float) -> tuple[float, float, float, float] | None:
+        """The forward mode whose damped frequency is nearest 1X at ``speed_hz``:
+        (frequency Hz, d frequency / d speed, log dec, forward fraction), or None.
+
+        The slope is exact: d lambda / d Omega = y^H S1 x / (y^H x) with left and right
+        eigenvectors of the state matrix S0 + Omega S1.
+        """
+        self.evaluations += 1
+        values, left, right = self.state.roots_with_left(TWO_PI * speed_hz)
+        q = right[self.state.displacement_rows]
+        full = np.zeros((self.state.n, len(values)), dtype=complex)
+        full[self.state.kept] = q
+        if len(self.state.static):
+            full[self.state.static] = self.state.recovery @ q
+        fraction = forward_fraction(full[self.x_rows], full[self.y_rows])
+        candidates = np.flatnonzero(fraction > 0.5)
+        if not len(candidates):
+            return None
+        k = candidates[np.argmin(np.abs(values[candidates].imag / TWO_PI - speed_hz))]
+        x, y = right[:, k], left[:, k]
+        slope = (y.conj() @ self.state.S1 @ x) / (y.conj() @ x)
+        value = values[k]
+        return (value.imag / TWO_PI, float(slope.imag), -TWO_PI * value.real / value.imag,
+                float(fraction[k]))
+
 
 def speed_grid(range_hz: tuple[float, float], step_hz: float) -> np.ndarray:
     """lo, lo + step, ..., with hi included (CONTRACT grid).
@@ -76,18 +101,23 @@ def speed_grid(range_hz: tuple[float, float], step_hz: float) -> np.ndarray:
 
 
 SCAN_INTERVALS = 100
-"""The bracketing grid has at most this many intervals (or the speed step, if coarser)."""
+"""The fallback bracketing grid has at most this many intervals (or the speed step)."""
+NEWTON_ACCEPT = 1e-6
+"""A Newton step smaller than this (relative) ends the iteration."""
+NEWTON_ITERATIONS = 20
+"""Newton steps allowed per critical speed before the scan takes over."""
 
 
 def critical_speeds(model: RotorModel, range_hz: tuple[float, float], step_hz: float,
                     damped: bool = True) -> tuple[list[CriticalSpeed], list[str]]:
     """Every forward synchronous critical speed in ``range_hz``, and any warnings.
 
-    The forward-mode count is taken on a grid of at most :data:`SCAN_INTERVALS` intervals
-    (``step_hz`` if that is coarser). An interval whose count does not change can still hide
-    two crossings if the mode nearest 1X dips across it and back; a parabola through that
-    mode's 1X-distance at three neighbouring grid points flags such an interval, which is
-    then bisected. Every change of count is refined by Brent's method.
+    Fast path: the undamped forward synchronous criticals (one pencil solve, exact for the
+    undamped model) seed a Newton iteration on h(W) = f(W) - W of the damped model with
+    the exact eigenvalue slope. The result is then verified: the number of forward modes
+    below 1X, counted at both ends of the range and between consecutive criticals, must
+    equal what the crossings found imply. Any disagreement, or a Newton failure, hands the
+    whole range to :func:`scan_critical_speeds`, so nothing is missed silently.
 
     Examples
     --------
@@ -96,6 +126,82 @@ def critical_speeds(model: RotorModel, range_hz: tuple[float, float], step_hz: f
     >>> found, warnings = critical_speeds(model, (0.0, 100.0), 1.0)
     >>> [round(c.speed_hz, 2) for c in found]
     [29.08]
+    """
+    from optirotor.methods.csmap import undamped_critical_speeds
+
+    modes = ForwardModes(model, damped)
+    lo, hi = range_hz
+    seeds = [s for s in undamped_critical_speeds(model, 2.0 * hi + 1.0, real_tolerance=0.2)
+             if s >= 0.5 * lo]
+    found: list[CriticalSpeed] = []
+    directions: list[int] = []
+    for seed in seeds:
+        refined = _newton(modes, seed, hi)
+        if refined is None:
+            return scan_critical_speeds(model, range_hz, step_hz, damped)
+        critical, direction = refined
+        if lo <= critical.speed_hz <= hi and not any(
+                abs(critical.speed_hz - c.speed_hz) <= 1e-8 * hi for c in found):
+            found.append(critical)
+            directions.append(direction)
+    order = np.argsort([c.speed_hz for c in found])
+    found = [found[i] for i in order]
+    directions = [directions[i] for i in order]
+    if not _counts_agree(modes, found, directions, lo, hi):
+        return scan_critical_speeds(model, range_hz, step_hz, damped)
+    return found, []
+
+
+def _newton(modes: ForwardModes, seed: float, scale: float
+            ) -> tuple[CriticalSpeed, int] | None:
+    """Newton on f(W) - W from ``seed``; the critical and its direction (+1 when the count
+    of forward modes below 1X rises through it), or None when it does not converge."""
+    speed = seed
+    for _ in range(NEWTON_ITERATIONS):
+        nearest = modes.nearest_with_slope(speed)
+        if nearest is None:
+            return None
+        frequency, slope, log_dec, fraction = nearest
+        gap, derivative = frequency - speed, slope - 1.0
+        if derivative == 0.0:
+            return None
+        step = -gap / derivative
+        speed += step
+        if speed < 0.0:
+            return None
+        # quadratic convergence: after a step below 1e-6 the error is ~1e-12, so accept
+        # without another eigen-solve
+        if abs(step) <= NEWTON_ACCEPT * max(speed, scale):
+            return CriticalSpeed(float(speed), float(log_dec), fraction), \
+                (1 if derivative < 0 else -1)
+    return None
+
+
+def _counts_agree(modes: ForwardModes, found: list[CriticalSpeed], directions: list[int],
+                  lo: float, hi: float) -> bool:
+    """Forward-mode counts below 1X at lo, between consecutive criticals and at hi must step
+    exactly as the crossings found say."""
+    speeds = [c.speed_hz for c in found]
+    if any(abs(s - lo) <= 1e-9 * hi or abs(s - hi) <= 1e-9 * hi for s in speeds):
+        return False  # a critical at an end of the range: let the scan decide
+    checkpoints = [lo] + [0.5 * (a + b) for a, b in zip(speeds[:-1], speeds[1:])] + [hi]
+    counts = [int(np.sum(modes(s)[0] < s)) for s in checkpoints]
+    for a, b, na, nb in zip(checkpoints[:-1], checkpoints[1:], counts[:-1], counts[1:]):
+        expected = sum(d for s, d in zip(speeds, directions) if a < s < b)
+        if nb - na != expected:
+            return False
+    return True
+
+
+def scan_critical_speeds(model: RotorModel, range_hz: tuple[float, float], step_hz: float,
+                         damped: bool = True) -> tuple[list[CriticalSpeed], list[str]]:
+    """Every forward critical speed by scanning the forward-mode count (the robust route).
+
+    The forward-mode count is taken on a grid of at most :data:`SCAN_INTERVALS` intervals
+    (``step_hz`` if that is coarser). An interval whose count does not change can still hide
+    two crossings if the mode nearest 1X dips across it and back; a parabola through that
+    mode's 1X-distance at three neighbouring grid points flags such an interval, which is
+    then bisected. Every change of count is refined by Brent's method.
     """
     modes = ForwardModes(model, damped)
     lo, hi = range_hz

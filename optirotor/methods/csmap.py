@@ -26,14 +26,19 @@ REAL_TOLERANCE = 1e-8
 """|Im mu| / |mu| above this is not a real synchronous root."""
 
 
-def undamped_critical_speeds(model: RotorModel, max_hz: float) -> list[float]:
-    """Forward synchronous critical speeds below ``max_hz`` of the undamped model, Hz."""
+def undamped_critical_speeds(model: RotorModel, max_hz: float,
+                             real_tolerance: float = REAL_TOLERANCE) -> list[float]:
+    """Forward synchronous critical speeds below ``max_hz`` of the undamped model, Hz.
+
+    Cross-coupled stiffness (kxy != kyx) makes the pencil non-Hermitian and its roots
+    slightly complex; a larger ``real_tolerance`` keeps them (as seeds for the damped
+    critical-speed search), with sqrt(Re mu) as the speed."""
     massless = model.massless.tolist()
     kept = [i for i in range(model.dofs.size) if i not in massless]
     K, _ = condense_static(model.K, massless, kept)
     pencil = model.M[np.ix_(kept, kept)] - 1j * model.G[np.ix_(kept, kept)]
     mu, vectors = scipy.linalg.eig(K, pencil)
-    finite = np.isfinite(mu) & (np.abs(mu.imag) <= REAL_TOLERANCE * np.abs(mu)) & (mu.real > 0)
+    finite = np.isfinite(mu) & (np.abs(mu.imag) <= real_tolerance * np.abs(mu)) & (mu.real > 0)
     mu, vectors = mu[finite].real, vectors[:, finite]
     x_rows, y_rows = shaft_rows(model)  # shaft dofs come first, so kept indices equal them
     forward = forward_fraction(vectors[x_rows], vectors[y_rows]) > 0.5

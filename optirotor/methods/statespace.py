@@ -104,6 +104,13 @@ class StateSpace:
             full[self.static] = self.recovery @ q_kept
         return Roots(values, full)
 
+    def roots_with_left(self, speed_rad_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Underdamped eigenvalues with left and right state eigenvectors (columns)."""
+        values, left, right = scipy.linalg.eig(self.S0 + speed_rad_s * self.S1, left=True,
+                                               check_finite=False)
+        keep = values.imag > OVERDAMPED_TOLERANCE * np.abs(values)
+        return values[keep], left[:, keep], right[:, keep]
+
     def eigenvalues(self, speed_rad_s: float) -> np.ndarray:
         """Underdamped eigenvalues only, ascending by Im."""
         values = scipy.linalg.eigvals(self.S0 + speed_rad_s * self.S1, check_finite=False,

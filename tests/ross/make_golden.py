@@ -441,45 +441,65 @@ def critical_speeds(model: RossModel, lo_hz: float, hi_hz: float):
     )
 
 
-def ross_critical_speeds(model: RossModel, lo_hz: float, hi_hz: float):
+def ross_critical_speed_num_modes(rotor, hi_hz: float, attempts=None):
+    """run_critical_speed(num_modes=N) with the smallest N in 12, 24, 36, 48
+    whose highest critical (wd) lies above hi_hz.  Returns (result, N)."""
+    attempts = [] if attempts is None else attempts
+    res = nm_used = None
+    for nm in (12, 24, 36, 48):
+        try:
+            res, nm_used = rotor.run_critical_speed(num_modes=nm), nm
+        except RuntimeError as e:
+            attempts.append(f"run_critical_speed(num_modes={nm}) raised RuntimeError: {e}")
+            continue
+        if np.max(res.wd()) / TWO_PI > hi_hz:
+            break
+    if res is None:
+        raise RuntimeError("; ".join(attempts))
+    return res, nm_used
+
+
+def ross_critical_speeds(model: RossModel, lo_hz: float, hi_hz: float,
+                         try_speed_range: bool = False):
     """ROSS's own rotor.run_critical_speed.
 
     The documented way to get the criticals in a range is
-    run_critical_speed(speed_range=(lo, hi)); in ROSS 3.1.0 that runs a Newton
-    iteration for *every* mode of the model (num_modes = 2*(ndof-4)) and
-    raises RuntimeError when one of the high modes does not converge.  If it
-    does, fall back to run_critical_speed(num_modes=N), raising N until the
-    result reaches past hi_hz, and keep the entries inside [lo_hz, hi_hz].
+    run_critical_speed(speed_range=(lo, hi)); in ROSS 3.1.0 that Newton-
+    iterates *every* mode of the 6-dof model (num_modes = 2*(ndof-4)), takes
+    minutes, and raises RuntimeError when a high mode does not converge (it
+    did for all three rotors).  It is only tried with try_speed_range=True
+    (--try-speed-range).  The result stored is run_critical_speed(num_modes=N)
+    (see ross_critical_speed_num_modes) restricted to [lo_hz, hi_hz].
     """
+    import time  # noqa: PLC0415
+
     r = model.rotor
     attempts = []
     res = None
+    call = None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        try:
-            res = r.run_critical_speed(speed_range=(TWO_PI * lo_hz, TWO_PI * hi_hz))
-            call = f"rotor.run_critical_speed(speed_range=(2*pi*{lo_hz}, 2*pi*{hi_hz}))"
-        except RuntimeError as e:
-            attempts.append(f"run_critical_speed(speed_range=(2*pi*{lo_hz}, 2*pi*{hi_hz})) "
-                            f"raised RuntimeError: {e}")
+        if try_speed_range:
+            t0 = time.perf_counter()
+            try:
+                res = r.run_critical_speed(speed_range=(TWO_PI * lo_hz, TWO_PI * hi_hz))
+                call = f"rotor.run_critical_speed(speed_range=(2*pi*{lo_hz}, 2*pi*{hi_hz}))"
+            except RuntimeError as e:
+                attempts.append(
+                    f"run_critical_speed(speed_range=(2*pi*{lo_hz}, 2*pi*{hi_hz})) raised "
+                    f"RuntimeError after {time.perf_counter() - t0:.0f} s: {e}")
+        else:
+            attempts.append("run_critical_speed(speed_range=...) not tried (no --try-speed-range)")
         if res is None:
-            for nm in (12, 24, 36, 48):
-                try:
-                    res = r.run_critical_speed(num_modes=nm)
-                except RuntimeError as e:
-                    attempts.append(f"run_critical_speed(num_modes={nm}) raised RuntimeError: {e}")
-                    res = None
-                    continue
-                call = f"rotor.run_critical_speed(num_modes={nm}), then kept {lo_hz} <= wd <= {hi_hz} Hz"
-                if np.max(res.wd()) / TWO_PI > hi_hz:
-                    break
+            res, nm = ross_critical_speed_num_modes(r, hi_hz, attempts)
+            call = f"rotor.run_critical_speed(num_modes={nm}), then kept {lo_hz} <= wd <= {hi_hz} Hz"
     wd = np.asarray(res.wd()) / TWO_PI
     wn = np.asarray(res.wn()) / TWO_PI
     whirl = [None if w is None else str(w) for w in np.asarray(res.whirl_direction)]
     keep = [i for i in np.argsort(wd) if lo_hz <= wd[i] <= hi_hz]
     return dict(
         call=call,
-        failed_attempts=attempts,
+        failed_or_skipped_attempts=attempts,
         wd_hz=[float(wd[i]) for i in keep],
         wn_hz=[float(wn[i]) for i in keep],
         log_dec=[float(np.asarray(res.log_dec)[i]) for i in keep],
@@ -607,7 +627,7 @@ def unbalance_response(model: RossModel, freqs_hz):
 # --------------------------------------------------------------------------
 
 
-def make_golden(toml_path: Path) -> dict:
+def make_golden(toml_path: Path, try_speed_range: bool = False) -> dict:
     problem = load_problem(toml_path)
     model = build_model(problem)
     r = model.rotor
@@ -640,7 +660,7 @@ def make_golden(toml_path: Path) -> dict:
 
     # 4. critical speeds
     forward, crossings, crit_check = critical_speeds(model, lo_hz, hi_hz)
-    ross_crit = ross_critical_speeds(model, lo_hz, hi_hz)
+    ross_crit = ross_critical_speeds(model, lo_hz, hi_hz, try_speed_range)
     crit_notes = compare_criticals(forward, crossings, ross_crit)
 
     # 5. unbalance response
@@ -717,18 +737,27 @@ def _summary(g):
 
 
 def main(argv=None):
-    argv = sys.argv[1:] if argv is None else argv
-    names = argv or PROBLEMS
+    import argparse  # noqa: PLC0415
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("problems", nargs="*", default=PROBLEMS,
+                    help="problem files in tests/ross (default: all three)")
+    ap.add_argument("--try-speed-range", action="store_true",
+                    help="also try rotor.run_critical_speed(speed_range=...) "
+                         "(ROSS 3.1.0: ~5 min per rotor, then RuntimeError)")
+    args = ap.parse_args(argv)
+    cmd = GENERATED_BY + (" --try-speed-range" if args.try_speed_range else "")
     GOLDEN_DIR.mkdir(exist_ok=True)
-    for name in names:
-        path = HERE / name
-        g = make_golden(path)
+    for name in args.problems:
+        path = HERE / Path(name).name
+        g = make_golden(path, try_speed_range=args.try_speed_range)
+        g["generated_by"] = cmd
         out = GOLDEN_DIR / (path.stem + ".json")
         with open(out, "w") as f:
             json.dump(g, f, indent=1)
             f.write("\n")
         _summary(g)
-        print(f"  wrote {out.relative_to(HERE.parent.parent)}")
+        print(f"  wrote {out.relative_to(HERE.parent.parent)}", flush=True)
 
 
 if __name__ == "__main__":

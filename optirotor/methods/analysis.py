@@ -10,6 +10,8 @@ from optirotor.methods.checks import margin_checks
 from optirotor.methods.critical import critical_speeds, speed_grid
 from optirotor.methods.csmap import critical_speed_map
 from optirotor.methods.modal import campbell, modal_analysis
+from optirotor.methods.tabulated import (campbell_own_kd, campbell_running_speed_kd, modes_own_kd,
+                                         table_range_hz)
 from optirotor.methods.unbalance import unbalance_sweep
 from optirotor.methods.whirl import major_semi_axis
 from optirotor.model.assembly import assemble
@@ -33,9 +35,18 @@ def analyze(problem: Problem) -> AnalysisResult:
     """
     model = assemble(problem)
     settings = problem.analysis
-    rest = modal_analysis(model, 0.0, damped=False, modes=settings.modes)
-    diagram = campbell(model, settings.campbell_speeds_hz, settings.modes)
-    found, warnings = critical_speeds(model, settings.speed_range_hz, settings.speed_step_hz)
+    extras: dict = {}
+    if model.tabulated:
+        rest, warnings = modes_own_kd(model, 0.0, settings.modes, damped=False)
+        diagram, more = campbell_own_kd(model, settings.campbell_speeds_hz, settings.modes)
+        warnings += more
+        extras.update(_static_comparison(model, settings))
+    else:
+        rest = modal_analysis(model, 0.0, damped=False, modes=settings.modes)
+        diagram = campbell(model, settings.campbell_speeds_hz, settings.modes)
+        warnings = []
+    found, more = critical_speeds(model, settings.speed_range_hz, settings.speed_step_hz)
+    warnings += more
     criticals = [c.speed_hz for c in found]
     grid = speed_grid(settings.speed_range_hz, settings.speed_step_hz)
     sweep = unbalance_sweep(model, grid)
@@ -49,7 +60,7 @@ def analyze(problem: Problem) -> AnalysisResult:
     forces = {name: major_semi_axis(f[:, 0], f[:, 1]) for name, f in sweep.bearing_force.items()}
     checks = margin_checks(problem, criticals, grid, amplitude, forces)
     peak_index = {name: int(np.argmax(f)) for name, f in forces.items()}
-    extras = {
+    extras.update({
         "model": {"element": problem.element, "nodes_z_m": model.mesh.nodes_z.tolist(),
                   "shaft_length_m": problem.shaft_length, "elements": len(model.mesh.element_lengths),
                   "supports_condensed": [s.name for s in problem.supports if s.mass == 0.0]},
@@ -60,9 +71,10 @@ def analyze(problem: Problem) -> AnalysisResult:
         "operating_bands": [{"name": b.name, "min_hz": b.min_hz, "max_hz": b.max_hz,
                              "margin": b.margin} for b in problem.operating_bands],
         "zero_speed_modes": rest.to_dict(),
-        "critical_speed_map": _map(problem, "bearing"),
-    }
-    if problem.supports:
+    })
+    if not model.tabulated:  # maps of tabulated supports: not yet (they need a K_D model)
+        extras["critical_speed_map"] = _map(problem, "bearing")
+    if problem.supports and not model.tabulated:
         extras["support_critical_speed_map"] = _map(problem, "support")
     return AnalysisResult(
         name=problem.name, dof=model.lateral_dof_count,
@@ -76,6 +88,21 @@ def analyze(problem: Problem) -> AnalysisResult:
                         "peak_n": {k: float(forces[k][i]) for k, i in peak_index.items()},
                         "peak_frequency_hz": {k: float(grid[i]) for k, i in peak_index.items()}},
         checks=checks, passed=all(c["passed"] for c in checks), extras=extras)
+
+
+def _static_comparison(model, settings) -> dict:
+    """Campbell with K_D at the running speed (literature figure), and Campbell and critical
+    speeds with the supports frozen at their static (lowest table frequency) K_D."""
+    lowest = table_range_hz(model)[0]
+    static = model.frozen(lowest)
+    found, _ = critical_speeds(static, settings.speed_range_hz, settings.speed_step_hz)
+    return {
+        "campbell_running_speed_kd": campbell_running_speed_kd(
+            model, settings.campbell_speeds_hz, settings.modes).to_dict(),
+        "campbell_static_kd": campbell(static, settings.campbell_speeds_hz, settings.modes).to_dict(),
+        "critical_speeds_static_kd_hz": [c.speed_hz for c in found],
+        "static_kd_frequency_hz": lowest,
+    }
 
 
 def _map(problem: Problem, parameter: str) -> dict:

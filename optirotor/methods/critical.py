@@ -45,14 +45,21 @@ class ForwardModes:
     """Forward-dominant damped frequencies of a model as a function of spin speed."""
 
     def __init__(self, model: RotorModel, damped: bool = True) -> None:
+        self.model, self.damped = model, damped
         self.state = StateSpace(model, damped)
         self.x_rows, self.y_rows = shaft_rows(model)
         self.evaluations = 0
 
+    def _state(self, speed_hz: float) -> StateSpace:
+        """The state space at this speed (tabulated supports: K_D at the speed)."""
+        if not self.model.tabulated:
+            return self.state
+        return StateSpace(self.model.at_frequency(speed_hz), self.damped)
+
     def __call__(self, speed_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(damped frequencies Hz, log decrements, forward fractions) of forward modes."""
         self.evaluations += 1
-        roots = self.state.roots(TWO_PI * speed_hz)
+        roots = self._state(speed_hz).roots(TWO_PI * speed_hz)
         vectors = separate_degenerate(roots.eigenvalues, roots.vectors, self.x_rows, self.y_rows)
         fraction = forward_fraction(vectors[self.x_rows], vectors[self.y_rows])
         forward = fraction > 0.5
@@ -129,6 +136,8 @@ def critical_speeds(model: RotorModel, range_hz: tuple[float, float], step_hz: f
     """
     from optirotor.methods.csmap import undamped_critical_speeds
 
+    if model.tabulated:  # K_D(W) changes with W: the Newton slope would miss dK_D/dW
+        return scan_critical_speeds(model, range_hz, step_hz, damped)
     modes = ForwardModes(model, damped)
     lo, hi = range_hz
     seeds = [s for s in undamped_critical_speeds(model, 2.0 * hi + 1.0, real_tolerance=0.2)
@@ -197,13 +206,22 @@ def scan_critical_speeds(model: RotorModel, range_hz: tuple[float, float], step_
                          damped: bool = True) -> tuple[list[CriticalSpeed], list[str]]:
     """Every forward critical speed by scanning the forward-mode count (the robust route).
 
-    The forward-mode count is taken on a grid of at most :data:`SCAN_INTERVALS` intervals
-    (``step_hz`` if that is coarser). An interval whose count does not change can still hide
-    two crossings if the mode nearest 1X dips across it and back; a parabola through that
-    mode's 1X-distance at three neighbouring grid points flags such an interval, which is
-    then bisected. Every change of count is refined by Brent's method.
+    See :func:`scan_crossings`; the frequencies scanned are the forward damped ones.
     """
-    modes = ForwardModes(model, damped)
+    return scan_crossings(ForwardModes(model, damped), range_hz, step_hz)
+
+
+def scan_crossings(modes, range_hz: tuple[float, float], step_hz: float
+                   ) -> tuple[list[CriticalSpeed], list[str]]:
+    """Every W in ``range_hz`` at which one of the frequencies ``modes(W)[0]`` equals W.
+
+    ``modes(W)`` returns (ascending frequencies Hz, log decrements, forward fractions). The
+    count of frequencies below W is taken on a grid of at most :data:`SCAN_INTERVALS`
+    intervals (``step_hz`` if that is coarser). An interval whose count does not change can
+    still hide two crossings if the frequency nearest W dips across it and back; a parabola
+    through that frequency's distance to W at three neighbouring grid points flags such an
+    interval, which is then bisected. Every change of count is refined by Brent's method.
+    """
     lo, hi = range_hz
     grid = speed_grid(range_hz, max(step_hz, (hi - lo) / SCAN_INTERVALS))
     forward = [modes(s)[0] for s in grid]
@@ -220,6 +238,32 @@ def scan_critical_speeds(model: RotorModel, range_hz: tuple[float, float], step_
             _resolve(modes, a, b, na, nb, found, warnings, hi)
     found.sort(key=lambda c: c.speed_hz)
     return found, warnings
+
+
+def _degenerate(modes, speed: float, k: int, count: int) -> bool:
+    """True when frequencies k ... k + count - 1 at ``speed`` are equal (one multiple root)."""
+    frequencies = modes(speed)[0]
+    if len(frequencies) < k + count:
+        return False
+    block = frequencies[k:k + count]
+    return bool(block.max() - block.min() <= 1e-6 * max(block.max(), 1.0))
+
+
+def _mode_enters_far_below(modes, root: float) -> bool:
+    """True when the count jumps at ``root`` because a mode appears or vanishes far below 1X.
+
+    With tabulated supports the model at speed W carries K_D(W); where Re K_D changes sign
+    (at a support resonance) that model gains or loses a near-zero-frequency mode, inertia
+    evaluated at W applied to a slow motion. It is not a mode of the rotor near W and must
+    not be counted, reported as a critical, or warned about.
+    """
+    step = 1e-7 * max(root, 1.0)
+    below, above = modes(root - step)[0], modes(root + step)[0]
+    if len(below) == len(above):
+        return False
+    longer, shorter = (below, above) if len(below) > len(above) else (above, below)
+    extra = [f for f in longer if np.min(np.abs(shorter - f), initial=np.inf) > 1e-3 * root]
+    return len(extra) == len(longer) - len(shorter) and max(extra) < 0.5 * root
 
 
 def _may_hide_crossings(grid: np.ndarray, forward: list[np.ndarray], counts: list[int],
@@ -247,9 +291,16 @@ def _may_hide_crossings(grid: np.ndarray, forward: list[np.ndarray], counts: lis
     return False
 
 
-def _resolve(modes: ForwardModes, a: float, b: float, na: int, nb: int,
+def _resolve(modes, a: float, b: float, na: int, nb: int,
              found: list[CriticalSpeed], warnings: list[str], scale: float) -> None:
-    """Find the |nb - na| crossings in [a, b], bisecting until each is alone."""
+    """Find the |nb - na| crossings in [a, b], bisecting until each is alone (a cluster of
+    equal frequencies, e.g. an isotropic rotor's x/y pair, is one root listed as often as
+    its multiplicity)."""
+    multiplicity = abs(nb - na)
+    if multiplicity > 1 and _degenerate(modes, a, min(na, nb), multiplicity):
+        for _ in range(multiplicity):
+            _resolve(modes, a, b, min(na, nb), min(na, nb) + 1, found, warnings, scale)
+        return
     if abs(nb - na) > 1 and b - a > ROOT_TOLERANCE * scale:
         mid = 0.5 * (a + b)
         nm = int(np.sum(modes(mid)[0] < mid))
@@ -273,6 +324,8 @@ def _resolve(modes: ForwardModes, a: float, b: float, na: int, nb: int,
     frequencies, log_dec, fraction = modes(root)
     residual = h(root)
     if not abs(residual) <= JUMP_TOLERANCE * max(root, 1.0):
+        if _mode_enters_far_below(modes, root):
+            return  # not a crossing and nothing near 1X changed: see the function
         warnings.append(f"near {root:.3f} Hz a mode changed its whirl class (forward <-> "
                         "backward/mixed) instead of crossing 1X; not counted as a critical")
         return

@@ -89,6 +89,11 @@ def campbell(model: RotorModel, speeds_hz: list[float] | tuple[float, ...], mode
     """
     state = StateSpace(model, damped)
     rows = [modes_at(state, model, s, modes) for s in speeds_hz]
+    return tracked_campbell(rows)
+
+
+def tracked_campbell(rows: list[ModalResult]) -> CampbellResult:
+    """A Campbell diagram from the modes at each speed, with track ids by MAC."""
     tracks: list[list[int]] = []
     next_id = 0
     for i, row in enumerate(rows):
@@ -107,7 +112,7 @@ def campbell(model: RotorModel, speeds_hz: list[float] | tuple[float, ...], mode
                 next_id += 1
         next_id = max(next_id, max(ids, default=-1) + 1)
         tracks.append(ids)
-    return CampbellResult(speed_rpm=[60.0 * s for s in speeds_hz],
+    return CampbellResult(speed_rpm=[60.0 * r.speed_hz for r in rows],
                           natural_hz=[r.natural_hz for r in rows],
                           damped_hz=[r.damped_hz for r in rows],
                           log_dec=[r.log_dec for r in rows],

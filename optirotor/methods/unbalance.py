@@ -54,6 +54,10 @@ def dynamic_stiffness_matrices(model: RotorModel, omega: np.ndarray,
     out.real += model.K
     np.multiply(w, model.C, out=out.imag)
     out.imag += w ** 2 * model.G
+    frequency_hz = omega / TWO_PI
+    for dofs, tables in model.tabulated:  # exact K_D(f) at every speed
+        for dof, table in zip(dofs, tables):
+            out[:, dof, dof] += table(frequency_hz)
     return out
 
 

@@ -7,6 +7,7 @@ use them directly); eigen-solvers condense them (:mod:`optirotor.methods.statesp
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -77,6 +78,35 @@ class RotorModel:
         """CONTRACT `dof`: 4 per shaft node and 2 per support with mass."""
         return self.dofs.size - len(self.massless)
 
+    @property
+    def tabulated(self) -> list[tuple[list[int], tuple]]:
+        """(support x/y dofs, (table_x, table_y)) of every support given by K_D tables."""
+        return [(self.dofs.support(s.name), s.dynamic_stiffness)
+                for s in self.problem.supports if s.tabulated]
+
+    def at_frequency(self, frequency_hz: float) -> RotorModel:
+        """The model with every tabulated support's K_D evaluated at ``frequency_hz``:
+        Re K_D as stiffness and Im K_D / w as equivalent viscous damping at that frequency."""
+        if not self.tabulated:
+            return self
+        K, C = self.K.copy(), self.C.copy()
+        w = 2.0 * np.pi * frequency_hz
+        for dofs, tables in self.tabulated:
+            for dof, table in zip(dofs, tables):
+                value = complex(table(frequency_hz))
+                K[dof, dof] += value.real
+                if w > 0.0:
+                    C[dof, dof] += value.imag / w
+        return dataclasses.replace(self, K=K, C=C)
+
+    def frozen(self, frequency_hz: float) -> RotorModel:
+        """A model whose tabulated supports are constant springs/dampers K_D(frequency_hz)
+        (no longer frequency dependent): e.g. the static-stiffness comparison at the table's
+        lowest frequency."""
+        fixed = self.at_frequency(frequency_hz)
+        supports = tuple(dataclasses.replace(s, dynamic_stiffness=None) for s in self.problem.supports)
+        return dataclasses.replace(fixed, problem=dataclasses.replace(self.problem, supports=supports))
+
     def journal(self, bearing_name: str) -> list[int]:
         """(u_x, u_y) dofs of a bearing's journal node."""
         bearing = next(b for b in self.problem.bearings if b.name == bearing_name)
@@ -101,6 +131,8 @@ def _components(problem: Problem, mesh: Mesh, dofs: DofMap):
             yield journal + dofs.support(b.support), {"K": link_element(b.stiffness),
                                                       "C": link_element(b.damping)}
     for s in problem.supports:
+        if s.tabulated:  # no constant part: K_D(f) enters per frequency (at_frequency)
+            continue
         yield dofs.support(s.name), {"M": support_mass(s.mass),
                                      "K": ground_element(diagonal(s.stiffness)),
                                      "C": ground_element(diagonal(s.damping))}

@@ -77,6 +77,7 @@ def problem_from_dict(data: dict, file: str = "<problem>", source: Path | None =
     if not top.has("analysis"):
         raise top.error("analysis", "is required: an [analysis] table with speed_range_hz")
     analysis = _analysis(top.raw("analysis"), file)
+    _check_table_ranges(supports, analysis, file)
     bands = tuple(_band(b, i, file) for i, b in enumerate(top.sub_tables("operating_band"), 1))
     limits = tuple(_force_limit(f, i, bearings, file)
                    for i, f in enumerate(top.sub_tables("force_limit"), 1))
@@ -233,12 +234,19 @@ def _bearing(body, index: int, length: float, file: str) -> Bearing:
     return Bearing(name, position, stiffness, damping, support)
 
 
+TABLE_KEYS = {"dynamic_stiffness", "dynamic_stiffness_y", "static_stiffness", "static_below_hz"}
+
+
 def _support(body, index: int, file: str) -> Support:
-    reader = TableReader(body, f"support[{index}]", file, {"name", "mass"})
+    reader = TableReader(body, f"support[{index}]", file, {"name", "mass"} | TABLE_KEYS)
     name = reader.string("name")
-    if reader.has("dynamic_stiffness") or reader.has("dynamic_stiffness_y"):
-        raise reader.error("dynamic_stiffness", "frequency-dependent (tabulated) supports are "
-                           "not available in this version; give mass, k (or kxx, kyy) and c")
+    if reader.has("dynamic_stiffness_y") and not reader.has("dynamic_stiffness"):
+        raise reader.error("dynamic_stiffness_y", "needs 'dynamic_stiffness' (the x table)")
+    if reader.has("dynamic_stiffness"):
+        return _tabulated_support(reader, name, file)
+    for key in ("static_stiffness", "static_below_hz"):
+        if reader.has(key):
+            raise reader.error(key, "goes with 'dynamic_stiffness' (a table)")
     mass = reader.number("mass", 0.0, minimum=0.0)
     (kxx, _), (_, kyy) = _support_diagonal(reader, "k", required=True)
     (cxx, _), (_, cyy) = _support_diagonal(reader, "c", required=False)
@@ -248,6 +256,51 @@ def _support(body, index: int, file: str) -> Support:
                                "support stiffness to ground must be > 0")
     reader.finish()
     return Support(name, mass, (kxx, kyy), (cxx, cyy))
+
+
+def _tabulated_support(reader: TableReader, name: str, file: str) -> Support:
+    """A support given by K_D tables (x, and y if different), replacing mass/k/c."""
+    from optirotor.supports.tables import QUANTITIES, read_table
+
+    for key in ("mass", "k", "kxx", "kyy", "c", "cxx", "cyy"):
+        if reader.has(key):
+            raise reader.error(key, "a support given by 'dynamic_stiffness' has no mass, k or c "
+                                    "(the table holds them); remove one or the other")
+    static = reader.number("static_stiffness", strictly_positive=True) \
+        if reader.has("static_stiffness") else None
+    below = reader.number("static_below_hz", strictly_positive=True) \
+        if reader.has("static_below_hz") else None
+    if (static is None) != (below is None):
+        raise reader.error("static_below_hz" if below is None else "static_stiffness",
+                           "give both static_stiffness (N/m) and static_below_hz (Hz), or neither")
+    tables = []
+    for key in ("dynamic_stiffness", "dynamic_stiffness_y"):
+        if not reader.has(key):
+            continue
+        spec = TableReader(reader.raw(key), f"{reader.table}.{key}", file, {"file", "quantity"})
+        path = Path(file).parent / spec.string("file")
+        quantity = spec.string("quantity", "dynamic_stiffness", QUANTITIES)
+        spec.finish()
+        tables.append(read_table(path, quantity, name, static, below))
+    reader.finish()
+    x_table = tables[0]
+    return Support(name, 0.0, (0.0, 0.0), (0.0, 0.0),
+                   dynamic_stiffness=(x_table, tables[1] if len(tables) > 1 else x_table))
+
+
+def _check_table_ranges(supports, analysis: Analysis, file: str) -> None:
+    """Every table must cover the speed range and the Campbell speeds (no extrapolation)."""
+    lo = min(analysis.speed_range_hz[0], min(analysis.campbell_speeds_hz))
+    hi = max(analysis.speed_range_hz[1], max(analysis.campbell_speeds_hz))
+    for i, support in enumerate(supports, 1):
+        for table, key in zip(support.dynamic_stiffness or (), ("dynamic_stiffness",
+                                                                 "dynamic_stiffness_y")):
+            if not table.covers(lo, hi):
+                a, b = table.range_hz
+                raise ProblemError(f"table {table.file} covers {a:g}-{b:g} Hz but the analysis "
+                                   f"needs {lo:g}-{hi:g} Hz (speed range and Campbell speeds); "
+                                   "extend the table or join static_stiffness below a frequency",
+                                   file, f"support[{i}]", key)
 
 
 def _support_diagonal(reader: TableReader, symbol: str, required: bool):

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 
 @dataclass(frozen=True)
@@ -89,6 +90,14 @@ class Support:
     """(kxx, kyy) to ground, N/m."""
     damping: tuple[float, float]
     """(cxx, cyy) to ground, N s/m."""
+    dynamic_stiffness: tuple[Any, Any] | None = None
+    """(x, y) tabulated K_D(f) (DynamicStiffnessTable) replacing mass, stiffness and damping;
+    None for a mass/spring/damper support."""
+
+    @property
+    def tabulated(self) -> bool:
+        """True when the support is given by dynamic stiffness tables."""
+        return self.dynamic_stiffness is not None
 
 
 @dataclass(frozen=True)

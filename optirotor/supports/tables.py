@@ -1,0 +1,164 @@
+"""Tabulated support dynamic stiffness K_D(f) = F/X: reading, conversion, interpolation.
+
+A table is a CSV file with the header ``frequency_hz,real,imag`` holding one of the
+quantities dynamic_stiffness | receptance | accelerance | mobility; it is converted to K_D
+on reading. Real and imaginary parts are interpolated by C2 cubic splines (not-a-knot),
+so optimisers see smooth derivatives. Below ``static_below_hz`` a test says nothing: those
+rows are dropped and the given static stiffness is used at 0 Hz, joined to the first kept
+row by the same spline. Evaluating outside the table's range is refused.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from optirotor.spec.errors import ProblemError
+
+HEADER = ("frequency_hz", "real", "imag")
+QUANTITIES = ("dynamic_stiffness", "receptance", "accelerance", "mobility")
+MINIMUM_ROWS = 4
+"""A cubic spline needs at least four points."""
+RANGE_TOLERANCE = 1e-9
+"""Relative slack at the ends of a table's frequency range."""
+
+
+def to_dynamic_stiffness(quantity: str, frequency_hz: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """K_D from a measured or computed quantity at the bearing dof.
+
+    receptance X/F: K_D = 1/H; mobility V/F: K_D = i w / H; accelerance A/F: K_D = -w^2 / H.
+
+    Examples
+    --------
+    >>> f = np.array([10.0]); k = 1e6 - 2e4j
+    >>> w = 2 * np.pi * f
+    >>> bool(np.allclose(to_dynamic_stiffness("accelerance", f, -w**2 / k), k))
+    True
+    """
+    w = 2.0 * math.pi * np.asarray(frequency_hz, dtype=float)
+    values = np.asarray(values, dtype=complex)
+    if quantity == "dynamic_stiffness":
+        return values
+    if quantity == "receptance":
+        return 1.0 / values
+    if quantity == "mobility":
+        return 1j * w / values
+    if quantity == "accelerance":
+        return -w ** 2 / values
+    raise ValueError(f"unknown quantity {quantity!r}; valid: {', '.join(QUANTITIES)}")
+
+
+@dataclass(frozen=True)
+class DynamicStiffnessTable:
+    """K_D(f) of one support direction, ready to evaluate."""
+
+    file: str
+    """The CSV file it came from."""
+    frequency_hz: np.ndarray
+    """Interpolation nodes, Hz, strictly ascending (0 first when a static value is joined)."""
+    dynamic_stiffness: np.ndarray
+    """Complex K_D at the nodes, N/m."""
+    support: str = ""
+    """Support name (for messages)."""
+    _real: CubicSpline = field(init=False, repr=False, compare=False)
+    _imag: CubicSpline = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_real", CubicSpline(self.frequency_hz, self.dynamic_stiffness.real))
+        object.__setattr__(self, "_imag", CubicSpline(self.frequency_hz, self.dynamic_stiffness.imag))
+
+    @property
+    def range_hz(self) -> tuple[float, float]:
+        """Lowest and highest frequency the table answers for."""
+        return float(self.frequency_hz[0]), float(self.frequency_hz[-1])
+
+    def covers(self, lo_hz: float, hi_hz: float) -> bool:
+        """True when [lo_hz, hi_hz] lies inside the table's range."""
+        a, b = self.range_hz
+        slack = RANGE_TOLERANCE * max(b, 1.0)
+        return lo_hz >= a - slack and hi_hz <= b + slack
+
+    def __call__(self, frequency_hz: float | np.ndarray, derivative: int = 0) -> np.ndarray:
+        """K_D (or its ``derivative``-th frequency derivative per Hz) at ``frequency_hz``."""
+        f = np.asarray(frequency_hz, dtype=float)
+        if f.size and not self.covers(float(f.min()), float(f.max())):
+            a, b = self.range_hz
+            raise ProblemError(f"dynamic stiffness asked at {float(f.min()):g}-{float(f.max()):g} "
+                               f"Hz, outside the table's {a:g}-{b:g} Hz (no extrapolation)",
+                               self.file, f"support {self.support}" if self.support else None)
+        f = np.clip(f, *self.range_hz)
+        return self._real(f, derivative) + 1j * self._imag(f, derivative)
+
+
+def read_table(path: Path, quantity: str, support: str = "", static_stiffness: float | None = None,
+               static_below_hz: float | None = None) -> DynamicStiffnessTable:
+    """Read, validate and convert a CSV table to a :class:`DynamicStiffnessTable`.
+
+    Raises
+    ------
+    ProblemError
+        Naming the file and line of the first bad row, or what is missing.
+    """
+    file = str(path)
+    if quantity not in QUANTITIES:
+        raise ProblemError(f"unknown quantity {quantity!r}; valid: {', '.join(QUANTITIES)}", file)
+    rows = _read_rows(path)
+    frequency = np.array([r[0] for r in rows])
+    values = to_dynamic_stiffness(quantity, frequency, np.array([r[1] + 1j * r[2] for r in rows]))
+    if not np.all(np.isfinite(values)):
+        bad = int(np.flatnonzero(~np.isfinite(values))[0])
+        raise ProblemError(f"line {rows[bad][3]}: the {quantity} {rows[bad][1]:g}{rows[bad][2]:+g}i "
+                           "gives no finite dynamic stiffness (zero, or 0 Hz for "
+                           "mobility/accelerance; join a static_stiffness below a frequency)", file)
+    if static_below_hz is not None:
+        if static_stiffness is None:
+            raise ProblemError("static_below_hz needs static_stiffness", file)
+        keep = frequency >= static_below_hz
+        frequency = np.r_[0.0, frequency[keep]]
+        values = np.r_[complex(static_stiffness), values[keep]]
+        if len(frequency) < MINIMUM_ROWS:
+            raise ProblemError(f"fewer than {MINIMUM_ROWS - 1} rows at or above static_below_hz "
+                               f"= {static_below_hz:g} Hz", file)
+    return DynamicStiffnessTable(file, frequency, values, support)
+
+
+def _read_rows(path: Path) -> list[tuple[float, float, float, int]]:
+    """(frequency, real, imag, line) of every data row, validated."""
+    file = str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ProblemError(f"cannot read the table ({exc})", file) from None
+    lines = list(csv.reader(text.splitlines()))
+    if not lines or tuple(c.strip() for c in lines[0]) != HEADER:
+        found = ",".join(lines[0]) if lines else "an empty file"
+        raise ProblemError(f"line 1: the header must be '{','.join(HEADER)}', found '{found}'", file)
+    rows = []
+    for number, cells in enumerate(lines[1:], 2):
+        if not cells or all(not c.strip() for c in cells):
+            continue
+        if len(cells) != 3:
+            raise ProblemError(f"line {number}: expected 3 columns (frequency_hz, real, imag), "
+                               f"found {len(cells)}", file)
+        try:
+            f, re, im = (float(c) for c in cells)
+        except ValueError:
+            raise ProblemError(f"line {number}: non-numeric cell in {','.join(cells)!r}", file) from None
+        if not all(math.isfinite(v) for v in (f, re, im)):
+            raise ProblemError(f"line {number}: NaN or infinite value", file)
+        if f < 0:
+            raise ProblemError(f"line {number}: negative frequency {f:g} Hz", file)
+        if rows and f <= rows[-1][0]:
+            what = "duplicated" if f == rows[-1][0] else "decreasing"
+            raise ProblemError(f"line {number}: {what} frequency {f:g} Hz (after "
+                               f"{rows[-1][0]:g} Hz); frequencies must strictly increase", file)
+        rows.append((f, re, im, number))
+    if len(rows) < MINIMUM_ROWS:
+        raise ProblemError(f"the table has {len(rows)} data rows; at least {MINIMUM_ROWS} are needed",
+                           file)
+    return rows

@@ -1,0 +1,153 @@
+"""Frequency-dependent supports given by K_D tables.
+
+Closed form: a support that is itself one mass-spring-damper, given as the table
+K_D = k - m w^2 + i w c, must give the numbers of the same support given as mass/k/c.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import optirotor
+from optirotor.methods.critical import critical_speeds, speed_grid
+from optirotor.methods.modal import modal_analysis
+from optirotor.methods.tabulated import modes_own_kd
+from optirotor.methods.unbalance import unbalance_sweep
+from optirotor.spec.errors import ProblemError
+
+ROOT = Path(__file__).resolve().parent.parent
+MASS, STIFFNESS, DAMPING = 20.0, 5.0e7, 1000.0  # S1 of problems/two_disk_rotor.toml
+
+
+def write_table(path, quantity="dynamic_stiffness", top_hz=600.0, step_hz=5.0, rows=None):
+    f = np.arange(0.0, top_hz + step_hz / 2, step_hz)
+    w = 2 * math.pi * f
+    kd = STIFFNESS - MASS * w**2 + 1j * w * DAMPING
+    values = {"dynamic_stiffness": kd, "receptance": 1 / kd,
+              "mobility": 1j * w / kd, "accelerance": -w**2 / kd}[quantity]
+    if quantity in ("mobility", "accelerance"):  # no information at 0 Hz
+        f, values = f[1:], values[1:]
+    lines = rows if rows is not None else [f"{float(a)!r},{float(b.real)!r},{float(b.imag)!r}"
+                                           for a, b in zip(f, values)]
+    path.write_text("frequency_hz,real,imag\n" + "\n".join(lines) + "\n")
+    return path
+
+
+def problem_pair(tmp_path, quantity="dynamic_stiffness", extra=""):
+    text = (ROOT / "problems" / "two_disk_rotor.toml").read_text()
+    text = text.replace("elements = 20", "elements = 10").replace(
+        "campbell_speeds_rpm = [0.0, 3000.0, 6000.0, 9000.0, 12000.0, 15000.0, 18000.0, 21000.0, "
+        "24000.0, 27000.0, 30000.0]", "campbell_speeds_rpm = [0.0, 6000.0]")
+    plain = tmp_path / "plain.toml"
+    plain.write_text(text)
+    write_table(tmp_path / "s1.csv", quantity)
+    tabulated = tmp_path / "tabulated.toml"
+    tabulated.write_text(text.replace(
+        "mass = 20.0\nk = 5.0e7\nc = 1000.0",
+        f'dynamic_stiffness = {{ file = "s1.csv", quantity = "{quantity}" }}{extra}'))
+    return optirotor.load_problem(plain), optirotor.load_problem(tabulated)
+
+
+def test_table_of_a_mass_spring_damper_reproduces_the_response_exactly(tmp_path):
+    plain, tabulated = (optirotor.assemble(p) for p in problem_pair(tmp_path))
+    grid = speed_grid((1.0, 500.0), 1.0)
+    a, b = unbalance_sweep(plain, grid), unbalance_sweep(tabulated, grid)
+    # the not-a-knot cubic spline reproduces the quadratic real and linear imaginary parts
+    # exactly, and the frequency-domain solve is exact: equal to rounding (issue asks 0.5 %)
+    shaft = slice(0, 4 * plain.dofs.n_nodes)
+    np.testing.assert_allclose(b.displacement[:, shaft], a.displacement[:, shaft], rtol=1e-7,
+                               atol=1e-9 * np.abs(a.displacement).max())
+    for name in a.bearing_force:
+        np.testing.assert_allclose(np.abs(b.bearing_force[name]), np.abs(a.bearing_force[name]),
+                                   rtol=1e-7)
+
+
+def test_table_gives_the_same_undamped_rest_frequencies(tmp_path):
+    plain, tabulated = (optirotor.assemble(p) for p in problem_pair(tmp_path))
+    expected = modal_analysis(plain, 0.0, damped=False, modes=10).natural_hz
+    ours, warnings = modes_own_kd(tabulated, 0.0, 10, damped=False)
+    assert not warnings
+    # undamped, K_D(f) = k - m (2 pi f)^2 is the support's inertia exactly: the roots of
+    # "frequency of the model with K_D(f) equals f" are the eigenvalues; Brent to 1e-10
+    np.testing.assert_allclose(ours.natural_hz, expected, rtol=1e-8)
+
+
+def test_table_gives_the_same_critical_speeds_away_from_the_support_resonance(tmp_path):
+    plain, tabulated = (optirotor.assemble(p) for p in problem_pair(tmp_path))
+    exact, _ = critical_speeds(plain, (1.0, 500.0), 1.0)
+    table, warnings = critical_speeds(tabulated, (1.0, 500.0), 1.0)
+    assert not warnings
+    exact = np.array([c.speed_hz for c in exact])
+    table = np.array([c.speed_hz for c in table])
+    resonance = math.sqrt(STIFFNESS / MASS) / (2 * math.pi)  # 251.6 Hz, where Re K_D = 0
+    far = lambda speeds: speeds[np.abs(speeds - resonance) > 0.1 * resonance]  # noqa: E731
+    # K_D at the real speed W misses the support term sigma (c + 2 i m W) + m sigma^2 of a
+    # damped root: O(zeta^2) on a critical whose mode barely moves the support (here 1e-6)
+    np.testing.assert_allclose(far(table), far(exact), rtol=1e-5)
+    # near the support's own resonance K_D itself nearly vanishes, that term is as large as
+    # K_D, and the CONTRACT definition (K_D at W) gives a cluster of crossings instead of
+    # the mass model's single one (DESIGN.md: "several 1X crossings can cluster there"):
+    # measured 255.71 and 259.60 Hz against 255.63 Hz. The nearest is within the issue's
+    # 0.1 %, every one within 2 %; a modal realisation of the table removes the difference.
+    near_exact = exact[np.abs(exact - resonance) <= 0.1 * resonance]
+    near_table = table[np.abs(table - resonance) <= 0.1 * resonance]
+    assert len(near_exact) == 1 and len(near_table) >= 1
+    assert np.min(np.abs(near_table - near_exact[0])) <= 1e-3 * near_exact[0]
+    assert np.all(np.abs(near_table - near_exact[0]) <= 2e-2 * near_exact[0])
+
+
+@pytest.mark.parametrize("quantity", ["receptance", "mobility", "accelerance"])
+def test_every_quantity_converts_to_the_same_dynamic_stiffness(tmp_path, quantity):
+    extra = ("\nstatic_stiffness = 5.0e7\nstatic_below_hz = 5.0"
+             if quantity in ("mobility", "accelerance") else "")
+    _, tabulated = problem_pair(tmp_path, quantity, extra)
+    table = tabulated.supports[0].dynamic_stiffness[0]
+    f = np.array([10.0, 123.4, 499.0])
+    w = 2 * math.pi * f
+    np.testing.assert_allclose(table(f), STIFFNESS - MASS * w**2 + 1j * w * DAMPING, rtol=1e-10)
+
+
+def test_analyze_runs_on_a_tabulated_problem_and_adds_the_static_comparison(tmp_path):
+    _, tabulated = problem_pair(tmp_path)
+    result = optirotor.analyze(tabulated).to_dict()
+    assert result["critical_speeds_hz"]
+    assert {"campbell_running_speed_kd", "campbell_static_kd",
+            "critical_speeds_static_kd_hz"} <= set(result)
+
+
+BAD_TABLES = [
+    ("decreasing", ["0.0,1.0,0.0", "10.0,1.0,0.0", "5.0,1.0,0.0", "20.0,1.0,0.0"], "line 4",
+     "decreasing frequency"),
+    ("duplicated", ["0.0,1.0,0.0", "10.0,1.0,0.0", "10.0,1.0,0.0", "20.0,1.0,0.0"], "line 4",
+     "duplicated frequency"),
+    ("nan", ["0.0,1.0,0.0", "10.0,nan,0.0", "15.0,1.0,0.0", "20.0,1.0,0.0"], "line 3", "NaN"),
+    ("text", ["0.0,1.0,0.0", "10.0,abc,0.0", "15.0,1.0,0.0", "20.0,1.0,0.0"], "line 3",
+     "non-numeric"),
+    ("columns", ["0.0,1.0", "10.0,1.0,0.0"], "line 2", "expected 3 columns"),
+    ("empty", [], "", "at least 4"),
+]
+
+
+@pytest.mark.parametrize("case, rows, where, phrase", BAD_TABLES, ids=[c[0] for c in BAD_TABLES])
+def test_bad_tables_are_refused_naming_file_and_line(tmp_path, case, rows, where, phrase):
+    plain, _ = problem_pair(tmp_path)
+    write_table(tmp_path / "s1.csv", rows=rows)
+    with pytest.raises(ProblemError, match=phrase) as info:
+        optirotor.load_problem(tmp_path / "tabulated.toml")
+    assert info.value.file.endswith("s1.csv") and where in info.value.reason
+
+
+def test_a_table_that_does_not_reach_the_range_and_an_unknown_quantity(tmp_path):
+    problem_pair(tmp_path)
+    write_table(tmp_path / "s1.csv", top_hz=300.0)
+    with pytest.raises(ProblemError, match="covers 0-300 Hz but the analysis needs 0-500 Hz") as info:
+        optirotor.load_problem(tmp_path / "tabulated.toml")
+    assert (info.value.table, info.value.field) == ("support[1]", "dynamic_stiffness")
+    bad = tmp_path / "tabulated.toml"
+    bad.write_text(bad.read_text().replace('quantity = "dynamic_stiffness"', 'quantity = "force"'))
+    with pytest.raises(ProblemError, match="valid: 'dynamic_stiffness', 'receptance'"):
+        optirotor.load_problem(bad)

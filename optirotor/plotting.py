@@ -129,3 +129,84 @@ def mode_shapes_figure(result: AnalysisResult, count: int = 6) -> Figure:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return figure
+
+
+def dynamic_stiffness_figure(result: AnalysisResult) -> Figure:
+    """|K_D| (log) and phase of every tabulated support (x direction), with the static value."""
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(7.0, 6.0), layout="constrained")
+    top, bottom = figure.subplots(2, 1, sharex=True)
+    for name, axes in result.extras["support_tables"].items():
+        table = axes["x"]
+        f = np.array(table["frequency_hz"])
+        kd = np.array(table["real"]) + 1j * np.array(table["imag"])
+        line, = top.semilogy(f, np.abs(kd), label=f"{name} |K_D|")
+        top.axhline(abs(kd[0]), color=line.get_color(), ls=":", lw=1,
+                    label=f"{name} static {abs(kd[0]):.3g} N/m")
+        bottom.plot(f, np.degrees(np.angle(kd)), color=line.get_color(), label=name)
+    top.set_ylabel("|K_D| (N/m)")
+    bottom.set_ylabel("phase of K_D (deg)")
+    bottom.set_xlabel("frequency (Hz)")
+    top.set_title(f"Support dynamic stiffness: {result.name}")
+    for ax in (top, bottom):
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+    return figure
+
+
+def campbell_comparison_figure(static: AnalysisResult, dynamic: AnalysisResult) -> Figure:
+    """Forward damped frequencies with static support stiffness and with K_D at the running
+    speed (the literature's figure), the 1X line and both sets of critical speeds."""
+    from optirotor.results.modal import CampbellResult
+
+    figure, ax = _figure((7.5, 5.0))
+    running = CampbellResult.from_dict(dynamic.extras["campbell_running_speed_kd"])
+    for diagram, color, label in ((static.campbell, "tab:gray", "static support stiffness"),
+                                  (running, "tab:blue", "K_D at the running speed")):
+        speed = np.array(diagram.speed_rpm)
+        points: dict[int, list] = {}
+        for s, freqs, whirls, ids in zip(speed, diagram.damped_hz, diagram.whirl, diagram.track):
+            for f, w, t in zip(freqs, whirls, ids):
+                if w == "forward":
+                    points.setdefault(t, []).append((s, f))
+        for i, pts in enumerate(points.values()):
+            s, f = zip(*pts)
+            ax.plot(s, f, "-", marker=".", color=color, label=label if i == 0 else None)
+    top = max(np.max(static.campbell.speed_rpm) / 60.0, 1.0)
+    ax.plot([0, top * 60], [0, top], "k-", lw=1, label="1X")
+    for result, marker, label in ((static, "s", "critical, static"), (dynamic, "o", "critical, K_D")):
+        for i, c in enumerate(result.critical_speeds_hz):
+            ax.plot(c * 60, c, marker, mfc="none", mec="k", ms=8, label=label if i == 0 else None)
+    ax.set_xlim(0, top * 60)
+    ax.set_ylim(0, top * 1.1)
+    ax.set_xlabel("rotor speed (rpm)")
+    ax.set_ylabel("forward damped natural frequency (Hz)")
+    ax.set_title(f"Campbell diagram, static vs dynamic support stiffness: {dynamic.name}")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left")
+    return figure
+
+
+def response_comparison_figure(static: AnalysisResult, dynamic: AnalysisResult) -> Figure:
+    """Unbalance response of every disk and bearing forces, static vs dynamic supports."""
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(7.5, 6.5), layout="constrained")
+    top, bottom = figure.subplots(2, 1, sharex=True)
+    for result, style, tag in ((static, ":", "static"), (dynamic, "-", "K_D")):
+        u, b = result.unbalance_response, result.bearing_forces
+        disks = [n for n in u["amplitude_m"] if n not in b["amplitude_n"]]
+        for name in disks:
+            top.semilogy(u["frequency_hz"], np.array(u["amplitude_m"][name]) * 1e6, style,
+                         label=f"{name}, {tag}")
+        for name, force in b["amplitude_n"].items():
+            bottom.semilogy(b["frequency_hz"], force, style, label=f"{name}, {tag}")
+    top.set_ylabel("disk response, major semi-axis (µm)")
+    bottom.set_ylabel("bearing force amplitude (N)")
+    bottom.set_xlabel("speed = excitation frequency (Hz)")
+    top.set_title(f"Unbalance response, static vs dynamic supports: {dynamic.name}")
+    for ax in (top, bottom):
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7, ncol=2)
+    return figure

@@ -34,7 +34,25 @@ def main() -> int:
             figure = plotting.critical_speed_map_figure(result, "support_critical_speed_map")
             figure.savefig(out / f"{problem.name}_support_critical_speed_map.png", dpi=110)
         print(f"{relative}: {path.name} and {len(FIGURES)} figures", file=sys.stderr)
+    literature_case(out)
     return 0
+
+
+def literature_case(out: Path) -> None:
+    """The aero-engine HP rotor on static and on frequency-dependent supports."""
+    results = {}
+    for relative in ("problems/aero_hp_rotor_static.toml", "problems/aero_hp_rotor.toml"):
+        problem = optirotor.load_problem(ROOT / relative)
+        path = out / f"{problem.name}.json"
+        optirotor.analyze(problem).save(path)
+        results[problem.name] = AnalysisResult.load(path)
+        print(f"{relative}: {path.name}", file=sys.stderr)
+    static, dynamic = results["aero_hp_rotor_static"], results["aero_hp_rotor"]
+    figures = {"aero_hp_rotor_dynamic_stiffness": plotting.dynamic_stiffness_figure(dynamic),
+               "aero_hp_rotor_campbell": plotting.campbell_comparison_figure(static, dynamic),
+               "aero_hp_rotor_response": plotting.response_comparison_figure(static, dynamic)}
+    for name, figure in figures.items():
+        figure.savefig(out / f"{name}.png", dpi=110)
 
 
 if __name__ == "__main__":

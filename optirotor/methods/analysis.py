@@ -65,7 +65,8 @@ def analyze(problem: Problem) -> AnalysisResult:
                   "shaft_length_m": problem.shaft_length, "elements": len(model.mesh.element_lengths),
                   "supports_condensed": [s.name for s in problem.supports if s.mass == 0.0]},
         "critical_speeds": [{"speed_hz": c.speed_hz, "speed_rpm": 60.0 * c.speed_hz,
-                             "log_dec": c.log_dec, "forward_fraction": c.forward_fraction}
+                             "log_dec": c.log_dec, "forward_fraction": c.forward_fraction,
+                             "support_resonance": _nearest_resonance(problem, c.speed_hz)}
                             for c in found],
         "warnings": warnings,
         "operating_bands": [{"name": b.name, "min_hz": b.min_hz, "max_hz": b.max_hz,
@@ -90,6 +91,32 @@ def analyze(problem: Problem) -> AnalysisResult:
         checks=checks, passed=all(c["passed"] for c in checks), extras=extras)
 
 
+RESONANCE_WINDOW = 0.05
+"""A critical within this fraction of a support resonance is attributed to it."""
+
+
+def _nearest_resonance(problem: Problem, speed_hz: float) -> str | None:
+    """"S1 x 335 Hz" when the critical lies within 5 % of a tabulated support's resonance."""
+    best = None
+    for s in problem.supports:
+        for axis, table in zip("xy", s.dynamic_stiffness or ()):
+            for f in table.resonances_hz():
+                gap = abs(f - speed_hz) / f
+                if gap <= RESONANCE_WINDOW and (best is None or gap < best[0]):
+                    best = (gap, f"{s.name} {axis} {f:g} Hz")
+    return best[1] if best else None
+
+
+def _support_tables(problem: Problem) -> dict:
+    """The K_D curves of the tabulated supports (for plots from saved results)."""
+    return {s.name: {axis: {"frequency_hz": t.frequency_hz.tolist(),
+                            "real": t.dynamic_stiffness.real.tolist(),
+                            "imag": t.dynamic_stiffness.imag.tolist(), "file": t.file,
+                            "resonances_hz": t.resonances_hz()}
+                     for axis, t in zip("xy", s.dynamic_stiffness)}
+            for s in problem.supports if s.tabulated}
+
+
 def _static_comparison(model, settings) -> dict:
     """Campbell with K_D at the running speed (literature figure), and Campbell and critical
     speeds with the supports frozen at their static (lowest table frequency) K_D."""
@@ -97,11 +124,16 @@ def _static_comparison(model, settings) -> dict:
     static = model.frozen(lowest)
     found, _ = critical_speeds(static, settings.speed_range_hz, settings.speed_step_hz)
     return {
+        # one eigen-solve per speed: drawn on a fine grid so the dips near support
+        # resonances show (at most 201 speeds over the range)
         "campbell_running_speed_kd": campbell_running_speed_kd(
-            model, settings.campbell_speeds_hz, settings.modes).to_dict(),
+            model, speed_grid(settings.speed_range_hz, max(settings.speed_step_hz,
+                              (settings.speed_range_hz[1] - settings.speed_range_hz[0]) / 200)),
+            settings.modes).to_dict(),
         "campbell_static_kd": campbell(static, settings.campbell_speeds_hz, settings.modes).to_dict(),
         "critical_speeds_static_kd_hz": [c.speed_hz for c in found],
         "static_kd_frequency_hz": lowest,
+        "support_tables": _support_tables(model.problem),
     }
 
 

@@ -16,7 +16,9 @@ def analysis_summary(result: AnalysisResult) -> str:
     detail = result.extras.get("critical_speeds", [])
     if detail:
         crit = ", ".join(f"{c['speed_hz']:.2f} Hz ({c['speed_rpm']:.0f} rpm, log dec "
-                         f"{c['log_dec']:.3f})" for c in detail)
+                         f"{c['log_dec']:.3f}"
+                         + (f", at support resonance {c['support_resonance']}"
+                            if c.get("support_resonance") else "") + ")" for c in detail)
     else:
         crit = "none"
     lines.append(f"forward critical speeds in {lo:g}-{hi:g} Hz: {crit}")

@@ -19,38 +19,13 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from optirotor.spec.errors import ProblemError
+from optirotor.supports.measurement import QUANTITIES, dynamic_stiffness_from
 
 HEADER = ("frequency_hz", "real", "imag")
-QUANTITIES = ("dynamic_stiffness", "receptance", "accelerance", "mobility")
 MINIMUM_ROWS = 4
 """A cubic spline needs at least four points."""
 RANGE_TOLERANCE = 1e-9
 """Relative slack at the ends of a table's frequency range."""
-
-
-def to_dynamic_stiffness(quantity: str, frequency_hz: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """K_D from a measured or computed quantity at the bearing dof.
-
-    receptance X/F: K_D = 1/H; mobility V/F: K_D = i w / H; accelerance A/F: K_D = -w^2 / H.
-
-    Examples
-    --------
-    >>> f = np.array([10.0]); k = 1e6 - 2e4j
-    >>> w = 2 * np.pi * f
-    >>> bool(np.allclose(to_dynamic_stiffness("accelerance", f, -w**2 / k), k))
-    True
-    """
-    w = 2.0 * math.pi * np.asarray(frequency_hz, dtype=float)
-    values = np.asarray(values, dtype=complex)
-    if quantity == "dynamic_stiffness":
-        return values
-    if quantity == "receptance":
-        return 1.0 / values
-    if quantity == "mobility":
-        return 1j * w / values
-    if quantity == "accelerance":
-        return -w ** 2 / values
-    raise ValueError(f"unknown quantity {quantity!r}; valid: {', '.join(QUANTITIES)}")
 
 
 @dataclass(frozen=True)
@@ -76,6 +51,13 @@ class DynamicStiffnessTable:
     def range_hz(self) -> tuple[float, float]:
         """Lowest and highest frequency the table answers for."""
         return float(self.frequency_hz[0]), float(self.frequency_hz[-1])
+
+    def resonances_hz(self) -> list[float]:
+        """Frequencies of the local minima of |K_D| on the table's nodes (the support
+        resonances, where the dynamic stiffness dips)."""
+        magnitude = np.abs(self.dynamic_stiffness)
+        inner = (magnitude[1:-1] < magnitude[:-2]) & (magnitude[1:-1] < magnitude[2:])
+        return self.frequency_hz[1:-1][inner].tolist()
 
     def covers(self, lo_hz: float, hi_hz: float) -> bool:
         """True when [lo_hz, hi_hz] lies inside the table's range."""
@@ -109,7 +91,7 @@ def read_table(path: Path, quantity: str, support: str = "", static_stiffness: f
         raise ProblemError(f"unknown quantity {quantity!r}; valid: {', '.join(QUANTITIES)}", file)
     rows = _read_rows(path)
     frequency = np.array([r[0] for r in rows])
-    values = to_dynamic_stiffness(quantity, frequency, np.array([r[1] + 1j * r[2] for r in rows]))
+    values = dynamic_stiffness_from(quantity, frequency, np.array([r[1] + 1j * r[2] for r in rows]))
     if not np.all(np.isfinite(values)):
         bad = int(np.flatnonzero(~np.isfinite(values))[0])
         raise ProblemError(f"line {rows[bad][3]}: the {quantity} {rows[bad][1]:g}{rows[bad][2]:+g}i "

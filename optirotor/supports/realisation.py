@@ -1,0 +1,381 @@
+"""A modal fit of a support's dynamic stiffness table, and its mass-spring-damper realisation.
+
+:func:`fit_modal` fits the receptance H = 1 / K_D of a table by
+
+    H(w) ~ sum_r a_r / (w_r^2 - w^2 + 2 i zeta_r w_r w) + R,
+
+modes r with natural frequency w_r, damping ratio zeta_r and real modal constant
+a_r = phi_r^2 >= 0 (1/kg; 1/a_r is the modal mass seen at the bearing), and a real residual
+flexibility R >= 0 (m/N) standing for the stiff modes above the table. The residues are
+real (b_r = 0 in (a_r + i w b_r)): that is the driving-point receptance of a structure with
+proportional (modal) damping, and with a_r >= 0, R >= 0 it is exactly what
+:func:`realise` can build from positive masses and springs.
+
+Method: separable nonlinear least squares (variable projection). For given poles
+(w_r, zeta_r) the model is linear in (a_r, R), which are solved exactly by non-negative
+least squares (scipy.optimize.nnls); scipy.optimize.least_squares moves the 2 x modes pole
+parameters (log w_r, log zeta_r) to minimise the absolute misfit |H_fit - H|, the measure
+that ``relative_error`` reports. Starting poles are peak-picked: the ``modes`` most
+prominent maxima of |H|, damping from their half-power bandwidths. Why this and not vector
+fitting: vector fitting relocates poles robustly but returns general complex residues, so
+the realisability constraints (real a_r >= 0, R >= 0) would have to be imposed afterwards,
+changing the fit; here they hold at every iterate, and only 2 x modes parameters are
+iterated.
+
+Limits: every mode must show as its own peak of |H| in the table (closely spaced or
+heavily damped modes that merge into one peak are not separated; ask for fewer modes);
+modes below the table (a mass-like -a/w^2 residual) are not represented; non-proportional
+damping or measurement phase errors (complex residues) cannot be matched exactly and show
+up in ``relative_error``; the optimum is local, from the peak-picked start. Unweighted
+absolute errors in H favour the resonances: where |H| is small (near antiresonances, K_D
+large) the relative error of K_D can be much larger than ``relative_error``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.optimize import least_squares, nnls
+from scipy.signal import find_peaks
+
+from optirotor.spec.errors import NumericalError, ProblemError
+from optirotor.supports.measurement import from_structure
+
+TWO_PI = 2.0 * math.pi
+STATIC_WEIGHT = 100.0
+"""The static-stiffness equation weighs STATIC_WEIGHT^2 times the whole table."""
+DAMPING_BOUNDS = (1e-6, 2.0)
+"""Damping ratios the fit may use."""
+
+
+@dataclass(frozen=True)
+class RelativeError:
+    """|H_fit - H| / max|H| over a table: largest and root-mean-square."""
+
+    max: float
+    rms: float
+
+
+@dataclass(frozen=True, eq=False)
+class ModalFit:
+    """H(w) = sum_r residue_r / (w_r^2 - w^2 + 2 i zeta_r w_r w) + residual_flexibility."""
+
+    natural_hz: np.ndarray
+    """Undamped natural frequencies w_r / 2 pi, Hz, ascending."""
+    damping_ratio: np.ndarray
+    """Modal damping ratios zeta_r."""
+    residue: np.ndarray
+    """Real modal constants a_r >= 0, 1/kg (0: the mode was not needed)."""
+    residual_flexibility: float
+    """R >= 0, m/N: the flexibility of the modes above the table."""
+    relative_error: RelativeError
+    """Misfit over the fitted table."""
+
+    @property
+    def modal_mass(self) -> np.ndarray:
+        """m_r = 1 / a_r, kg, the modal mass at the bearing (inf for a_r = 0)."""
+        with np.errstate(divide="ignore"):
+            return 1.0 / self.residue
+
+    @property
+    def static_stiffness(self) -> float:
+        """K_D(0) = 1 / (sum a_r / w_r^2 + R), N/m."""
+        return float(1.0 / self.receptance([0.0])[0].real)
+
+    def receptance(self, frequency_hz: ArrayLike) -> np.ndarray:
+        """Fitted H = X/F (m/N, complex) at ``frequency_hz``."""
+        w = TWO_PI * np.atleast_1d(np.asarray(frequency_hz, dtype=float))
+        basis = _modal_basis(w, TWO_PI * self.natural_hz, self.damping_ratio)
+        return basis @ np.r_[self.residue, self.residual_flexibility]
+
+    def dynamic_stiffness(self, frequency_hz: ArrayLike) -> np.ndarray:
+        """Fitted K_D = 1 / H (N/m, complex) at ``frequency_hz``.
+
+        Examples
+        --------
+        >>> fit = ModalFit(np.array([10.0]), np.array([0.01]), np.array([0.5]), 0.0,
+        ...                RelativeError(0.0, 0.0))
+        >>> k = fit.dynamic_stiffness([0.0])    # k_r = w_r^2 / a_r
+        >>> bool(np.isclose(k[0], (2 * np.pi * 10) ** 2 / 0.5))
+        True
+        """
+        return 1.0 / self.receptance(frequency_hz)
+
+
+def _modal_basis(w: np.ndarray, wr: np.ndarray, zeta: np.ndarray) -> np.ndarray:
+    """Columns 1 / (w_r^2 - w^2 + 2 i zeta_r w_r w), then a column of ones (residual)."""
+    modal = 1.0 / (wr**2 - w[:, None] ** 2 + 2j * zeta * wr * w[:, None])
+    return np.hstack([modal, np.ones((len(w), 1))])
+
+
+def _table(frequency_hz: ArrayLike, dynamic_stiffness: ArrayLike,
+           modes: int) -> tuple[np.ndarray, np.ndarray]:
+    """(f, H = 1/K_D) of a table, refused unless fit for ``modes`` modes."""
+    if int(modes) != modes or modes < 1:
+        raise ValueError(f"modes must be an integer >= 1, got {modes}")
+    f = np.asarray(frequency_hz, dtype=float)
+    k = np.asarray(dynamic_stiffness, dtype=complex)
+    if f.ndim != 1 or k.shape != f.shape:
+        raise ProblemError(f"needs one dynamic stiffness per frequency (1-D, equal length), "
+                           f"got shapes {f.shape} and {k.shape}", field="dynamic_stiffness")
+    if not np.all(np.isfinite(f)) or np.any(f < 0) or np.any(np.diff(f) <= 0):
+        raise ProblemError("must be finite, >= 0 Hz and strictly increasing",
+                           field="frequency_hz")
+    bad = np.flatnonzero(~np.isfinite(k) | (k == 0))
+    if bad.size:
+        raise ProblemError(f"is {k[bad[0]]} at {f[bad[0]]:g} Hz; every value must be finite "
+                           "and non-zero (drop lines without information, e.g. 0 Hz of a "
+                           "hammer test, or lines of low coherence)", field="dynamic_stiffness")
+    if 2 * len(f) < 3 * modes + 2:
+        raise ProblemError(f"{len(f)} lines cannot determine {modes} modes "
+                           f"({3 * modes + 1} real parameters)", field="frequency_hz")
+    return f, 1.0 / k
+
+
+def _half_power_damping(f: np.ndarray, magnitude: np.ndarray, peak: int) -> float:
+    """zeta ~ (f2 - f1) / (2 f_r) from the half-power points around ``peak`` (0.05 if none)."""
+    level = magnitude[peak] / math.sqrt(2.0)
+    widths = []
+    for step in (-1, 1):
+        i = peak
+        while 0 <= i + step < len(f) and magnitude[i] > level:
+            i += step
+        if magnitude[i] <= level:                  # crossing between i and i - step
+            j = i - step
+            crossing = f[i] + (level - magnitude[i]) * (f[j] - f[i]) / (magnitude[j] - magnitude[i])
+            widths.append(abs(f[peak] - crossing))
+    if not widths or f[peak] == 0:
+        return 0.05
+    return float(np.clip(np.mean(widths) / f[peak], 1e-4, 0.5))
+
+
+def _peak_picked(f: np.ndarray, receptance: np.ndarray, modes: int) -> tuple[np.ndarray, ...]:
+    """Starting (natural_hz, damping_ratio) of the ``modes`` most prominent peaks of |H|."""
+    magnitude = np.abs(receptance)
+    peaks, properties = find_peaks(magnitude, prominence=0.0)
+    if len(peaks) < modes:
+        found = ", ".join(f"{f[p]:g}" for p in peaks) or "none"
+        raise ProblemError(f"asked for {modes} modes but |H| = 1/|K_D| has {len(peaks)} "
+                           f"resonance peak(s) inside the table (at {found} Hz); ask for "
+                           "fewer modes or give a table that resolves each resonance",
+                           field="modes")
+    chosen = np.sort(peaks[np.argsort(properties["prominences"])[::-1][:modes]])
+    zeta = np.array([_half_power_damping(f, magnitude, p) for p in chosen])
+    return f[chosen], zeta
+
+
+def _projected(poles: np.ndarray, w: np.ndarray, target: np.ndarray, w_ref: float,
+               static_flexibility: float | None) -> tuple[np.ndarray, np.ndarray]:
+    """Optimal (a_r, R) >= 0 for poles = (log(w_r/w_ref), log zeta_r), and the residuals."""
+    modes = len(poles) // 2
+    wr, zeta = w_ref * np.exp(poles[:modes]), np.exp(poles[modes:])
+    basis = _modal_basis(w, wr, zeta)
+    a = np.vstack([basis.real, basis.imag])
+    y = np.r_[target.real, target.imag]
+    if static_flexibility is not None:
+        weight = STATIC_WEIGHT * math.sqrt(len(y))
+        a = np.vstack([a, weight * np.r_[1.0 / wr**2, 1.0]])
+        y = np.r_[y, weight * static_flexibility]
+    norms = np.linalg.norm(a, axis=0)
+    norms[norms == 0] = 1.0
+    coefficients = nnls(a / norms, y, maxiter=50 * a.shape[1])[0] / norms
+    return coefficients, a @ coefficients - y
+
+
+def fit_modal(frequency_hz: ArrayLike, dynamic_stiffness: ArrayLike, modes: int,
+              static_stiffness: float | None = None) -> ModalFit:
+    """Fit ``modes`` proportionally damped modes plus a residual flexibility to a K_D table.
+
+    See the module docstring for the model, the method (variable projection from
+    peak-picked poles, a_r >= 0 and R >= 0 enforced) and its limits.
+
+    Parameters
+    ----------
+    frequency_hz
+        Table frequencies, Hz, >= 0, strictly increasing.
+    dynamic_stiffness
+        Complex K_D (N/m) at those frequencies, finite and non-zero.
+    modes
+        Number of modes: each must show as a peak of |1/K_D| inside the table.
+    static_stiffness
+        K_D(0), N/m, if known (tests give none near 0 Hz): matched as an extra equation
+        H(0) = 1/static_stiffness weighted STATIC_WEIGHT^2 = 10^4 times the whole table.
+
+    Returns
+    -------
+    ModalFit
+        Modes sorted by frequency; check ``relative_error`` before using it.
+
+    Raises
+    ------
+    ProblemError
+        A bad table, too few lines or peaks for ``modes``, static_stiffness <= 0.
+    ValueError
+        ``modes`` not an integer >= 1.
+
+    Examples
+    --------
+    One mode (m = 2 kg, k = 8e5 N/m, zeta = 0.02) and R = 1e-7 m/N, fitted back:
+
+    >>> f = np.linspace(10.0, 200.0, 400); w = 2 * np.pi * f
+    >>> h = 0.5 / (4e5 - w**2 + 2j * 0.02 * np.sqrt(4e5) * w) + 1e-7
+    >>> fit = fit_modal(f, 1 / h, modes=1)
+    >>> fit.natural_hz.round(3).tolist(), fit.damping_ratio.round(4).tolist()
+    ([100.658], [0.02])
+    >>> fit.relative_error.max < 1e-8
+    True
+    """
+    f, target = _table(frequency_hz, dynamic_stiffness, modes)
+    static = _static_flexibility(static_stiffness)
+    f0, zeta0 = _peak_picked(f, target, modes)
+    scale = float(np.max(np.abs(target)))
+    w, w_ref = TWO_PI * f, TWO_PI * float(f[-1])
+    lower = np.r_[np.full(modes, math.log(0.5 * f[f > 0][0] / f[-1])),
+                  np.full(modes, math.log(DAMPING_BOUNDS[0]))]
+    upper = np.r_[np.full(modes, math.log(1.5)), np.full(modes, math.log(DAMPING_BOUNDS[1]))]
+    start = np.clip(np.r_[np.log(f0 / f[-1]), np.log(zeta0)], lower + 1e-9, upper - 1e-9)
+    unit_static = None if static is None else static / scale
+    solution = least_squares(lambda p: _projected(p, w, target / scale, w_ref, unit_static)[1],
+                             start, bounds=(lower, upper), xtol=1e-12, ftol=1e-12, gtol=1e-12,
+                             max_nfev=200 * (2 * modes + 1))
+    coefficients = _projected(solution.x, w, target / scale, w_ref, unit_static)[0] * scale
+    order = np.argsort(solution.x[:modes])
+    fit = ModalFit(f[-1] * np.exp(solution.x[:modes][order]), np.exp(solution.x[modes:][order]),
+                   coefficients[:modes][order], float(coefficients[modes]), RelativeError(0, 0))
+    error = np.abs(fit.receptance(f) - target) / scale
+    return ModalFit(fit.natural_hz, fit.damping_ratio, fit.residue, fit.residual_flexibility,
+                    RelativeError(float(error.max()), float(np.sqrt(np.mean(error**2)))))
+
+
+def _static_flexibility(static_stiffness: float | None) -> float | None:
+    if static_stiffness is None:
+        return None
+    if not (math.isfinite(static_stiffness) and static_stiffness > 0):
+        raise ProblemError(f"must be finite and > 0 N/m, got {static_stiffness}",
+                           field="static_stiffness")
+    return 1.0 / static_stiffness
+
+
+# --------------------------------------------------------------------------- realisation
+
+@dataclass(frozen=True, eq=False)
+class RealisedSupport:
+    """A support as an ordinary structure; dof 0 is the bearing (attachment) dof."""
+
+    mass: np.ndarray
+    """M, kg: diagonal, >= 0."""
+    stiffness: np.ndarray
+    """K, N/m: symmetric positive definite, tridiagonal (a chain of springs)."""
+    damping: np.ndarray
+    """C, N s/m: symmetric positive semi-definite."""
+    massless_dofs: tuple[int, ...]
+    """Dofs with zero mass: (0,) when there is a residual spring, else ()."""
+
+    bearing_dof = 0
+
+    def dynamic_stiffness(self, frequency_hz: ArrayLike) -> np.ndarray:
+        """K_D at the bearing dof, 1 / [(K + i w C - w^2 M)^-1]_00, N/m."""
+        return from_structure(self.mass, self.stiffness, self.damping, 0, frequency_hz)
+
+
+def _krylov_basis(b: np.ndarray, eigenvalues: np.ndarray) -> np.ndarray:
+    """Orthonormal Q with Q[:, 0] = b/|b| and Q^T diag(eigenvalues) Q tridiagonal (Lanczos,
+    fully re-orthogonalised)."""
+    n = len(b)
+    q = np.zeros((n, n))
+    q[:, 0] = b / np.linalg.norm(b)
+    for j in range(1, n):
+        v = eigenvalues * q[:, j - 1]
+        for _ in range(2):
+            v -= q[:, :j] @ (q[:, :j].T @ v)
+        size = np.linalg.norm(v)
+        if size <= 1e-10 * np.max(eigenvalues):
+            raise NumericalError("two fitted modes share one natural frequency (to rounding); "
+                                 "the chain realisation needs distinct ones: refit with "
+                                 "fewer modes")
+        q[:, j] = v / size
+    return q
+
+
+def _modal_chain(a: np.ndarray, wr: np.ndarray,
+                 zeta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(M, K, C) of a grounded spring-mass chain whose dof 0 has the receptance
+    sum a_r / (w_r^2 - w^2 + 2 i zeta_r w_r w)."""
+    b = np.sqrt(a)
+    q = _krylov_basis(b, wr**2)
+    t = np.triu(np.tril(q.T @ (wr[:, None] ** 2 * q), 1), -1)
+    signs = np.ones(len(a))
+    for j in range(1, len(a)):                       # make every coupling negative
+        signs[j] = -signs[j - 1] * np.sign(t[j - 1, j])
+    q, t = q * signs, t * np.outer(signs, signs)
+    u = np.linalg.solve(t, np.ones(len(a)))          # t is an M-matrix: u > 0
+    if np.any(u <= 0):
+        raise NumericalError("the chain realisation lost positivity to rounding; refit with "
+                             "fewer or better separated modes")
+    s = np.linalg.norm(b) * u[0] / u                 # coordinates x_j = s_j z_j, x_0 = b^T q
+    damping = q.T @ ((2.0 * zeta * wr)[:, None] * q)
+    scale = np.outer(s, s)
+    return np.diag(1.0 / s**2), t / scale, damping / scale
+
+
+def realise(fit: ModalFit) -> RealisedSupport:
+    """Mass-spring-damper structure whose bearing dof 0 has the fitted K_D exactly.
+
+    Structure built (modes with a_r = 0 are dropped; n = the modes kept):
+
+    * a chain of n masses (dofs 1..n; dofs 0..n-1 when R = 0), each joined to its
+      neighbours and to ground by positive springs: K is tridiagonal with negative
+      off-diagonal terms and positive row sums (the springs to ground), M is diagonal
+      and positive. Its first mass, 1 / sum a_r, is the modes' high-frequency mass seen
+      at the bearing. It is the Lanczos (Cauer-ladder) form of the fitted modes: the
+      chain's undamped modes are w_r with driving-point modal constants a_r.
+    * C = M Phi diag(2 zeta_r w_r) Phi^T M with the chain's mass-normalised modes Phi
+      (the fitted modal damping): symmetric positive semi-definite, generally full.
+    * if R > 0, the bearing dof 0 is massless and undamped, joined to the chain's first
+      mass by a spring 1/R in series (the residual flexibility).
+
+    So 1 / [(K + i w C - w^2 M)^-1]_00 = 1 / (sum_r a_r / (w_r^2 - w^2 + 2 i zeta_r w_r w)
+    + R) = ``fit.dynamic_stiffness``. For use as extra dofs of a rotor model, dof 0 is
+    where the bearing attaches and every other dof is internal; ``massless_dofs`` lists
+    the zero-mass dofs, which must be condensed (they have stiffness, so that is exact).
+
+    Raises
+    ------
+    ValueError
+        If the fit has no flexibility at all (every a_r = 0 and R = 0: a rigid support).
+    NumericalError
+        If two kept modes have the same natural frequency.
+
+    Examples
+    --------
+    >>> fit = ModalFit(np.array([10.0, 30.0]), np.array([0.01, 0.02]), np.array([0.5, 0.2]),
+    ...                1e-6, RelativeError(0.0, 0.0))
+    >>> support = realise(fit)
+    >>> support.mass.shape, support.massless_dofs
+    ((3, 3), (0,))
+    >>> f = [0.0, 12.0, 25.0]
+    >>> bool(np.allclose(support.dynamic_stiffness(f), fit.dynamic_stiffness(f), rtol=1e-10))
+    True
+    """
+    keep = fit.residue > 0
+    a, zeta = fit.residue[keep], fit.damping_ratio[keep]
+    wr, flexibility = TWO_PI * fit.natural_hz[keep], fit.residual_flexibility
+    if a.size == 0 and flexibility <= 0:
+        raise ValueError("the fit has no flexibility (every residue and the residual "
+                         "flexibility are 0): a rigid support has no structure to realise")
+    if a.size == 0:
+        return RealisedSupport(np.zeros((1, 1)), np.full((1, 1), 1.0 / flexibility),
+                               np.zeros((1, 1)), (0,))
+    mass, stiffness, damping = _modal_chain(a, wr, zeta)
+    if flexibility <= 0:
+        return RealisedSupport(mass, stiffness, damping, ())
+    spring = 1.0 / flexibility
+    n = len(a) + 1
+    full = [np.zeros((n, n)) for _ in range(3)]
+    for matrix, chain in zip(full, (mass, stiffness, damping)):
+        matrix[1:, 1:] = chain
+    full[1][:2, :2] += spring * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    return RealisedSupport(full[0], full[1], full[2], (0,))

@@ -1,0 +1,64 @@
+"""Generate the synthetic support tables of problems/aero_hp_rotor.toml.
+
+    python problems/data/make_aero_supports.py
+
+The measured curves of the literature case are not available, so each support is built as a
+small physical structure and its driving-point dynamic stiffness K_D = 1/receptance at the
+bearing is tabulated. Each support is a 2-dof lumped model: a light bearing housing (2 kg) on
+a stiff direct path to ground, and a casing mass tied to the housing and to ground by springs
+of `coupling` x the static stiffness (weak participation: K_D stays near static until close
+to the casing resonance). Damping is modal, ratio 0.01 in both modes. The static stiffness
+K_D(0) is exactly 1.04e8 N/m (S1) and 6.2e7 N/m (S2); the casing resonances sit at 335 Hz and
+395 Hz. S1 is written as dynamic stiffness; S2 as accelerance A/F from 5 Hz, as a hammer test
+would give it (the problem joins it to the static stiffness below 20 Hz).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import scipy.linalg
+
+HERE = Path(__file__).resolve().parent
+FREQUENCY_HZ = np.arange(0.0, 601.0, 1.0)
+SUPPORTS = {  # name: (static stiffness N/m, casing resonance Hz, coupling, quantity, first Hz)
+    "S1": (1.04e8, 335.0, 0.10, "dynamic_stiffness", 0.0),
+    "S2": (6.2e7, 395.0, 0.05, "accelerance", 5.0),
+}
+HOUSING_MASS = 2.0
+DAMPING_RATIO = 0.01
+
+
+def support_matrices(static: float, resonance_hz: float, coupling: float):
+    """M, K, C of housing (dof 0) and casing (dof 1) with K_D(0) = static exactly."""
+    k_link = coupling * static  # housing-casing and casing-ground springs
+    k_direct = static - k_link / 2.0  # the two link springs in series add k_link / 2
+    casing = 2.0 * k_link / (2.0 * math.pi * resonance_hz) ** 2
+    M = np.diag([HOUSING_MASS, casing])
+    K = np.array([[k_direct + k_link, -k_link], [-k_link, 2.0 * k_link]])
+    w2, modes = scipy.linalg.eigh(K, M)  # mass-normalised
+    C = M @ modes @ np.diag(2.0 * DAMPING_RATIO * np.sqrt(w2)) @ modes.T @ M
+    return M, K, C
+
+
+def dynamic_stiffness(M, K, C, frequency_hz: np.ndarray) -> np.ndarray:
+    """1 / receptance at dof 0."""
+    w = 2.0 * math.pi * frequency_hz
+    return np.array([1.0 / np.linalg.inv(K + 1j * wi * C - wi**2 * M)[0, 0] for wi in w])
+
+
+def main() -> None:
+    for name, (static, resonance, coupling, quantity, first) in SUPPORTS.items():
+        f = FREQUENCY_HZ[FREQUENCY_HZ >= first]
+        kd = dynamic_stiffness(*support_matrices(static, resonance, coupling), f)
+        values = kd if quantity == "dynamic_stiffness" else -(2 * math.pi * f) ** 2 / kd
+        path = HERE / f"aero_{name}_{quantity}.csv"
+        rows = "\n".join(f"{a:.1f},{v.real:.10e},{v.imag:.10e}" for a, v in zip(f, values))
+        path.write_text("frequency_hz,real,imag\n" + rows + "\n")
+        print(f"{path.name}: {len(f)} rows, K_D(0) = {abs(dynamic_stiffness(*support_matrices(static, resonance, coupling), np.array([0.0]))[0]):.4g} N/m")
+
+
+if __name__ == "__main__":
+    main()

@@ -22,13 +22,16 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 import optirotor
 from optirotor.methods.critical import critical_speeds, speed_grid
 from optirotor.methods.modal import campbell, modal_analysis
-from optirotor.methods.unbalance import (dynamic_stiffness_matrices, unbalance_forces,
-                                         unbalance_sweep)
-
-import numpy as np
+from optirotor.methods.unbalance import (
+    dynamic_stiffness_matrices,
+    unbalance_forces,
+    unbalance_sweep,
+)
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEM = ROOT / "problems" / "two_disk_rotor.toml"

@@ -9,8 +9,8 @@ import math
 
 import numpy as np
 import pytest
-
 from builders import STEEL, bearing, rotor_problem, section, segment
+
 from optirotor import assemble
 from optirotor.methods.critical import critical_speeds
 from optirotor.methods.csmap import undamped_critical_speeds

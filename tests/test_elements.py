@@ -7,8 +7,13 @@ import casadi
 import numpy as np
 import pytest
 
-from optirotor.elements.shaft import (cowper_shear_coefficient, plane_rotary_mass,
-                                      plane_stiffness, plane_translational_mass, shaft_element)
+from optirotor.elements.shaft import (
+    cowper_shear_coefficient,
+    plane_rotary_mass,
+    plane_stiffness,
+    plane_translational_mass,
+    shaft_element,
+)
 
 
 def interdependent_shape_functions(xi, L, phi):

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from builders import bearing, rotor_problem, segment
+
 from optirotor import assemble
 from optirotor.methods.modal import modal_analysis
 from optirotor.model.mesh import build_mesh

@@ -10,9 +10,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from builders import STEEL, bearing, rotor_problem, section, segment
 
 import optirotor
-from builders import STEEL, bearing, rotor_problem, section, segment
 from optirotor.methods.csmap import critical_speed_map
 from optirotor.results.analysis import SCHEMA, AnalysisResult
 

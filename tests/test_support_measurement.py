@@ -12,9 +12,15 @@ import pytest
 
 from optirotor.spec.errors import ProblemError
 from optirotor.supports.measurement import (
-    QUANTITIES, accelerance_to_dynamic_stiffness, dynamic_stiffness_from, dynamic_stiffness_to,
-    from_hammer_test, from_structure, mobility_to_dynamic_stiffness,
-    receptance_to_dynamic_stiffness)
+    QUANTITIES,
+    accelerance_to_dynamic_stiffness,
+    dynamic_stiffness_from,
+    dynamic_stiffness_to,
+    from_hammer_test,
+    from_structure,
+    mobility_to_dynamic_stiffness,
+    receptance_to_dynamic_stiffness,
+)
 from optirotor.supports.realisation import ModalFit, RelativeError, fit_modal, realise
 
 TWO_PI = 2.0 * math.pi

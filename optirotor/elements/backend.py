@@ -7,11 +7,11 @@ matrix of the entries' kind otherwise, so one function serves analysis and optim
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from numbers import Real
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
-
 
 _NUMBER_TYPES = frozenset({float, int, np.float64, np.int64})
 
@@ -41,18 +41,3 @@ def matrix(rows: Sequence[Sequence[Any]]) -> Any:
     import casadi
 
     return casadi.vertcat(*[casadi.horzcat(*row) for row in rows])
-
-
-def zeros(n: int, like: Any = 0.0) -> Any:
-    """An n x n zero matrix of the same kind as ``like`` (numpy for numbers)."""
-    if is_numeric(like) or isinstance(like, np.ndarray):
-        return np.zeros((n, n))
-    import casadi
-
-    kind = type(like) if isinstance(like, (casadi.SX, casadi.MX)) else casadi.SX
-    return kind.zeros(n, n)
-
-
-def entry(a: Any, i: int, j: int) -> Any:
-    """Entry (i, j) of a numpy or CasADi matrix as a scalar."""
-    return a[i, j]

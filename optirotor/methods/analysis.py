@@ -10,8 +10,12 @@ from optirotor.methods.checks import margin_checks
 from optirotor.methods.critical import critical_speeds, speed_grid
 from optirotor.methods.csmap import critical_speed_map
 from optirotor.methods.modal import campbell, modal_analysis
-from optirotor.methods.tabulated import (campbell_own_kd, campbell_running_speed_kd, modes_own_kd,
-                                         table_range_hz)
+from optirotor.methods.tabulated import (
+    campbell_own_kd,
+    campbell_running_speed_kd,
+    modes_own_kd,
+    table_range_hz,
+)
 from optirotor.methods.unbalance import unbalance_sweep
 from optirotor.methods.whirl import major_semi_axis
 from optirotor.model.assembly import assemble

@@ -12,9 +12,20 @@ from pathlib import Path
 
 from optirotor.spec.errors import ProblemError
 from optirotor.spec.fields import TableReader
-from optirotor.spec.problem import (Analysis, Bearing, DesignVariable, Disk, ForceLimit,
-                                    Material, OperatingBand, Optimize, Problem, ShaftSegment,
-                                    Support, Unbalance)
+from optirotor.spec.problem import (
+    Analysis,
+    Bearing,
+    DesignVariable,
+    Disk,
+    ForceLimit,
+    Material,
+    OperatingBand,
+    Optimize,
+    Problem,
+    ShaftSegment,
+    Support,
+    Unbalance,
+)
 
 ELEMENTS = ("timoshenko", "euler_bernoulli")
 OBJECTIVES = ("min_support_mass", "max_margin", "min_peak_force")

@@ -132,7 +132,8 @@ def main(argv):
         crit_fn = lambda: rotor.run_critical_speed(num_modes=nm)  # noqa: E731
         wd = np.sort(np.asarray(res.wd())) / TWO_PI
         inside = [round(float(w), 2) for w in wd if lo <= w <= hi]
-        notes.append(f"critical_speeds_s times {crit_call} (all mode types; wd in range, Hz: {inside})")
+        notes.append(f"critical_speeds_s times {crit_call} "
+                     f"(all mode types; wd in range, Hz: {inside})")
     critical_s, _, _ = best_of(crit_fn, rotor=rotor)
 
     def unbalance():

@@ -30,12 +30,12 @@ def campbell_figure(result: AnalysisResult, title: str | None = None) -> Figure:
     c = result.campbell
     speed_hz = np.array(c.speed_rpm) / 60.0
     tracks: dict[int, list[tuple[float, float, str]]] = {}
-    for s, freqs, whirls, ids in zip(speed_hz, c.damped_hz, c.whirl, c.track):
-        for f, w, t in zip(freqs, whirls, ids):
+    for s, freqs, whirls, ids in zip(speed_hz, c.damped_hz, c.whirl, c.track, strict=True):
+        for f, w, t in zip(freqs, whirls, ids, strict=True):
             tracks.setdefault(t, []).append((s, f, w))
     seen = set()
     for points in tracks.values():
-        s, f, w = zip(*points)
+        s, f, w = zip(*points, strict=True)
         whirl = max(set(w), key=w.count)
         color, style = WHIRL_STYLE[whirl]
         ax.plot(np.array(s) * 60, f, style, color=color, marker=".",
@@ -98,7 +98,7 @@ def critical_speed_map_figure(result: AnalysisResult, key: str = "critical_speed
     for mode in range(max(len(r) for r in rows)):
         values = np.array([r[mode] if len(r) > mode else np.nan for r in rows])
         ax.loglog(k, values, "-", label=f"mode {mode + 1}")
-    for name, (kxx, kyy) in data["actual_stiffness_n_per_m"].items():
+    for name, (kxx, _kyy) in data["actual_stiffness_n_per_m"].items():
         ax.axvline(kxx, color="k", ls="--", lw=0.8)
         ax.annotate(name, (kxx, ax.get_ylim()[0]), rotation=90, fontsize=8,
                     xytext=(3, 5), textcoords="offset points")
@@ -118,8 +118,9 @@ def mode_shapes_figure(result: AnalysisResult, count: int = 6) -> Figure:
     figure, ax = _figure()
     z = np.array(modes.nodes_z)
     for k in range(0, min(count * 2, len(modes.natural_hz)), 2):  # one of each whirl pair
-        shape = modes.shape_x[k] if np.abs(modes.shape_x[k]).max() >= np.abs(modes.shape_y[k]).max() \
-            else modes.shape_y[k]
+        shape = (modes.shape_x[k]
+                 if np.abs(modes.shape_x[k]).max() >= np.abs(modes.shape_y[k]).max()
+                 else modes.shape_y[k])
         real = np.real(shape * np.exp(-1j * np.angle(shape[np.argmax(np.abs(shape))])))
         ax.plot(z, real / np.abs(real).max(), marker=".", label=f"{modes.natural_hz[k]:.1f} Hz")
     ax.axhline(0, color="k", lw=0.6)
@@ -166,16 +167,18 @@ def campbell_comparison_figure(static: AnalysisResult, dynamic: AnalysisResult) 
                                   (running, "tab:blue", "K_D at the running speed")):
         speed = np.array(diagram.speed_rpm)
         points: dict[int, list] = {}
-        for s, freqs, whirls, ids in zip(speed, diagram.damped_hz, diagram.whirl, diagram.track):
-            for f, w, t in zip(freqs, whirls, ids):
+        for s, freqs, whirls, ids in zip(speed, diagram.damped_hz, diagram.whirl, diagram.track,
+                                         strict=True):
+            for f, w, t in zip(freqs, whirls, ids, strict=True):
                 if w == "forward":
                     points.setdefault(t, []).append((s, f))
         for i, pts in enumerate(points.values()):
-            s, f = zip(*pts)
+            s, f = zip(*pts, strict=True)
             ax.plot(s, f, "-", marker=".", color=color, label=label if i == 0 else None)
     top = max(np.max(static.campbell.speed_rpm) / 60.0, 1.0)
     ax.plot([0, top * 60], [0, top], "k-", lw=1, label="1X")
-    for result, marker, label in ((static, "s", "critical, static"), (dynamic, "o", "critical, K_D")):
+    for result, marker, label in ((static, "s", "critical, static"),
+                                  (dynamic, "o", "critical, K_D")):
         for i, c in enumerate(result.critical_speeds_hz):
             ax.plot(c * 60, c, marker, mfc="none", mec="k", ms=8, label=label if i == 0 else None)
     ax.set_xlim(0, top * 60)

@@ -70,8 +70,8 @@ def test_rotary_inertia_lowers_the_plain_euler_bernoulli_value_by_the_known_amou
     plain = math.pi**2 * math.sqrt(E * inertia / (RHO * area)) / (2 * math.pi)
     model = natural_hz(pinned_beam(32))[0]
     # Rayleigh beam: f = f_EB / sqrt(1 + (pi r / L)^2), r^2 = I / A; here 1.2e-4 lower
-    assert (plain - model) / plain == pytest.approx(1 - 1 / math.sqrt(1 + math.pi**2 * inertia / area),
-                                                    rel=1e-3)
+    assert (plain - model) / plain == pytest.approx(
+        1 - 1 / math.sqrt(1 + math.pi**2 * inertia / area), rel=1e-3)
 
 
 H4_CONSTANT = 3.9e-3
@@ -86,7 +86,8 @@ def test_higher_pinned_modes_each_appear_as_a_whirl_pair(mode):
     exact = rayleigh_pinned_hz(mode, 1.0, 0.02)
     pair = frequencies[2 * mode - 2: 2 * mode]
     # twice the h^4 error estimate (mode 3 on 80 elements: 1.2e-7 predicted, 1.04e-7 seen)
-    np.testing.assert_allclose(pair, exact, rtol=2 * H4_CONSTANT * (2 * mode / elements) ** 4 + 1e-8)
+    np.testing.assert_allclose(pair, exact,
+                               rtol=2 * H4_CONSTANT * (2 * mode / elements) ** 4 + 1e-8)
 
 
 def test_timoshenko_short_thick_beam_matches_exact_and_lies_below_euler_bernoulli():
@@ -133,7 +134,8 @@ def light_shaft_rotor(k_bearing, disk_position=0.5, Id=0.0, Ip=0.0, supports=(),
                          disks=[{"name": "disk", "position": disk_position, "mass": 10.0,
                                  "Id": Id, "Ip": Ip}],
                          bearings=bearings, supports=supports, materials=light,
-                         unbalances=[{"disk": "disk", "magnitude": 1e-4}], element="euler_bernoulli")
+                         unbalances=[{"disk": "disk", "magnitude": 1e-4}],
+                         element="euler_bernoulli")
 
 
 def shaft_midspan_stiffness(length=1.0, diameter=0.03):
@@ -300,7 +302,8 @@ def test_undamped_critical_speeds_two_methods_agree(anisotropic):
                             disks=[{"name": "d", "position": 0.9, "width": 0.05,
                                     "outer_diameter": 0.4, "inner_diameter": 0.05,
                                     "material": "steel"}],
-                            bearings=[bearing("A", 0.0, 4e6, **extra), bearing("B", 0.6, 4e6, **extra)])
+                            bearings=[bearing("A", 0.0, 4e6, **extra),
+                                      bearing("B", 0.6, 4e6, **extra)])
     model = assemble(problem)
     scanned, warnings = critical_speeds(model, (0.0, 300.0), 2.0, damped=False)
     assert not warnings

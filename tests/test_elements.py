@@ -25,8 +25,10 @@ def interdependent_shape_functions(xi, L, phi):
                         L * (-xi**2 + xi**3 + phi * (-xi + xi**2) / 2)])
     N_t = f * np.array([6 * (-xi + xi**2) / L, 1 - 4 * xi + 3 * xi**2 + phi * (1 - xi),
                         6 * (xi - xi**2) / L, -2 * xi + 3 * xi**2 + phi * xi])
-    dN_w = f * np.array([(-6 * xi + 6 * xi**2 - phi) / L, 1 - 4 * xi + 3 * xi**2 + phi * (1 - 2 * xi) / 2,
-                         (6 * xi - 6 * xi**2 + phi) / L, -2 * xi + 3 * xi**2 + phi * (-1 + 2 * xi) / 2])
+    dN_w = f * np.array([(-6 * xi + 6 * xi**2 - phi) / L,
+                         1 - 4 * xi + 3 * xi**2 + phi * (1 - 2 * xi) / 2,
+                         (6 * xi - 6 * xi**2 + phi) / L,
+                         -2 * xi + 3 * xi**2 + phi * (-1 + 2 * xi) / 2])
     dN_t = f * np.array([6 * (-1 + 2 * xi) / L**2, (-4 + 6 * xi - phi) / L,
                          6 * (1 - 2 * xi) / L**2, (-2 + 6 * xi + phi) / L])
     return N_w, N_t, dN_w, dN_t
@@ -40,7 +42,7 @@ def test_plane_matrices_equal_quadrature_of_shape_functions(phi):
     points, weights = np.polynomial.legendre.leggauss(6)
     xi, w = (points + 1) / 2, weights / 2 * L
     Mt, Mr, Kb, Ks = (np.zeros((4, 4)) for _ in range(4))
-    for x, wx in zip(xi, w):
+    for x, wx in zip(xi, w, strict=True):
         N_w, N_t, dN_w, dN_t = interdependent_shape_functions(x, L, phi)
         Mt += wx * rhoA * np.outer(N_w, N_w)
         Mr += wx * rhoI * np.outer(N_t, N_t)

@@ -51,7 +51,8 @@ def test_tables_are_what_the_generator_writes(tmp_path, monkeypatch):
     # the committed CSVs are regenerated exactly by the committed script
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location("gen", ROOT / "problems/data/make_aero_supports.py")
+    spec = importlib.util.spec_from_file_location("gen",
+                                                  ROOT / "problems/data/make_aero_supports.py")
     gen = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(gen)
     monkeypatch.setattr(gen, "HERE", tmp_path)

@@ -78,7 +78,8 @@ def test_critical_speed_map_follows_the_jeffcott_series_formula():
     k_shaft = 48 * STEEL["E"] * section(0.03)[1]
     stiffness = np.logspace(4, 9, 6)
     rows = critical_speed_map(problem, stiffness, math.inf, count=1)
-    expected = [math.sqrt(1 / (1 / k_shaft + 1 / (2 * k)) / 10.0) / (2 * math.pi) for k in stiffness]
+    expected = [math.sqrt(1 / (1 / k_shaft + 1 / (2 * k)) / 10.0) / (2 * math.pi)
+                for k in stiffness]
     # light shaft: 7e-8 kg against 10 kg, so ~1e-8
     np.testing.assert_allclose([r[0] for r in rows], expected, rtol=1e-7)
 

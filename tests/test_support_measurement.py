@@ -47,7 +47,8 @@ def test_every_quantity_round_trips_through_dynamic_stiffness():
 
 
 def test_conversions_give_the_elementary_impedances():
-    f = np.array([2.0, 50.0]); w = TWO_PI * f
+    f = np.array([2.0, 50.0])
+    w = TWO_PI * f
     k, c, m = 4e6, 300.0, 12.0
     # a spring has receptance 1/k, a damper mobility 1/c, a free mass accelerance 1/m
     np.testing.assert_allclose(receptance_to_dynamic_stiffness(np.full(2, 1 / k)), k,
@@ -82,7 +83,8 @@ def test_bad_conversion_inputs_are_refused_with_the_valid_choices():
 
 def test_single_mass_spring_damper_is_k_minus_m_w2_plus_i_w_c():
     m, k, c = 3.0, 2e6, 150.0
-    f = np.linspace(0.0, 500.0, 11); w = TWO_PI * f
+    f = np.linspace(0.0, 500.0, 11)
+    w = TWO_PI * f
     kd = from_structure([[m]], [[k]], [[c]], 0, f)
     # one dof: no condensation, the same three products as the closed form: to rounding
     np.testing.assert_allclose(kd, k - m * w**2 + 1j * w * c, rtol=1e-15, atol=1e-9)
@@ -99,7 +101,8 @@ def test_two_dof_chain_matches_the_closed_form_at_both_dofs():
     M = np.diag([m1, m2])
     K = np.array([[k1 + k2, -k2], [-k2, k2]])
     C = np.array([[c1 + c2, -c2], [-c2, c2]])
-    f = np.linspace(0.0, 400.0, 401); w = TWO_PI * f
+    f = np.linspace(0.0, 400.0, 401)
+    w = TWO_PI * f
     for dof in (0, 1):
         expected = chain_dynamic_stiffness(w, m1, k1, c1, m2, k2, c2, dof)
         # K_D passes through 0-ish near the resonances, so compare on the K_D scale k1
@@ -111,7 +114,8 @@ def test_modal_damping_gives_every_mode_its_ratio():
     M = np.diag([10.0, 2.0])
     K = np.array([[5e6, -1e6], [-1e6, 1e6]])
     zeta = np.array([0.01, 0.05])
-    f = np.linspace(1.0, 300.0, 300); w = TWO_PI * f
+    f = np.linspace(1.0, 300.0, 300)
+    w = TWO_PI * f
     values, phi = np.linalg.eigh(np.diag(M.diagonal() ** -0.5) @ K @ np.diag(M.diagonal() ** -0.5))
     phi0 = phi[0] / math.sqrt(M[0, 0])                      # mass-normalised, at dof 0
     wr = np.sqrt(values)
@@ -244,14 +248,16 @@ def test_segmented_records_average_more_spectra():
 
 
 def test_bad_hammer_data_is_refused():
-    force = np.zeros((2, 16)); force[:, 0] = 1.0
+    force = np.zeros((2, 16))
+    force[:, 0] = 1.0
     with pytest.raises(ProblemError, match="differs from the force"):
         from_hammer_test(force, force[:, :8], 100.0)
     with pytest.raises(ProblemError, match="at least 2"):
         from_hammer_test(force[:, :1], force[:, :1], 100.0)
     with pytest.raises(ProblemError, match="> 0 Hz"):
         from_hammer_test(force, force, 0.0)
-    bad = force.copy(); bad[1, 3] = np.inf
+    bad = force.copy()
+    bad[1, 3] = np.inf
     with pytest.raises(ProblemError, match="hit 1, sample 3"):
         from_hammer_test(force, bad, 100.0)
     with pytest.raises(ProblemError, match="all-zero force"):

@@ -32,7 +32,7 @@ def write_table(path, quantity="dynamic_stiffness", top_hz=600.0, step_hz=5.0, r
     if quantity in ("mobility", "accelerance"):  # no information at 0 Hz
         f, values = f[1:], values[1:]
     lines = rows if rows is not None else [f"{float(a)!r},{float(b.real)!r},{float(b.imag)!r}"
-                                           for a, b in zip(f, values)]
+                                           for a, b in zip(f, values, strict=True)]
     path.write_text("frequency_hz,real,imag\n" + "\n".join(lines) + "\n")
     return path
 
@@ -144,7 +144,8 @@ def test_bad_tables_are_refused_naming_file_and_line(tmp_path, case, rows, where
 def test_a_table_that_does_not_reach_the_range_and_an_unknown_quantity(tmp_path):
     problem_pair(tmp_path)
     write_table(tmp_path / "s1.csv", top_hz=300.0)
-    with pytest.raises(ProblemError, match="covers 0-300 Hz but the analysis needs 0-500 Hz") as info:
+    with pytest.raises(ProblemError,
+                       match="covers 0-300 Hz but the analysis needs 0-500 Hz") as info:
         optirotor.load_problem(tmp_path / "tabulated.toml")
     assert (info.value.table, info.value.field) == ("support[1]", "dynamic_stiffness")
     bad = tmp_path / "tabulated.toml"

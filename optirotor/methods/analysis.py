@@ -66,7 +66,8 @@ def analyze(problem: Problem) -> AnalysisResult:
     peak_index = {name: int(np.argmax(f)) for name, f in forces.items()}
     extras.update({
         "model": {"element": problem.element, "nodes_z_m": model.mesh.nodes_z.tolist(),
-                  "shaft_length_m": problem.shaft_length, "elements": len(model.mesh.element_lengths),
+                  "shaft_length_m": problem.shaft_length,
+                  "elements": len(model.mesh.element_lengths),
                   "supports_condensed": [s.name for s in problem.supports if s.mass == 0.0]},
         "critical_speeds": [{"speed_hz": c.speed_hz, "speed_rpm": 60.0 * c.speed_hz,
                              "log_dec": c.log_dec, "forward_fraction": c.forward_fraction,
@@ -103,7 +104,7 @@ def _nearest_resonance(problem: Problem, speed_hz: float) -> str | None:
     """"S1 x 335 Hz" when the critical lies within 5 % of a tabulated support's resonance."""
     best = None
     for s in problem.supports:
-        for axis, table in zip("xy", s.dynamic_stiffness or ()):
+        for axis, table in zip("xy", s.dynamic_stiffness or (), strict=False):
             for f in table.resonances_hz():
                 gap = abs(f - speed_hz) / f
                 if gap <= RESONANCE_WINDOW and (best is None or gap < best[0]):
@@ -117,7 +118,7 @@ def _support_tables(problem: Problem) -> dict:
                             "real": t.dynamic_stiffness.real.tolist(),
                             "imag": t.dynamic_stiffness.imag.tolist(), "file": t.file,
                             "resonances_hz": t.resonances_hz()}
-                     for axis, t in zip("xy", s.dynamic_stiffness)}
+                     for axis, t in zip("xy", s.dynamic_stiffness, strict=True)}
             for s in problem.supports if s.tabulated}
 
 
@@ -134,7 +135,8 @@ def _static_comparison(model, settings) -> dict:
             model, speed_grid(settings.speed_range_hz, max(settings.speed_step_hz,
                               (settings.speed_range_hz[1] - settings.speed_range_hz[0]) / 200)),
             settings.modes).to_dict(),
-        "campbell_static_kd": campbell(static, settings.campbell_speeds_hz, settings.modes).to_dict(),
+        "campbell_static_kd": campbell(static, settings.campbell_speeds_hz,
+                                       settings.modes).to_dict(),
         "critical_speeds_static_kd_hz": [c.speed_hz for c in found],
         "static_kd_frequency_hz": lowest,
         "support_tables": _support_tables(model.problem),

@@ -44,7 +44,8 @@ def amplification_factor(frequency_hz: np.ndarray, amplitude: np.ndarray,
         return None
     l0, r0 = left[-1], i + right[0]
     n1 = np.interp(half, [amplitude[l0], amplitude[l0 + 1]], frequency_hz[l0:l0 + 2])
-    n2 = np.interp(half, [amplitude[r0], amplitude[r0 - 1]], [frequency_hz[r0], frequency_hz[r0 - 1]])
+    n2 = np.interp(half, [amplitude[r0], amplitude[r0 - 1]],
+                   [frequency_hz[r0], frequency_hz[r0 - 1]])
     return float(frequency_hz[i] / (n2 - n1)) if n2 > n1 and peak > 0 else None
 
 

@@ -193,10 +193,12 @@ def _counts_agree(modes: ForwardModes, found: list[CriticalSpeed], directions: l
     speeds = [c.speed_hz for c in found]
     if any(abs(s - lo) <= 1e-9 * hi or abs(s - hi) <= 1e-9 * hi for s in speeds):
         return False  # a critical at an end of the range: let the scan decide
-    checkpoints = [lo] + [0.5 * (a + b) for a, b in zip(speeds[:-1], speeds[1:])] + [hi]
+    checkpoints = [lo] + [0.5 * (a + b)
+                          for a, b in zip(speeds[:-1], speeds[1:], strict=True)] + [hi]
     counts = [int(np.sum(modes(s)[0] < s)) for s in checkpoints]
-    for a, b, na, nb in zip(checkpoints[:-1], checkpoints[1:], counts[:-1], counts[1:]):
-        expected = sum(d for s, d in zip(speeds, directions) if a < s < b)
+    for a, b, na, nb in zip(checkpoints[:-1], checkpoints[1:], counts[:-1], counts[1:],
+                            strict=True):
+        expected = sum(d for s, d in zip(speeds, directions, strict=True) if a < s < b)
         if nb - na != expected:
             return False
     return True
@@ -225,10 +227,11 @@ def scan_crossings(modes, range_hz: tuple[float, float], step_hz: float
     lo, hi = range_hz
     grid = speed_grid(range_hz, max(step_hz, (hi - lo) / SCAN_INTERVALS))
     forward = [modes(s)[0] for s in grid]
-    counts = [int(np.sum(f < s)) for f, s in zip(forward, grid)]
+    counts = [int(np.sum(f < s)) for f, s in zip(forward, grid, strict=True)]
     found: list[CriticalSpeed] = []
     warnings: list[str] = []
-    for i, (a, b, na, nb) in enumerate(zip(grid[:-1], grid[1:], counts[:-1], counts[1:])):
+    for i, (a, b, na, nb) in enumerate(zip(grid[:-1], grid[1:], counts[:-1], counts[1:],
+                                             strict=True)):
         if na == nb and _may_hide_crossings(grid, forward, counts, i):
             mid = 0.5 * (a + b)
             nm = int(np.sum(modes(mid)[0] < mid))

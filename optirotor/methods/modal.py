@@ -103,7 +103,7 @@ def tracked_campbell(rows: list[ModalResult]) -> CampbellResult:
             same_whirl = np.array([[w1 == w2 for w2 in row.whirl] for w1 in prev.whirl])
             cost = 1.0 - _mac((prev.shape_x, prev.shape_y), (row.shape_x, row.shape_y))
             cost = cost + 0.5 * ~same_whirl
-            for r, c in zip(*linear_sum_assignment(cost)):
+            for r, c in zip(*linear_sum_assignment(cost), strict=True):
                 if cost[r, c] < 0.5:
                     ids[c] = tracks[-1][r]
         for k in range(len(ids)):

@@ -30,7 +30,8 @@ class Roots:
     """Displacement part of each eigenvector on every dof (columns)."""
 
 
-def condense_static(K: np.ndarray, static: list[int], kept: list[int]) -> tuple[np.ndarray, np.ndarray]:
+def condense_static(K: np.ndarray, static: list[int],
+                    kept: list[int]) -> tuple[np.ndarray, np.ndarray]:
     """Exact static condensation of massless, undamped dofs.
 
     Returns the reduced stiffness on ``kept`` and the recovery matrix R (q_static = R q_kept).

@@ -58,7 +58,8 @@ def modes_own_kd(model: RotorModel, speed_hz: float, modes: int, damped: bool = 
     return _combine(picked, model, speed_hz), warnings
 
 
-def _combine(picked: list[tuple[ModalResult, int]], model: RotorModel, speed_hz: float) -> ModalResult:
+def _combine(picked: list[tuple[ModalResult, int]], model: RotorModel,
+             speed_hz: float) -> ModalResult:
     """One ModalResult made of mode k of each (result, k)."""
     def column(name):
         return [getattr(r, name)[k] for r, k in picked]

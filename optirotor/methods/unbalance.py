@@ -56,7 +56,7 @@ def dynamic_stiffness_matrices(model: RotorModel, omega: np.ndarray,
     out.imag += w ** 2 * model.G
     frequency_hz = omega / TWO_PI
     for dofs, tables in model.tabulated:  # exact K_D(f) at every speed
-        for dof, table in zip(dofs, tables):
+        for dof, table in zip(dofs, tables, strict=True):
             out[:, dof, dof] += table(frequency_hz)
     return out
 

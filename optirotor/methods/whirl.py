@@ -70,7 +70,7 @@ def clusters(eigenvalues: np.ndarray) -> list[tuple[int, int]]:
     new_run = np.abs(np.diff(eigenvalues)) >= DEGENERATE_TOLERANCE * scale[:-1]
     starts = np.r_[0, np.flatnonzero(new_run) + 1]
     stops = np.r_[starts[1:], len(eigenvalues)]
-    return [(int(a), int(b)) for a, b in zip(starts, stops)]
+    return [(int(a), int(b)) for a, b in zip(starts, stops, strict=True)]
 
 
 def separate_degenerate(eigenvalues: np.ndarray, vectors: np.ndarray, x_rows: np.ndarray,

@@ -92,7 +92,7 @@ class RotorModel:
         K, C = self.K.copy(), self.C.copy()
         w = 2.0 * np.pi * frequency_hz
         for dofs, tables in self.tabulated:
-            for dof, table in zip(dofs, tables):
+            for dof, table in zip(dofs, tables, strict=True):
                 value = complex(table(frequency_hz))
                 K[dof, dof] += value.real
                 if w > 0.0:
@@ -104,8 +104,10 @@ class RotorModel:
         (no longer frequency dependent): e.g. the static-stiffness comparison at the table's
         lowest frequency."""
         fixed = self.at_frequency(frequency_hz)
-        supports = tuple(dataclasses.replace(s, dynamic_stiffness=None) for s in self.problem.supports)
-        return dataclasses.replace(fixed, problem=dataclasses.replace(self.problem, supports=supports))
+        supports = tuple(dataclasses.replace(s, dynamic_stiffness=None)
+                         for s in self.problem.supports)
+        return dataclasses.replace(fixed,
+                                   problem=dataclasses.replace(self.problem, supports=supports))
 
     def journal(self, bearing_name: str) -> list[int]:
         """(u_x, u_y) dofs of a bearing's journal node."""
@@ -116,7 +118,8 @@ class RotorModel:
 def _components(problem: Problem, mesh: Mesh, dofs: DofMap):
     """Yield (global dofs, {"M"|"K"|"C"|"G": element matrix}) for every component."""
     shear = problem.element == "timoshenko"
-    for e, (length, seg) in enumerate(zip(mesh.element_lengths, mesh.element_segment)):
+    for e, (length, seg) in enumerate(zip(mesh.element_lengths, mesh.element_segment,
+                                                strict=True)):
         s = problem.shaft[seg]
         m = s.material
         yield dofs.node(e) + dofs.node(e + 1), shaft_element(

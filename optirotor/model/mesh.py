@@ -54,7 +54,8 @@ def build_mesh(problem: Problem) -> Mesh:
     [0.0, 0.25, 0.5, 0.75, 1.0]
     """
     ends = segment_ends(problem.shaft)
-    points = [np.linspace(ends[i], ends[i + 1], s.elements + 1) for i, s in enumerate(problem.shaft)]
+    points = [np.linspace(ends[i], ends[i + 1], s.elements + 1)
+              for i, s in enumerate(problem.shaft)]
     extra = [d.position for d in problem.disks] + [b.position for b in problem.bearings]
     extra += [u.position for u in problem.unbalances]
     nodes = np.sort(np.concatenate(points + [np.asarray(extra, dtype=float)]))

@@ -81,7 +81,8 @@ def problem_from_dict(data: dict, file: str = "<problem>", source: Path | None =
                   for i, d in enumerate(rotor.sub_tables("disk"), 1))
     rotor.finish()
     supports = tuple(_support(s, i, file) for i, s in enumerate(top.sub_tables("support"), 1))
-    bearings = tuple(_bearing(b, i, length, file) for i, b in enumerate(top.sub_tables("bearing"), 1))
+    bearings = tuple(_bearing(b, i, length, file)
+                     for i, b in enumerate(top.sub_tables("bearing"), 1))
     _check_names(disks, bearings, supports, file)
     unbalances = tuple(_unbalance(u, i, disks, length, file)
                        for i, u in enumerate(top.sub_tables("unbalance"), 1))
@@ -141,7 +142,8 @@ def _diameters(reader: TableReader) -> tuple[float, float]:
     return outer, inner
 
 
-def _shaft(rotor: TableReader, materials: dict[str, Material], file: str) -> tuple[ShaftSegment, ...]:
+def _shaft(rotor: TableReader, materials: dict[str, Material],
+           file: str) -> tuple[ShaftSegment, ...]:
     tables = rotor.sub_tables("shaft")
     if not tables:
         raise rotor.error("shaft", "is required: at least one [[rotor.shaft]] segment")
@@ -169,7 +171,8 @@ def _position(reader: TableReader, length: float, key: str = "position") -> floa
 def _disk(body, index: int, materials: dict[str, Material], length: float, file: str) -> Disk:
     geometry = {"width", "outer_diameter", "inner_diameter", "material"}
     values = {"mass", "Id", "Ip"}
-    reader = TableReader(body, f"rotor.disk[{index}]", file, {"name", "position"} | geometry | values)
+    reader = TableReader(body, f"rotor.disk[{index}]", file,
+                         {"name", "position"} | geometry | values)
     name = reader.string("name")
     position = _position(reader, length)
     given_geometry = geometry & set(reader.data)
@@ -193,7 +196,8 @@ def _disk(body, index: int, materials: dict[str, Material], length: float, file:
     return Disk(name, position, mass, Id, Ip)
 
 
-def disk_inertia(rho: float, width: float, outer: float, inner: float) -> tuple[float, float, float]:
+def disk_inertia(rho: float, width: float, outer: float,
+                 inner: float) -> tuple[float, float, float]:
     """Mass, diametral and polar inertia of a uniform annular disk.
 
     m = rho pi/4 (D^2 - d^2) w,  Ip = m (D^2 + d^2) / 8,  Id = Ip / 2 + m w^2 / 12.
@@ -210,7 +214,8 @@ def disk_inertia(rho: float, width: float, outer: float, inner: float) -> tuple[
     return mass, Id, Ip
 
 
-def _matrix2(reader: TableReader, symbol: str, required: bool) -> tuple[tuple[float, float], tuple[float, float]]:
+def _matrix2(reader: TableReader, symbol: str,
+             required: bool) -> tuple[tuple[float, float], tuple[float, float]]:
     """[[sxx, sxy], [syx, syy]] from `s` (isotropic) or `sxx` and `syy` (+ cross terms)."""
     iso, xx, yy = symbol, symbol + "xx", symbol + "yy"
     for key in (iso, xx, yy, symbol + "xy", symbol + "yx"):
@@ -228,7 +233,8 @@ def _matrix2(reader: TableReader, symbol: str, required: bool) -> tuple[tuple[fl
     else:
         if not (reader.has(xx) and reader.has(yy)):
             missing = yy if reader.has(xx) else xx
-            raise reader.error(missing, f"is required when '{xx if missing == yy else yy}' is given")
+            raise reader.error(missing,
+                               f"is required when '{xx if missing == yy else yy}' is given")
         diagonal = (reader.number(xx, minimum=0.0), reader.number(yy, minimum=0.0))
     cross = (reader.number(symbol + "xy", 0.0), reader.number(symbol + "yx", 0.0))
     return (diagonal[0], cross[0]), (cross[1], diagonal[1])
@@ -305,7 +311,8 @@ def _check_table_ranges(supports, analysis: Analysis, file: str) -> None:
     hi = max(analysis.speed_range_hz[1], max(analysis.campbell_speeds_hz))
     for i, support in enumerate(supports, 1):
         for table, key in zip(support.dynamic_stiffness or (), ("dynamic_stiffness",
-                                                                 "dynamic_stiffness_y")):
+                                                                 "dynamic_stiffness_y"),
+                              strict=False):
             if not table.covers(lo, hi):
                 a, b = table.range_hz
                 raise ProblemError(f"table {table.file} covers {a:g}-{b:g} Hz but the analysis "

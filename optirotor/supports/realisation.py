@@ -375,7 +375,7 @@ def realise(fit: ModalFit) -> RealisedSupport:
     spring = 1.0 / flexibility
     n = len(a) + 1
     full = [np.zeros((n, n)) for _ in range(3)]
-    for matrix, chain in zip(full, (mass, stiffness, damping)):
+    for matrix, chain in zip(full, (mass, stiffness, damping), strict=True):
         matrix[1:, 1:] = chain
     full[1][:2, :2] += spring * np.array([[1.0, -1.0], [-1.0, 1.0]])
     return RealisedSupport(full[0], full[1], full[2], (0,))

@@ -44,8 +44,10 @@ class DynamicStiffnessTable:
     _imag: CubicSpline = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "_real", CubicSpline(self.frequency_hz, self.dynamic_stiffness.real))
-        object.__setattr__(self, "_imag", CubicSpline(self.frequency_hz, self.dynamic_stiffness.imag))
+        object.__setattr__(self, "_real",
+                           CubicSpline(self.frequency_hz, self.dynamic_stiffness.real))
+        object.__setattr__(self, "_imag",
+                           CubicSpline(self.frequency_hz, self.dynamic_stiffness.imag))
 
     @property
     def range_hz(self) -> tuple[float, float]:
@@ -94,7 +96,8 @@ def read_table(path: Path, quantity: str, support: str = "", static_stiffness: f
     values = dynamic_stiffness_from(quantity, frequency, np.array([r[1] + 1j * r[2] for r in rows]))
     if not np.all(np.isfinite(values)):
         bad = int(np.flatnonzero(~np.isfinite(values))[0])
-        raise ProblemError(f"line {rows[bad][3]}: the {quantity} {rows[bad][1]:g}{rows[bad][2]:+g}i "
+        raise ProblemError(f"line {rows[bad][3]}: the {quantity} "
+                           f"{rows[bad][1]:g}{rows[bad][2]:+g}i "
                            "gives no finite dynamic stiffness (zero, or 0 Hz for "
                            "mobility/accelerance; join a static_stiffness below a frequency)", file)
     if static_below_hz is not None:
@@ -119,7 +122,8 @@ def _read_rows(path: Path) -> list[tuple[float, float, float, int]]:
     lines = list(csv.reader(text.splitlines()))
     if not lines or tuple(c.strip() for c in lines[0]) != HEADER:
         found = ",".join(lines[0]) if lines else "an empty file"
-        raise ProblemError(f"line 1: the header must be '{','.join(HEADER)}', found '{found}'", file)
+        raise ProblemError(f"line 1: the header must be '{','.join(HEADER)}', "
+                           f"found '{found}'", file)
     rows = []
     for number, cells in enumerate(lines[1:], 2):
         if not cells or all(not c.strip() for c in cells):
@@ -130,7 +134,8 @@ def _read_rows(path: Path) -> list[tuple[float, float, float, int]]:
         try:
             f, re, im = (float(c) for c in cells)
         except ValueError:
-            raise ProblemError(f"line {number}: non-numeric cell in {','.join(cells)!r}", file) from None
+            raise ProblemError(f"line {number}: non-numeric cell in {','.join(cells)!r}",
+                               file) from None
         if not all(math.isfinite(v) for v in (f, re, im)):
             raise ProblemError(f"line {number}: NaN or infinite value", file)
         if f < 0:
@@ -141,6 +146,6 @@ def _read_rows(path: Path) -> list[tuple[float, float, float, int]]:
                                f"{rows[-1][0]:g} Hz); frequencies must strictly increase", file)
         rows.append((f, re, im, number))
     if len(rows) < MINIMUM_ROWS:
-        raise ProblemError(f"the table has {len(rows)} data rows; at least {MINIMUM_ROWS} are needed",
-                           file)
+        raise ProblemError(f"the table has {len(rows)} data rows; "
+                           f"at least {MINIMUM_ROWS} are needed", file)
     return rows

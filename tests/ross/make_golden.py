@@ -392,7 +392,7 @@ def critical_speeds(model: RossModel, lo_hz: float, hi_hz: float):
     branches = [np.array([m["damped_hz"] for m in modes_at(f)]) for f in grid]
     n_br = min(len(b) for b in branches)
     if any(len(b) != n_br for b in branches):
-        warnings.warn("number of underdamped modes changes over the speed range")
+        warnings.warn("number of underdamped modes changes over the speed range", stacklevel=2)
 
     def refine(fun, a, b):
         return brentq(fun, a, b, xtol=1e-12, rtol=CRIT_RTOL, maxiter=200)
@@ -431,7 +431,7 @@ def critical_speeds(model: RossModel, lo_hz: float, hi_hz: float):
     alt_valid = sorted(x["speed_hz"] for x in alt if x["valid"])
     ours = [c["speed_hz"] for c in forward]
     agree = len(alt_valid) == len(ours) and all(
-        abs(a - b) <= 1e-7 * b for a, b in zip(alt_valid, ours)
+        abs(a - b) <= 1e-7 * b for a, b in zip(alt_valid, ours, strict=True)
     )
     return forward, crossings, dict(
         grid_step_hz=float(grid[1] - grid[0]),
@@ -492,7 +492,8 @@ def ross_critical_speeds(model: RossModel, lo_hz: float, hi_hz: float,
             attempts.append("run_critical_speed(speed_range=...) not tried (no --try-speed-range)")
         if res is None:
             res, nm = ross_critical_speed_num_modes(r, hi_hz, attempts)
-            call = f"rotor.run_critical_speed(num_modes={nm}), then kept {lo_hz} <= wd <= {hi_hz} Hz"
+            call = (f"rotor.run_critical_speed(num_modes={nm}), "
+                    f"then kept {lo_hz} <= wd <= {hi_hz} Hz")
     wd = np.asarray(res.wd()) / TWO_PI
     wn = np.asarray(res.wn()) / TWO_PI
     whirl = [None if w is None else str(w) for w in np.asarray(res.whirl_direction)]
@@ -525,7 +526,7 @@ def compare_criticals(forward, crossings, ross):
             notes.append(f"forward critical {c['speed_hz']:.4f} Hz: ROSS {ross_wd[i]:.4f} Hz "
                          f"(rel diff {rel:.2e}), ROSS whirl label {lab!r}")
     all_sp = np.array([c["speed_hz"] for c in crossings])
-    for w, lab in zip(ross["wd_hz"], ross["whirl"]):
+    for w, lab in zip(ross["wd_hz"], ross["whirl"], strict=True):
         if len(all_sp) and np.min(np.abs(all_sp - w)) / w <= 0.01:
             c = crossings[int(np.argmin(np.abs(all_sp - w)))]
             if c["forward_fraction"] <= 0.5:
@@ -533,7 +534,8 @@ def compare_criticals(forward, crossings, ross):
                              f"(forward fraction {c['forward_fraction']:.3f})")
             elif lab != "Forward":
                 notes.append(f"ROSS {w:.4f} Hz labelled {lab!r} but forward fraction "
-                             f"{c['forward_fraction']:.3f} (ROSS says Forward only if every node orbit is forward)")
+                             f"{c['forward_fraction']:.3f} "
+                             "(ROSS says Forward only if every node orbit is forward)")
         else:
             notes.append(f"ROSS {w:.4f} Hz ({lab}) matches no lateral synchronous crossing "
                          "(axial/torsional mode or non-converged Newton)")
@@ -564,7 +566,7 @@ def unbalance_response(model: RossModel, freqs_hz):
     for i, w in enumerate(W):
         M, K, C, G = lateral_matrices(model, w)
         F = np.zeros(len(model.lat_dofs), dtype=complex)
-        for n, me, ph in zip(nodes, mags, phases):
+        for n, me, ph in zip(nodes, mags, phases, strict=True):
             F[model.lat_pos(f"x_{n}")] += me * w**2 * np.exp(1j * ph)
             F[model.lat_pos(f"y_{n}")] += -1j * me * w**2 * np.exp(1j * ph)
         q = la.solve(K + 1j * w * (C + w * G) - w**2 * M, F)
@@ -612,10 +614,12 @@ def unbalance_response(model: RossModel, freqs_hz):
             )
         )
     return dict(
-        call="rotor.run_unbalance_response(nodes, magnitudes, phases_rad, speed_range=2*pi*frequencies_hz)",
+        call=("rotor.run_unbalance_response(nodes, magnitudes, phases_rad, "
+              "speed_range=2*pi*frequencies_hz)"),
         frequencies_hz=[float(f) for f in freqs_hz],
-        unbalance=[dict(disk=u["disk"], node=n, magnitude=m, phase_deg=float(u.get("phase_deg", 0.0)))
-                   for u, n, m in zip(ubs, nodes, mags)],
+        unbalance=[dict(disk=u["disk"], node=n, magnitude=m,
+                        phase_deg=float(u.get("phase_deg", 0.0)))
+                   for u, n, m in zip(ubs, nodes, mags, strict=True)],
         points=out_points,
         own_solve_max_rel_diff=max_rel,
         ross_major_axis_max_rel_diff=max_major_rel,
@@ -642,7 +646,7 @@ def make_golden(toml_path: Path, try_speed_range: bool = False) -> dict:
     undamped = build_model(problem, damping=False)
     ross_nat, _ = ross_lateral_modal(undamped, 0.0)
     ross_nat_hz = sorted(m["natural_hz"] for m in ross_nat)[:N_MODES]
-    nat_rel = max(abs(a - b) / a for a, b in zip(nat_hz, ross_nat_hz))
+    nat_rel = max(abs(a - b) / a for a, b in zip(nat_hz, ross_nat_hz, strict=False))
 
     # 3. Campbell
     campbell, campbell_mat, camp_diff = [], [], 0.0
@@ -656,7 +660,7 @@ def make_golden(toml_path: Path, try_speed_range: bool = False) -> dict:
         campbell.append(dict(speed_rpm=float(rpm), **_columns(rm, keys)))
         campbell_mat.append(dict(speed_rpm=float(rpm), **_columns(mm, keys)))
         camp_diff = max(camp_diff, max(abs(a["damped_hz"] - b["damped_hz"]) / b["damped_hz"]
-                                       for a, b in zip(rm, mm)))
+                                       for a, b in zip(rm, mm, strict=False)))
 
     # 4. critical speeds
     forward, crossings, crit_check = critical_speeds(model, lo_hz, hi_hz)
@@ -683,7 +687,8 @@ def make_golden(toml_path: Path, try_speed_range: bool = False) -> dict:
         "model": {
             "element": problem["rotor"].get("element", "timoshenko"),
             "ross_dofs_per_shaft_node": int(r.number_dof),
-            "ross_dof_order_per_node": "x, y, z, alpha, beta, theta (support/point-mass nodes: x, y, z)",
+            "ross_dof_order_per_node": ("x, y, z, alpha, beta, theta "
+                                        "(support/point-mass nodes: x, y, z)"),
             "ross_ndof": int(r.ndof),
             "lateral_dofs": model.lat_labels,
             "disks": disks,
@@ -694,7 +699,8 @@ def make_golden(toml_path: Path, try_speed_range: bool = False) -> dict:
             "lateral_axial_torsional_coupling": coupling,
         },
         "natural_frequencies_hz": nat_hz,
-        "natural_frequencies_note": "zero speed, C=0, lateral dofs of ROSS M(0), K(0); |lambda|/2pi ascending",
+        "natural_frequencies_note": ("zero speed, C=0, lateral dofs of ROSS M(0), K(0); "
+                                     "|lambda|/2pi ascending"),
         "ross_run_modal_zero_speed_undamped_wn_hz": ross_nat_hz,
         "natural_frequencies_max_rel_diff_vs_run_modal": nat_rel,
         "campbell": campbell,
@@ -722,13 +728,15 @@ def _summary(g):
     c = g["model"]["lateral_axial_torsional_coupling"]
     print("  lat/axial-torsional coupling max:", {k: v["max_abs_coupling"] for k, v in c.items()})
     print("  natural Hz:", ", ".join(f"{f:.3f}" for f in g["natural_frequencies_hz"][:8]))
-    print(f"  vs run_modal (C=0) max rel diff: {g['natural_frequencies_max_rel_diff_vs_run_modal']:.2e}")
-    print(f"  campbell ROSS vs matrices max rel diff (wd): {g['campbell_max_rel_diff_damped_hz']:.2e}")
+    print("  vs run_modal (C=0) max rel diff: "
+          f"{g['natural_frequencies_max_rel_diff_vs_run_modal']:.2e}")
+    print("  campbell ROSS vs matrices max rel diff (wd): "
+          f"{g['campbell_max_rel_diff_damped_hz']:.2e}")
     print("  forward criticals Hz:", ", ".join(f"{f:.4f}" for f in g["critical_speeds_hz"]),
           "| k-th-forward method agrees:", g["critical_speed_method"]["methods_agree"])
     print("  ROSS run_critical_speed wd Hz:", ", ".join(
         f"{f:.3f}({w})" for f, w in zip(g["ross_run_critical_speed"]["wd_hz"],
-                                       g["ross_run_critical_speed"]["whirl"])))
+                                       g["ross_run_critical_speed"]["whirl"], strict=True)))
     for n in g["ross_run_critical_speed_notes"]:
         print("   -", n)
     u = g["unbalance_response"]

@@ -27,24 +27,63 @@ def test_static_support_stiffness_gives_162_and_418_hz():
     np.testing.assert_allclose(speeds, [162.0, 418.0], rtol=0.02)  # the issue's +-2 %
 
 
+def generator():
+    import importlib.util
+
+    path = ROOT / "problems" / "data" / "make_aero_supports.py"
+    spec = importlib.util.spec_from_file_location("gen", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def exact_structure_criticals():
+    """Criticals of the physical system the tables were made from: each support's 2-dof
+    lumped structure as real dofs of the model (an ordinary M, C, K, G problem)."""
+    import dataclasses
+
+    from optirotor.supports.realisation import RealisedSupport
+
+    gen = generator()
+    problem = optirotor.load_problem(ROOT / "problems" / "aero_hp_rotor_static.toml")
+    supports = []
+    for s in problem.supports:
+        static, resonance, coupling, _, _ = gen.SUPPORTS[s.name]
+        structure = RealisedSupport(*gen.support_matrices(static, resonance, coupling), ())
+        supports.append(dataclasses.replace(s, structure=(structure, structure)))
+    model = optirotor.assemble(dataclasses.replace(problem, supports=tuple(supports)))
+    found, warnings = critical_speeds(model, (0.0, 500.0), 1.0)
+    assert not warnings
+    return found
+
+
 def test_dynamic_support_stiffness_gives_the_literature_pattern():
-    problem, speeds, _ = criticals("aero_hp_rotor")
-    # the first critical barely moves (support near static at low frequency) ...
-    assert speeds[0] == pytest.approx(162.0, rel=0.02)
-    # ... a critical appears near 320 Hz and one near 392 Hz (literature: 320 and 392), each
-    # at a support resonance; with 1 % damping more crossings cluster there (DESIGN.md),
-    # all of them between the two static criticals or at the static second one
-    for target in (320.0, 392.0):
-        assert np.min(np.abs(speeds - target)) <= 0.02 * target
-    assert np.all((speeds[1:] > 300.0) & (speeds[1:] < 425.0))
-    assert len(speeds) > 2
-    # every critical within 5 % of a support resonance is attributed to it
-    attributed = {s: _nearest_resonance(problem, s) for s in speeds}
-    assert attributed[speeds[0]] is None
-    near_320 = speeds[np.argmin(np.abs(speeds - 320.0))]
-    assert attributed[near_320].startswith("S1")
-    near_392 = speeds[np.argmin(np.abs(speeds - 392.0))]
-    assert attributed[near_392].startswith("S2")
+    exact = np.array([c.speed_hz for c in exact_structure_criticals()])
+    # the physical system: the first critical barely moves (supports near static at low
+    # frequency), new criticals appear near the support resonances (320 and 382 Hz; the
+    # literature's measured case had 320 and 392 Hz), the static second one stays (419 Hz)
+    assert exact[0] == pytest.approx(162.0, rel=0.02)
+    assert np.min(np.abs(exact - 320.0)) <= 0.02 * 320.0
+    assert len(exact) == 4 and np.all((exact[1:] > 300.0) & (exact[1:] < 425.0))
+
+
+def test_the_table_method_finds_every_physical_critical_and_flags_what_it_adds():
+    problem, table, _ = criticals("aero_hp_rotor")
+    exact = exact_structure_criticals()
+    found = {c.speed_hz: c for c in critical_speeds(optirotor.assemble(problem), (0.0, 500.0),
+                                                     1.0)[0]}
+    # K_D at the real speed W (the CONTRACT definition) finds every critical of the physical
+    # system within 0.5 % (measured <= 0.2 %: the neglected support term sigma(c + 2imW))
+    for c in exact:
+        assert np.min(np.abs(table - c.speed_hz)) <= 5e-3 * c.speed_hz
+    # and adds crossings next to the support resonances whose modes are heavily damped
+    # (measured: 334.3 Hz with log dec 106 and 394.3 Hz with log dec 1.8): every extra one
+    # lies within 5 % of a support resonance and is attributed to it
+    extra = [s for s in table if np.min(np.abs([c.speed_hz for c in exact] - s)) > 5e-3 * s]
+    assert extra
+    for s in extra:
+        assert _nearest_resonance(problem, s) is not None
+        assert found[s].log_dec > 1.0
 
 
 def test_tables_are_what_the_generator_writes(tmp_path, monkeypatch):

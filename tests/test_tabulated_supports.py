@@ -152,3 +152,22 @@ def test_a_table_that_does_not_reach_the_range_and_an_unknown_quantity(tmp_path)
     bad.write_text(bad.read_text().replace('quantity = "dynamic_stiffness"', 'quantity = "force"'))
     with pytest.raises(ProblemError, match="valid: 'dynamic_stiffness', 'receptance'"):
         optirotor.load_problem(bad)
+
+
+def test_realisation_of_a_one_mode_table_is_the_mass_model_exactly(tmp_path):
+    # K_D = k - m w^2 + i w c is one mode with no residual flexibility: its realisation is
+    # the support mass itself, so the model becomes the mass model and the criticals agree
+    # exactly, also at the support resonance where K_D-at-W gives a cluster
+    plain, _ = problem_pair(tmp_path)
+    realised_file = tmp_path / "realised.toml"
+    realised_file.write_text((tmp_path / "tabulated.toml").read_text().replace(
+        'quantity = "dynamic_stiffness" }',
+        'quantity = "dynamic_stiffness" }\nrealisation_modes = 1'))
+    realised = optirotor.load_problem(realised_file)
+    report = realised.supports[0].realisation
+    resonance = math.sqrt(STIFFNESS / MASS) / (2 * math.pi)
+    assert report["x"]["natural_hz"][0] == pytest.approx(resonance, rel=1e-6)
+    a, _ = critical_speeds(optirotor.assemble(plain), (1.0, 500.0), 1.0)
+    b, _ = critical_speeds(optirotor.assemble(realised), (1.0, 500.0), 1.0)
+    # fit and realisation reproduce the table to ~1e-9 (helper tests), Newton to 1e-10
+    np.testing.assert_allclose([c.speed_hz for c in b], [c.speed_hz for c in a], rtol=1e-6)

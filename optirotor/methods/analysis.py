@@ -78,9 +78,13 @@ def analyze(problem: Problem) -> AnalysisResult:
                              "margin": b.margin} for b in problem.operating_bands],
         "zero_speed_modes": rest.to_dict(),
     })
+    realised = {s.name: s.realisation for s in problem.supports if s.realisation}
+    if realised:
+        extras["realisations"] = realised
     if not model.tabulated:  # maps of tabulated supports: not yet (they need a K_D model)
         extras["critical_speed_map"] = _map(problem, "bearing")
-    if problem.supports and not model.tabulated:
+    if problem.supports and not model.tabulated and \
+            all(s.structure is None for s in problem.supports):
         extras["support_critical_speed_map"] = _map(problem, "support")
     return AnalysisResult(
         name=problem.name, dof=model.lateral_dof_count,

@@ -29,11 +29,16 @@ class DofMap:
     """Number of shaft nodes."""
     support_names: tuple[str, ...]
     """Supports in dof order."""
+    support_sizes: tuple[int, ...] = ()
+    """Dofs per direction of each support (1, or n for a realised structure)."""
+
+    def _sizes(self) -> tuple[int, ...]:
+        return self.support_sizes or (1,) * len(self.support_names)
 
     @property
     def size(self) -> int:
         """Total number of dofs (massless supports included)."""
-        return DOFS_PER_NODE * self.n_nodes + 2 * len(self.support_names)
+        return DOFS_PER_NODE * self.n_nodes + 2 * sum(self._sizes())
 
     def node(self, index: int) -> list[int]:
         """(u_x, u_y, phi_x, phi_y) dofs of shaft node ``index``."""
@@ -43,10 +48,18 @@ class DofMap:
         """(u_x, u_y) dofs of shaft node ``index``."""
         return self.node(index)[:2]
 
+    def support_block(self, name: str) -> tuple[list[int], list[int]]:
+        """All x dofs and all y dofs of a support (the first of each is at the bearing)."""
+        sizes = self._sizes()
+        i = self.support_names.index(name)
+        start = DOFS_PER_NODE * self.n_nodes + 2 * sum(sizes[:i])
+        n = sizes[i]
+        return list(range(start, start + n)), list(range(start + n, start + 2 * n))
+
     def support(self, name: str) -> list[int]:
-        """(x, y) dofs of a support."""
-        start = DOFS_PER_NODE * self.n_nodes + 2 * self.support_names.index(name)
-        return [start, start + 1]
+        """(x, y) dofs of a support at its bearing."""
+        xs, ys = self.support_block(name)
+        return [xs[0], ys[0]]
 
 
 @dataclass(frozen=True)
@@ -136,6 +149,11 @@ def _components(problem: Problem, mesh: Mesh, dofs: DofMap):
     for s in problem.supports:
         if s.tabulated:  # no constant part: K_D(f) enters per frequency (at_frequency)
             continue
+        if s.structure is not None:  # realised support: its own M, K, C in each direction
+            for block, structure in zip(dofs.support_block(s.name), s.structure, strict=True):
+                yield block, {"M": structure.mass, "K": structure.stiffness,
+                              "C": structure.damping}
+            continue
         yield dofs.support(s.name), {"M": support_mass(s.mass),
                                      "K": ground_element(diagonal(s.stiffness)),
                                      "C": ground_element(diagonal(s.damping))}
@@ -152,7 +170,8 @@ def assemble(problem: Problem) -> RotorModel:
     True
     """
     mesh = build_mesh(problem)
-    dofs = DofMap(len(mesh.nodes_z), tuple(s.name for s in problem.supports))
+    dofs = DofMap(len(mesh.nodes_z), tuple(s.name for s in problem.supports),
+                  tuple(s.size for s in problem.supports))
     n = dofs.size
     globals_ = {name: np.zeros((n, n)) for name in ("M", "K", "C", "G")}
     for index, matrices in _components(problem, mesh, dofs):

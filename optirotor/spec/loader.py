@@ -10,7 +10,7 @@ import math
 import tomllib
 from pathlib import Path
 
-from optirotor.spec.errors import ProblemError
+from optirotor.spec.errors import OptirotorError, ProblemError
 from optirotor.spec.fields import TableReader
 from optirotor.spec.problem import (
     Analysis,
@@ -251,7 +251,8 @@ def _bearing(body, index: int, length: float, file: str) -> Bearing:
     return Bearing(name, position, stiffness, damping, support)
 
 
-TABLE_KEYS = {"dynamic_stiffness", "dynamic_stiffness_y", "static_stiffness", "static_below_hz"}
+TABLE_KEYS = {"dynamic_stiffness", "dynamic_stiffness_y", "static_stiffness", "static_below_hz",
+              "realisation_modes"}
 
 
 def _support(body, index: int, file: str) -> Support:
@@ -299,10 +300,34 @@ def _tabulated_support(reader: TableReader, name: str, file: str) -> Support:
         quantity = spec.string("quantity", "dynamic_stiffness", QUANTITIES)
         spec.finish()
         tables.append(read_table(path, quantity, name, static, below))
+    modes = reader.integer("realisation_modes") if reader.has("realisation_modes") else None
     reader.finish()
-    x_table = tables[0]
-    return Support(name, 0.0, (0.0, 0.0), (0.0, 0.0),
-                   dynamic_stiffness=(x_table, tables[1] if len(tables) > 1 else x_table))
+    pair = (tables[0], tables[1] if len(tables) > 1 else tables[0])
+    if modes is None:
+        return Support(name, 0.0, (0.0, 0.0), (0.0, 0.0), dynamic_stiffness=pair)
+    return _realised_support(reader, name, pair, modes)
+
+
+def _realised_support(reader: TableReader, name: str, pair, modes: int) -> Support:
+    """Fit each table with ``modes`` modes and realise it as a mass-spring-damper chain."""
+    from optirotor.supports.realisation import fit_modal, realise
+
+    structures, report = [], {"modes": modes}
+    for axis, table in zip("xy", pair, strict=True):
+        static = table.dynamic_stiffness[0].real if table.frequency_hz[0] == 0.0 else None
+        try:
+            fit = fit_modal(table.frequency_hz, table.dynamic_stiffness, modes, static)
+            structures.append(realise(fit))
+        except (ValueError, ArithmeticError, OptirotorError) as exc:
+            raise reader.error("realisation_modes", f"the {axis} table could not be realised "
+                               f"with {modes} modes ({exc}); try another number") from None
+        report[axis] = {"natural_hz": fit.natural_hz.tolist(),
+                        "damping_ratio": fit.damping_ratio.tolist(),
+                        "relative_error_max": fit.relative_error.max,
+                        "relative_error_rms": fit.relative_error.rms,
+                        "table_range_hz": list(table.range_hz), "file": table.file}
+    return Support(name, 0.0, (0.0, 0.0), (0.0, 0.0), structure=tuple(structures),
+                   realisation=report)
 
 
 def _check_table_ranges(supports, analysis: Analysis, file: str) -> None:

@@ -94,6 +94,18 @@ class Support:
     """(x, y) tabulated K_D(f) (DynamicStiffnessTable) replacing mass, stiffness and damping;
     None for a mass/spring/damper support."""
 
+    structure: tuple[Any, Any] | None = None
+    """(x, y) realised support structures, each with arrays ``mass``, ``stiffness``,
+    ``damping`` (n x n, dof 0 at the bearing), e.g. from
+    :func:`optirotor.supports.realisation.realise`; None otherwise."""
+    realisation: dict | None = None
+    """How the structure was fitted to the tables (modes, frequencies, fit error)."""
+
+    @property
+    def size(self) -> int:
+        """Dofs per direction: 1 for a mass/spring support, n for a structure."""
+        return 1 if self.structure is None else len(self.structure[0].mass)
+
     @property
     def tabulated(self) -> bool:
         """True when the support is given by dynamic stiffness tables."""

@@ -191,13 +191,16 @@ def campbell_comparison_figure(static: AnalysisResult, dynamic: AnalysisResult) 
     return figure
 
 
-def response_comparison_figure(static: AnalysisResult, dynamic: AnalysisResult) -> Figure:
-    """Unbalance response of every disk and bearing forces, static vs dynamic supports."""
+def response_comparison_figure(static: AnalysisResult, dynamic: AnalysisResult,
+                               labels: tuple[str, str] = ("static", "K_D"),
+                               title: str | None = None) -> Figure:
+    """Unbalance response of every disk and bearing forces of two results (by default
+    static vs dynamic supports), dotted and solid."""
     from matplotlib.figure import Figure
 
     figure = Figure(figsize=(7.5, 6.5), layout="constrained")
     top, bottom = figure.subplots(2, 1, sharex=True)
-    for result, style, tag in ((static, ":", "static"), (dynamic, "-", "K_D")):
+    for result, style, tag in ((static, ":", labels[0]), (dynamic, "-", labels[1])):
         u, b = result.unbalance_response, result.bearing_forces
         disks = [n for n in u["amplitude_m"] if n not in b["amplitude_n"]]
         for name in disks:
@@ -208,7 +211,10 @@ def response_comparison_figure(static: AnalysisResult, dynamic: AnalysisResult) 
     top.set_ylabel("disk response, major semi-axis (µm)")
     bottom.set_ylabel("bearing force amplitude (N)")
     bottom.set_xlabel("speed = excitation frequency (Hz)")
-    top.set_title(f"Unbalance response, static vs dynamic supports: {dynamic.name}")
+    for result, marker in ((static, "s"), (dynamic, "o")):
+        for c in result.critical_speeds_hz:
+            top.axvline(c, color="k", lw=0.5, ls=":" if marker == "s" else "-", alpha=0.5)
+    top.set_title(title or f"Unbalance response, static vs dynamic supports: {dynamic.name}")
     for ax in (top, bottom):
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=7, ncol=2)

@@ -35,7 +35,23 @@ def main() -> int:
             figure.savefig(out / f"{problem.name}_support_critical_speed_map.png", dpi=110)
         print(f"{relative}: {path.name} and {len(FIGURES)} figures", file=sys.stderr)
     literature_case(out)
+    support_mass_case(out)
     return 0
+
+
+def support_mass_case(out: Path) -> None:
+    """The two-mass rotor-support model with and without support mass."""
+    results = []
+    for relative in ("problems/jeffcott_support_massless.toml",
+                     "problems/jeffcott_support_mass.toml"):
+        problem = optirotor.load_problem(ROOT / relative)
+        path = out / f"{problem.name}.json"
+        optirotor.analyze(problem).save(path)
+        results.append(AnalysisResult.load(path))
+    figure = plotting.response_comparison_figure(
+        *results, labels=("massless supports", "8 kg supports"),
+        title="Jeffcott rotor on supports, with and without support mass")
+    figure.savefig(out / "jeffcott_support_mass_response.png", dpi=110)
 
 
 def literature_case(out: Path) -> None:

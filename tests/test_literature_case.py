@@ -98,3 +98,19 @@ def test_tables_are_what_the_generator_writes(tmp_path, monkeypatch):
     gen.main()
     for path in tmp_path.glob("*.csv"):
         assert path.read_text() == (ROOT / "problems" / "data" / path.name).read_text()
+
+
+def test_bundled_two_mass_problem_matches_its_closed_form():
+    import math
+
+    from builders import section
+    from optirotor.methods.csmap import undamped_critical_speeds
+    from test_closed_forms import two_mass_frequencies_hz
+
+    problem = optirotor.load_problem(ROOT / "problems" / "jeffcott_support_mass.toml")
+    k_shaft = 48 * 2.11e11 * section(0.03)[1]
+    expected = np.sort(np.r_[two_mass_frequencies_hz(10.0, k_shaft, 5e6, 8.0, 8e5),
+                             math.sqrt(8e5 / 8.0) / (2 * math.pi)])  # + the rocking mode
+    speeds = undamped_critical_speeds(optirotor.assemble(problem), 150.0)
+    # the "light" shaft still weighs 5.5e-4 kg against the 10 kg disk: ~3e-5 shift
+    np.testing.assert_allclose(speeds, expected, rtol=1e-4)

@@ -104,8 +104,9 @@ def test_bundled_two_mass_problem_matches_its_closed_form():
     import math
 
     from builders import section
-    from optirotor.methods.csmap import undamped_critical_speeds
     from test_closed_forms import two_mass_frequencies_hz
+
+    from optirotor.methods.csmap import undamped_critical_speeds
 
     problem = optirotor.load_problem(ROOT / "problems" / "jeffcott_support_mass.toml")
     k_shaft = 48 * 2.11e11 * section(0.03)[1]

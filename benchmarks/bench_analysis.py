@@ -72,6 +72,32 @@ def optirotor_times() -> dict[str, float]:
     }
 
 
+def tabulated_times() -> dict[str, float]:
+    """Critical speeds and the sweep of the literature rotor: static supports, the two
+    tabulated supports directly (K_D at W, scan), and the tables' modal realisation."""
+    problems = {"static": optirotor.load_problem(ROOT / "problems" / "aero_hp_rotor_static.toml"),
+                "table": optirotor.load_problem(ROOT / "problems" / "aero_hp_rotor.toml")}
+    text = (ROOT / "problems" / "aero_hp_rotor.toml").read_text()
+    for quantity in ("dynamic_stiffness", "accelerance"):
+        text = text.replace(f'quantity = "{quantity}" }}',
+                            f'quantity = "{quantity}" }}\nrealisation_modes = 1')
+    realised = ROOT / "problems" / ".bench_realised.toml"
+    realised.write_text(text)
+    try:
+        problems["realised"] = optirotor.load_problem(realised)
+    finally:
+        realised.unlink()
+    times = {}
+    for kind, problem in problems.items():
+        settings = problem.analysis
+        grid = speed_grid(settings.speed_range_hz, settings.speed_step_hz)
+        model = optirotor.assemble(problem)
+        times[f"{kind}_critical_s"] = best_time(lambda m=model, s=settings: critical_speeds(
+            m, s.speed_range_hz, s.speed_step_hz))
+        times[f"{kind}_sweep_s"] = best_time(lambda m=model, g=grid: unbalance_sweep(m, g))
+    return times
+
+
 def ross_times(python: str) -> dict | None:
     environment = dict(os.environ, OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1",
                        OMP_NUM_THREADS="1")
@@ -115,6 +141,16 @@ def main() -> int:
         lines.append(f"ROSS {ross.get('ross_version')}: {ross.get('notes', '')}")
     else:
         lines.append("ROSS: not measured (no --ross-python / OPTIROTOR_ROSS_PYTHON given)")
+    tab = tabulated_times()
+    lines.append("")
+    lines.append("literature rotor, two tabulated supports against static supports "
+                 "(target <= 1.5x):")
+    for key, label in (("critical", "critical speeds"), ("sweep", "500-point sweep + forces")):
+        static = tab[f"static_{key}_s"]
+        lines.append(f"  {label:<26} static {static:.4f} s | table (K_D at W) "
+                     f"{tab[f'table_{key}_s']:.4f} s = {tab[f'table_{key}_s'] / static:.2f}x | "
+                     f"realised table {tab[f'realised_{key}_s']:.4f} s = "
+                     f"{tab[f'realised_{key}_s'] / static:.2f}x")
     print("\n".join(lines))
     return 0
 

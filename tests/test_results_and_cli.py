@@ -139,3 +139,23 @@ def test_support_stiffness_map_tends_to_the_rigid_support_jeffcott_value():
     expected = [math.sqrt(1 / (1 / k_shaft + 1 / 4e6 + 1 / (2 * k)) / 10.0) / (2 * math.pi)
                 for k in stiffness]
     np.testing.assert_allclose([r[0] for r in rows], expected, rtol=1e-7)
+
+
+@pytest.mark.parametrize("first, environment, expected", [
+    ("import optirotor", {}, 1),                      # before numpy: environment variables
+    ("import numpy, scipy.linalg; import optirotor", {}, 1),  # after: threadpoolctl
+    ("import optirotor", {"OPENBLAS_NUM_THREADS": "2"}, 2),  # the user's setting wins
+])
+def test_blas_runs_single_threaded_whatever_the_import_order(first, environment, expected):
+    # measured: a 2-thread OpenBLAS with the other core busy made one eigen-solve 90x slower
+    import os
+
+    code = (f"{first}\nfrom threadpoolctl import threadpool_info\n"
+            "print(sorted({i['num_threads'] for i in threadpool_info() "
+            "if i['user_api'] == 'blas'}))")
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS")}
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env={**env, **environment}, timeout=120, check=True)
+    threads = json.loads(done.stdout.strip().splitlines()[-1])
+    assert threads == [min(expected, os.cpu_count() or 1)]

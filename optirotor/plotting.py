@@ -23,6 +23,28 @@ def _figure(size=(7.0, 4.5)):
     return figure, figure.add_subplot()
 
 
+def _two_panels(size=(7.0, 6.0)):
+    """A figure with two panels sharing the x axis."""
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=size, layout="constrained")
+    top, bottom = figure.subplots(2, 1, sharex=True)
+    return figure, top, bottom
+
+
+def _finish_two_panels(figure, top, bottom, top_label: str, bottom_label: str, x_label: str,
+                       title: str, legend_columns: int = 1):
+    """Axis labels, title, grids and legends of a two-panel figure; returns the figure."""
+    top.set_ylabel(top_label)
+    bottom.set_ylabel(bottom_label)
+    bottom.set_xlabel(x_label)
+    top.set_title(title)
+    for ax in (top, bottom):
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8 if legend_columns == 1 else 7, ncol=legend_columns)
+    return figure
+
+
 def campbell_figure(result: AnalysisResult, title: str | None = None) -> Figure:
     """Damped natural frequencies against speed by mode track, the 1X line, the critical
     speeds and the operating bands (if the result's checks name any)."""
@@ -65,10 +87,7 @@ def campbell_figure(result: AnalysisResult, title: str | None = None) -> Figure:
 def unbalance_figure(result: AnalysisResult) -> Figure:
     """Unbalance response (orbit major semi-axis) at disks and journals, log scale, with the
     bearing forces on a second panel."""
-    from matplotlib.figure import Figure
-
-    figure = Figure(figsize=(7.0, 6.0), layout="constrained")
-    top, bottom = figure.subplots(2, 1, sharex=True)
+    figure, top, bottom = _two_panels()
     u, b = result.unbalance_response, result.bearing_forces
     for name, amplitude in u["amplitude_m"].items():
         top.semilogy(u["frequency_hz"], np.array(amplitude) * 1e6, label=name)
@@ -77,14 +96,9 @@ def unbalance_figure(result: AnalysisResult) -> Figure:
     for critical in result.critical_speeds_hz:
         for ax in (top, bottom):
             ax.axvline(critical, color="k", lw=0.6, ls=":")
-    top.set_ylabel("response, major semi-axis (µm)")
-    bottom.set_ylabel("bearing force amplitude (N)")
-    bottom.set_xlabel("speed = excitation frequency (Hz)")
-    top.set_title(f"Unbalance response: {result.name}")
-    for ax in (top, bottom):
-        ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=8)
-    return figure
+    return _finish_two_panels(figure, top, bottom, "response, major semi-axis (µm)",
+                              "bearing force amplitude (N)", "speed = excitation frequency (Hz)",
+                              f"Unbalance response: {result.name}")
 
 
 def critical_speed_map_figure(result: AnalysisResult, key: str = "critical_speed_map") -> Figure:
@@ -134,10 +148,7 @@ def mode_shapes_figure(result: AnalysisResult, count: int = 6) -> Figure:
 
 def dynamic_stiffness_figure(result: AnalysisResult) -> Figure:
     """|K_D| (log) and phase of every tabulated support (x direction), with the static value."""
-    from matplotlib.figure import Figure
-
-    figure = Figure(figsize=(7.0, 6.0), layout="constrained")
-    top, bottom = figure.subplots(2, 1, sharex=True)
+    figure, top, bottom = _two_panels()
     for name, axes in result.extras["support_tables"].items():
         table = axes["x"]
         f = np.array(table["frequency_hz"])
@@ -146,14 +157,8 @@ def dynamic_stiffness_figure(result: AnalysisResult) -> Figure:
         top.axhline(abs(kd[0]), color=line.get_color(), ls=":", lw=1,
                     label=f"{name} static {abs(kd[0]):.3g} N/m")
         bottom.plot(f, np.degrees(np.angle(kd)), color=line.get_color(), label=name)
-    top.set_ylabel("|K_D| (N/m)")
-    bottom.set_ylabel("phase of K_D (deg)")
-    bottom.set_xlabel("frequency (Hz)")
-    top.set_title(f"Support dynamic stiffness: {result.name}")
-    for ax in (top, bottom):
-        ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=8)
-    return figure
+    return _finish_two_panels(figure, top, bottom, "|K_D| (N/m)", "phase of K_D (deg)",
+                              "frequency (Hz)", f"Support dynamic stiffness: {result.name}")
 
 
 def campbell_comparison_figure(static: AnalysisResult, dynamic: AnalysisResult) -> Figure:
@@ -196,10 +201,7 @@ def response_comparison_figure(static: AnalysisResult, dynamic: AnalysisResult,
                                title: str | None = None) -> Figure:
     """Unbalance response of every disk and bearing forces of two results (by default
     static vs dynamic supports), dotted and solid."""
-    from matplotlib.figure import Figure
-
-    figure = Figure(figsize=(7.5, 6.5), layout="constrained")
-    top, bottom = figure.subplots(2, 1, sharex=True)
+    figure, top, bottom = _two_panels((7.5, 6.5))
     for result, style, tag in ((static, ":", labels[0]), (dynamic, "-", labels[1])):
         u, b = result.unbalance_response, result.bearing_forces
         disks = [n for n in u["amplitude_m"] if n not in b["amplitude_n"]]
@@ -208,14 +210,10 @@ def response_comparison_figure(static: AnalysisResult, dynamic: AnalysisResult,
                          label=f"{name}, {tag}")
         for name, force in b["amplitude_n"].items():
             bottom.semilogy(b["frequency_hz"], force, style, label=f"{name}, {tag}")
-    top.set_ylabel("disk response, major semi-axis (µm)")
-    bottom.set_ylabel("bearing force amplitude (N)")
-    bottom.set_xlabel("speed = excitation frequency (Hz)")
-    for result, marker in ((static, "s"), (dynamic, "o")):
-        for c in result.critical_speeds_hz:
-            top.axvline(c, color="k", lw=0.5, ls=":" if marker == "s" else "-", alpha=0.5)
-    top.set_title(title or f"Unbalance response, static vs dynamic supports: {dynamic.name}")
-    for ax in (top, bottom):
-        ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=7, ncol=2)
-    return figure
+    for result, style in ((static, ":"), (dynamic, "-")):
+        for critical in result.critical_speeds_hz:
+            top.axvline(critical, color="k", lw=0.5, ls=style, alpha=0.5)
+    return _finish_two_panels(
+        figure, top, bottom, "disk response, major semi-axis (µm)", "bearing force amplitude (N)",
+        "speed = excitation frequency (Hz)",
+        title or f"Unbalance response, static vs dynamic supports: {dynamic.name}", 2)

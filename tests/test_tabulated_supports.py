@@ -171,3 +171,51 @@ def test_realisation_of_a_one_mode_table_is_the_mass_model_exactly(tmp_path):
     b, _ = critical_speeds(optirotor.assemble(realised), (1.0, 500.0), 1.0)
     # fit and realisation reproduce the table to ~1e-9 (helper tests), Newton to 1e-10
     np.testing.assert_allclose([c.speed_hz for c in b], [c.speed_hz for c in a], rtol=1e-6)
+
+
+def write_uff(path, func_type=4, ordinate=8, quantity_values=None):
+    pyuff = pytest.importorskip("pyuff")
+    f = np.arange(0.0, 601.0, 5.0)
+    w = 2 * math.pi * f
+    receptance = 1 / (STIFFNESS - MASS * w**2 + 1j * w * DAMPING)
+    values = receptance if quantity_values is None else quantity_values
+    record = pyuff.prepare_58(func_type=func_type, rsp_node=1, rsp_dir=1, ref_node=1, ref_dir=1,
+                              ord_data_type=6, num_pts=len(f), abscissa_spacing=1,
+                              abscissa_min=f[0], abscissa_inc=5.0, abscissa_spec_data_type=18,
+                              ordinate_spec_data_type=ordinate, orddenom_spec_data_type=13,
+                              data=values, x=f, id1="support S1", rsp_ent_name="S1",
+                              ref_ent_name="S1", binary=0)
+    pyuff.UFF(str(path)).write_sets(record, mode="overwrite")
+    return path
+
+
+def uff_problem(tmp_path, table_line):
+    problem_pair(tmp_path)
+    text = (tmp_path / "tabulated.toml").read_text().replace(
+        'dynamic_stiffness = { file = "s1.csv", quantity = "dynamic_stiffness" }', table_line)
+    path = tmp_path / "uff.toml"
+    path.write_text(text)
+    return path
+
+
+def test_uff58_receptance_gives_the_dynamic_stiffness(tmp_path):
+    write_uff(tmp_path / "s1.uff")
+    problem = optirotor.load_problem(uff_problem(tmp_path, 'dynamic_stiffness = { file = "s1.uff" }'))
+    table = problem.supports[0].dynamic_stiffness[0]
+    f = np.array([12.0, 251.0, 480.0])
+    w = 2 * math.pi * f
+    # the header says receptance (displacement over force); the spline reproduces the
+    # quadratic K_D exactly, so only the file's double precision remains
+    np.testing.assert_allclose(table(f), STIFFNESS - MASS * w**2 + 1j * w * DAMPING, rtol=1e-9)
+
+
+def test_uff58_of_the_wrong_function_type_or_quantity_is_refused(tmp_path):
+    write_uff(tmp_path / "s1.uff", func_type=1)  # a time response, not an FRF
+    with pytest.raises(ProblemError, match="record 1: function type 1 is not a frequency "
+                                           "response function") as info:
+        optirotor.load_problem(uff_problem(tmp_path, 'dynamic_stiffness = { file = "s1.uff" }'))
+    assert info.value.file.endswith("s1.uff")
+    write_uff(tmp_path / "s1.uff")
+    with pytest.raises(ProblemError, match="the UFF header says receptance"):
+        optirotor.load_problem(uff_problem(
+            tmp_path, 'dynamic_stiffness = { file = "s1.uff", quantity = "mobility" }'))

@@ -297,7 +297,9 @@ def _tabulated_support(reader: TableReader, name: str, file: str) -> Support:
             continue
         spec = TableReader(reader.raw(key), f"{reader.table}.{key}", file, {"file", "quantity"})
         path = Path(file).parent / spec.string("file")
-        quantity = spec.string("quantity", "dynamic_stiffness", QUANTITIES)
+        uff = path.suffix.lower() in (".uff", ".unv")  # the UFF header names the quantity
+        quantity = spec.string("quantity", None if uff else "dynamic_stiffness", QUANTITIES) \
+            if spec.has("quantity") or not uff else None
         spec.finish()
         tables.append(read_table(path, quantity, name, static, below))
     modes = reader.integer("realisation_modes") if reader.has("realisation_modes") else None

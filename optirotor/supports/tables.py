@@ -22,6 +22,8 @@ from optirotor.spec.errors import ProblemError
 from optirotor.supports.measurement import QUANTITIES, dynamic_stiffness_from
 
 HEADER = ("frequency_hz", "real", "imag")
+UFF_SUFFIXES = (".uff", ".unv")
+"""Files read as Universal File Format dataset 58 (optional extra pyuff)."""
 MINIMUM_ROWS = 4
 """A cubic spline needs at least four points."""
 RANGE_TOLERANCE = 1e-9
@@ -79,7 +81,8 @@ class DynamicStiffnessTable:
         return self._real(f, derivative) + 1j * self._imag(f, derivative)
 
 
-def read_table(path: Path, quantity: str, support: str = "", static_stiffness: float | None = None,
+def read_table(path: Path, quantity: str | None, support: str = "",
+               static_stiffness: float | None = None,
                static_below_hz: float | None = None) -> DynamicStiffnessTable:
     """Read, validate and convert a CSV table to a :class:`DynamicStiffnessTable`.
 
@@ -89,14 +92,17 @@ def read_table(path: Path, quantity: str, support: str = "", static_stiffness: f
         Naming the file and line of the first bad row, or what is missing.
     """
     file = str(path)
-    if quantity not in QUANTITIES:
+    if path.suffix.lower() in UFF_SUFFIXES:
+        rows, quantity = _uff_rows(path, quantity)
+    elif quantity not in QUANTITIES:
         raise ProblemError(f"unknown quantity {quantity!r}; valid: {', '.join(QUANTITIES)}", file)
-    rows = _read_rows(path)
+    else:
+        rows = _check_rows(_csv_rows(path), file)
     frequency = np.array([r[0] for r in rows])
     values = dynamic_stiffness_from(quantity, frequency, np.array([r[1] + 1j * r[2] for r in rows]))
     if not np.all(np.isfinite(values)):
         bad = int(np.flatnonzero(~np.isfinite(values))[0])
-        raise ProblemError(f"line {rows[bad][3]}: the {quantity} "
+        raise ProblemError(f"{rows[bad][3]}: the {quantity} "
                            f"{rows[bad][1]:g}{rows[bad][2]:+g}i "
                            "gives no finite dynamic stiffness (zero, or 0 Hz for "
                            "mobility/accelerance; join a static_stiffness below a frequency)", file)
@@ -112,8 +118,21 @@ def read_table(path: Path, quantity: str, support: str = "", static_stiffness: f
     return DynamicStiffnessTable(file, frequency, values, support)
 
 
-def _read_rows(path: Path) -> list[tuple[float, float, float, int]]:
-    """(frequency, real, imag, line) of every data row, validated."""
+def _uff_rows(path: Path, quantity: str | None) -> tuple[list, str]:
+    """Rows of a UFF dataset-58 record and the quantity its header names."""
+    from optirotor.supports.uff import read_uff58
+
+    frequency, values, found = read_uff58(path)
+    if quantity not in (None, found):
+        raise ProblemError(f"the UFF header says {found}, the problem file says {quantity}; "
+                           "leave 'quantity' out for UFF files or make them agree", str(path))
+    rows = [(f, v.real, v.imag, f"point {i}") for i, (f, v) in
+            enumerate(zip(frequency, values, strict=True), 1)]
+    return _check_rows(rows, str(path)), found
+
+
+def _csv_rows(path: Path) -> list[tuple[float, float, float, str]]:
+    """(frequency, real, imag, "line N") of every data row of a CSV table."""
     file = str(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -122,8 +141,8 @@ def _read_rows(path: Path) -> list[tuple[float, float, float, int]]:
     lines = list(csv.reader(text.splitlines()))
     if not lines or tuple(c.strip() for c in lines[0]) != HEADER:
         found = ",".join(lines[0]) if lines else "an empty file"
-        raise ProblemError(f"line 1: the header must be '{','.join(HEADER)}', "
-                           f"found '{found}'", file)
+        raise ProblemError(f"line 1: the header must be '{','.join(HEADER)}', found '{found}'",
+                           file)
     rows = []
     for number, cells in enumerate(lines[1:], 2):
         if not cells or all(not c.strip() for c in cells):
@@ -136,16 +155,22 @@ def _read_rows(path: Path) -> list[tuple[float, float, float, int]]:
         except ValueError:
             raise ProblemError(f"line {number}: non-numeric cell in {','.join(cells)!r}",
                                file) from None
+        rows.append((f, re, im, f"line {number}"))
+    return rows
+
+
+def _check_rows(rows: list, file: str) -> list:
+    """Finite values, frequencies >= 0 and strictly increasing, enough rows."""
+    for i, (f, re, im, where) in enumerate(rows):
         if not all(math.isfinite(v) for v in (f, re, im)):
-            raise ProblemError(f"line {number}: NaN or infinite value", file)
+            raise ProblemError(f"{where}: NaN or infinite value", file)
         if f < 0:
-            raise ProblemError(f"line {number}: negative frequency {f:g} Hz", file)
-        if rows and f <= rows[-1][0]:
-            what = "duplicated" if f == rows[-1][0] else "decreasing"
-            raise ProblemError(f"line {number}: {what} frequency {f:g} Hz (after "
-                               f"{rows[-1][0]:g} Hz); frequencies must strictly increase", file)
-        rows.append((f, re, im, number))
+            raise ProblemError(f"{where}: negative frequency {f:g} Hz", file)
+        if i and f <= rows[i - 1][0]:
+            what = "duplicated" if f == rows[i - 1][0] else "decreasing"
+            raise ProblemError(f"{where}: {what} frequency {f:g} Hz (after "
+                               f"{rows[i - 1][0]:g} Hz); frequencies must strictly increase", file)
     if len(rows) < MINIMUM_ROWS:
-        raise ProblemError(f"the table has {len(rows)} data rows; "
-                           f"at least {MINIMUM_ROWS} are needed", file)
+        raise ProblemError(f"the table has {len(rows)} data rows; at least {MINIMUM_ROWS} are "
+                           "needed", file)
     return rows

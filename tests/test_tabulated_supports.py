@@ -200,7 +200,8 @@ def uff_problem(tmp_path, table_line):
 
 def test_uff58_receptance_gives_the_dynamic_stiffness(tmp_path):
     write_uff(tmp_path / "s1.uff")
-    problem = optirotor.load_problem(uff_problem(tmp_path, 'dynamic_stiffness = { file = "s1.uff" }'))
+    path = uff_problem(tmp_path, 'dynamic_stiffness = { file = "s1.uff" }')
+    problem = optirotor.load_problem(path)
     table = problem.supports[0].dynamic_stiffness[0]
     f = np.array([12.0, 251.0, 480.0])
     w = 2 * math.pi * f

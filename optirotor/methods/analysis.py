@@ -73,7 +73,7 @@ def analyze(problem: Problem) -> AnalysisResult:
                              "log_dec": c.log_dec, "forward_fraction": c.forward_fraction,
                              "support_resonance": _nearest_resonance(problem, c.speed_hz)}
                             for c in found],
-        "warnings": warnings,
+        "warnings": list(dict.fromkeys(warnings)),  # x and y of a support warn alike
         "operating_bands": [{"name": b.name, "min_hz": b.min_hz, "max_hz": b.max_hz,
                              "margin": b.margin} for b in problem.operating_bands],
         "zero_speed_modes": rest.to_dict(),

@@ -46,7 +46,8 @@ class ForwardModes:
 
     def __init__(self, model: RotorModel, damped: bool = True) -> None:
         self.model, self.damped = model, damped
-        self.state = StateSpace(model, damped)
+        # with tabulated supports every speed needs its own state space (K_D at that speed)
+        self.state = None if model.tabulated else StateSpace(model, damped)
         self.x_rows, self.y_rows = shaft_rows(model)
         self.evaluations = 0
 
@@ -75,11 +76,7 @@ class ForwardModes:
         """
         self.evaluations += 1
         values, left, right = self.state.roots_with_left(TWO_PI * speed_hz)
-        q = right[self.state.displacement_rows]
-        full = np.zeros((self.state.n, len(values)), dtype=complex)
-        full[self.state.kept] = q
-        if len(self.state.static):
-            full[self.state.static] = self.state.recovery @ q
+        full = self.state.displacements(right)
         fraction = forward_fraction(full[self.x_rows], full[self.y_rows])
         candidates = np.flatnonzero(fraction > 0.5)
         if not len(candidates):

@@ -98,12 +98,16 @@ class StateSpace:
         values, vectors = values[keep], vectors[:, keep]
         order = np.argsort(values.imag)
         values, vectors = values[order], vectors[:, order]
-        q_kept = vectors[self.displacement_rows]
-        full = np.zeros((self.n, len(values)), dtype=complex)
+        return Roots(values, self.displacements(vectors))
+
+    def displacements(self, state_vectors: np.ndarray) -> np.ndarray:
+        """Displacements on every dof (condensed ones recovered) of state eigenvectors."""
+        q_kept = state_vectors[self.displacement_rows]
+        full = np.zeros((self.n, state_vectors.shape[1]), dtype=complex)
         full[self.kept] = q_kept
         if len(self.static):
             full[self.static] = self.recovery @ q_kept
-        return Roots(values, full)
+        return full
 
     def roots_with_left(self, speed_rad_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Underdamped eigenvalues with left and right state eigenvectors (columns)."""

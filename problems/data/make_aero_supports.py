@@ -19,7 +19,8 @@ import math
 from pathlib import Path
 
 import numpy as np
-import scipy.linalg
+
+from optirotor.supports.measurement import from_structure, modal_damping_matrix
 
 HERE = Path(__file__).resolve().parent
 FREQUENCY_HZ = np.arange(0.0, 601.0, 1.0)
@@ -38,15 +39,12 @@ def support_matrices(static: float, resonance_hz: float, coupling: float):
     casing = 2.0 * k_link / (2.0 * math.pi * resonance_hz) ** 2
     M = np.diag([HOUSING_MASS, casing])
     K = np.array([[k_direct + k_link, -k_link], [-k_link, 2.0 * k_link]])
-    w2, modes = scipy.linalg.eigh(K, M)  # mass-normalised
-    C = M @ modes @ np.diag(2.0 * DAMPING_RATIO * np.sqrt(w2)) @ modes.T @ M
-    return M, K, C
+    return M, K, modal_damping_matrix(M, K, DAMPING_RATIO)
 
 
 def dynamic_stiffness(M, K, C, frequency_hz: np.ndarray) -> np.ndarray:
-    """1 / receptance at dof 0."""
-    w = 2.0 * math.pi * frequency_hz
-    return np.array([1.0 / np.linalg.inv(K + 1j * wi * C - wi**2 * M)[0, 0] for wi in w])
+    """1 / receptance at the housing (dof 0)."""
+    return from_structure(M, K, C, 0, frequency_hz)
 
 
 def main() -> None:

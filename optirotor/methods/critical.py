@@ -133,8 +133,12 @@ def critical_speeds(model: RotorModel, range_hz: tuple[float, float], step_hz: f
     """
     from optirotor.methods.csmap import undamped_critical_speeds
 
-    if model.tabulated:  # K_D(W) changes with W: the Newton slope would miss dK_D/dW
-        return scan_critical_speeds(model, range_hz, step_hz, damped)
+    if model.tabulated:  # K_D(W) changes with W: reduced scan, refined on the full model
+        from optirotor.methods.tabulated_critical import tabulated_critical_speeds
+
+        fast = tabulated_critical_speeds(model, range_hz, step_hz) if damped else None
+        return fast if fast is not None else scan_critical_speeds(model, range_hz, step_hz,
+                                                                  damped)
     modes = ForwardModes(model, damped)
     lo, hi = range_hz
     seeds = [s for s in undamped_critical_speeds(model, 2.0 * hi + 1.0, real_tolerance=0.2)
@@ -205,13 +209,20 @@ def scan_critical_speeds(model: RotorModel, range_hz: tuple[float, float], step_
                          damped: bool = True) -> tuple[list[CriticalSpeed], list[str]]:
     """Every forward critical speed by scanning the forward-mode count (the robust route).
 
-    See :func:`scan_crossings`; the frequencies scanned are the forward damped ones.
+    See :func:`scan_crossings`; the frequencies scanned are the forward damped ones. With
+    tabulated supports the grid is refined where K_D changes fast (crossings cluster there:
+    :func:`~optirotor.methods.tabulated_critical.kd_grid`).
     """
-    return scan_crossings(ForwardModes(model, damped), range_hz, step_hz)
+    grid = None
+    if model.tabulated:
+        from optirotor.methods.tabulated_critical import kd_grid
+
+        grid = kd_grid(model, range_hz, step_hz)
+    return scan_crossings(ForwardModes(model, damped), range_hz, step_hz, grid)
 
 
-def scan_crossings(modes, range_hz: tuple[float, float], step_hz: float
-                   ) -> tuple[list[CriticalSpeed], list[str]]:
+def scan_crossings(modes, range_hz: tuple[float, float], step_hz: float,
+                   grid: np.ndarray | None = None) -> tuple[list[CriticalSpeed], list[str]]:
     """Every W in ``range_hz`` at which one of the frequencies ``modes(W)[0]`` equals W.
 
     ``modes(W)`` returns (ascending frequencies Hz, log decrements, forward fractions). The
@@ -220,9 +231,12 @@ def scan_crossings(modes, range_hz: tuple[float, float], step_hz: float
     still hide two crossings if the frequency nearest W dips across it and back; a parabola
     through that frequency's distance to W at three neighbouring grid points flags such an
     interval, which is then bisected. Every change of count is refined by Brent's method.
+    An explicit ascending ``grid`` spanning the range (e.g. denser near support resonances)
+    replaces the default one.
     """
     lo, hi = range_hz
-    grid = speed_grid(range_hz, max(step_hz, (hi - lo) / SCAN_INTERVALS))
+    if grid is None:
+        grid = speed_grid(range_hz, max(step_hz, (hi - lo) / SCAN_INTERVALS))
     forward = [modes(s)[0] for s in grid]
     counts = [int(np.sum(f < s)) for f, s in zip(forward, grid, strict=True)]
     found: list[CriticalSpeed] = []

@@ -51,13 +51,25 @@ class StateSpace:
 
     def __init__(self, model: RotorModel, damped: bool = True) -> None:
         n = model.dofs.size
-        C = model.C if damped else np.zeros((n, n))
-        massless = set(model.massless.tolist())
+        self._build(model.M, model.K, model.C if damped else np.zeros((n, n)), model.G)
+
+    @classmethod
+    def of_matrices(cls, M: np.ndarray, K: np.ndarray, C: np.ndarray,
+                    G: np.ndarray) -> StateSpace:
+        """The state space of M q'' + (C + Omega G) q' + K q = 0 given as matrices (e.g. a
+        reduced model); zero rows of the diagonal of M mark massless dofs."""
+        state = cls.__new__(cls)
+        state._build(M, K, C, G)
+        return state
+
+    def _build(self, M: np.ndarray, K: np.ndarray, C: np.ndarray, G: np.ndarray) -> None:
+        n = M.shape[0]
+        massless = set(np.flatnonzero(np.diag(M) == 0.0).tolist())
         static = [i for i in sorted(massless) if not C[i].any() and not C[:, i].any()]
         first = [i for i in sorted(massless) if i not in static]
         massive = [i for i in range(n) if i not in massless]
         kept = massive + first
-        K_red, recovery = condense_static(model.K, static, kept)
+        K_red, recovery = condense_static(K, static, kept)
         nm, n1 = len(massive), len(first)
         m_, f_ = slice(0, nm), slice(nm, nm + n1)
         B = np.zeros((2 * nm + n1,) * 2)
@@ -67,7 +79,7 @@ class StateSpace:
         v = slice(nm, 2 * nm)
         q1 = slice(2 * nm, 2 * nm + n1)
         B[m_, m_] = np.eye(nm)
-        B[v, v] = model.M[np.ix_(massive, massive)]
+        B[v, v] = M[np.ix_(massive, massive)]
         B[v, q1] = Ck[m_, f_]
         B[q1, q1] = Ck[f_, f_]
         A0[m_, v] = np.eye(nm)
@@ -77,7 +89,7 @@ class StateSpace:
         A0[q1, m_] = -K_red[f_, m_]
         A0[q1, v] = -Ck[f_, m_]
         A0[q1, q1] = -K_red[f_, f_]
-        A1[v, v] = -model.G[np.ix_(massive, massive)]
+        A1[v, v] = -G[np.ix_(massive, massive)]
         try:
             lu = scipy.linalg.lu_factor(B)
         except (ValueError, np.linalg.LinAlgError):

@@ -77,7 +77,12 @@ class DynamicStiffnessTable:
             raise ProblemError(f"dynamic stiffness asked at {float(f.min()):g}-{float(f.max()):g} "
                                f"Hz, outside the table's {a:g}-{b:g} Hz (no extrapolation)",
                                self.file, f"support {self.support}" if self.support else None)
-        f = np.clip(f, *self.range_hz)
+        return self.unchecked(f, derivative)
+
+    def unchecked(self, frequency_hz: float | np.ndarray, derivative: int = 0) -> np.ndarray:
+        """As calling the table, without the range check: for inner loops whose whole
+        frequency range was checked once with :meth:`covers` or a call."""
+        f = np.clip(frequency_hz, *self.range_hz)
         return self._real(f, derivative) + 1j * self._imag(f, derivative)
 
 

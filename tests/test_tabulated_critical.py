@@ -1,0 +1,109 @@
+"""Critical speeds with tabulated supports by the reduced route (methods/tabulated_critical).
+
+The route scans a Ritz reduction and refines every crossing on the full model, so what must
+be shown is: the reduction is exact when nothing is truncated; the slope Newton uses is the
+derivative it claims to be; the refined roots are roots of the full model; and no crossing
+is lost, checked against scans of the full model on fine grids (independent evaluations).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import optirotor
+from optirotor.methods.critical import ForwardModes, scan_crossings
+from optirotor.methods.tabulated_critical import (
+    ReducedModel,
+    _eigenpair,
+    tabulated_critical_speeds,
+)
+
+ROOT = Path(__file__).resolve().parent.parent
+TWO_PI = 2 * math.pi
+
+
+@pytest.fixture(scope="module")
+def literature():
+    return optirotor.assemble(optirotor.load_problem(ROOT / "problems" / "aero_hp_rotor.toml"))
+
+
+def test_reduction_without_truncation_reproduces_the_full_model(literature):
+    # every rotor mode kept: T spans the whole space, so the reduced roots are the full
+    # model's up to the eigen-solver's rounding, which is relative to the largest root of
+    # the state matrix (~1e5 Hz here): 1e-16 * 1e5 * condition ~ 1e-8 Hz absolute, so a
+    # 5 Hz root agrees to ~1e-8 relative (measured 6e-9); 1e-7 relative bounds it
+    reduced = ReducedModel(literature, (0.0, 500.0), math.inf)
+    full = ForwardModes(literature)
+    for speed in (0.0, 330.0, 500.0):
+        a, b = full(speed)[0], reduced(speed)[0]
+        a, b = a[a < 2000.0], b[b < 2000.0]
+        np.testing.assert_allclose(b, a, rtol=1e-7)
+
+
+def test_root_slope_including_dkd_dw_matches_central_differences(literature):
+    # Newton's slope d lambda / d omega with K_D(W) in the matrices, at a speed where K_D
+    # changes fast (the S1 resonance): against central differences with h = 1e-4 Hz, whose
+    # truncation error h^2 |lambda'''| / 6 is below 1e-6 of the slope here
+    reduced = ReducedModel(literature, (0.0, 500.0), 2000.0)
+    speed = 321.0
+    values, vectors, _ = reduced.roots(speed)
+    k = int(np.argmin(np.abs(values.imag / TWO_PI - speed)))
+    start = reduced.T @ vectors[:, k]
+    value, vector, slope = _eigenpair(literature, speed, values[k], start)
+    h = 1e-4
+    up = _eigenpair(literature, speed + h, value, vector)[0]
+    down = _eigenpair(literature, speed - h, value, vector)[0]
+    central = (up - down) / (2 * TWO_PI * h)
+    assert abs(slope - central) <= 1e-6 * abs(slope)
+
+
+def test_every_refined_critical_is_a_root_of_the_full_model(literature):
+    found, warnings = tabulated_critical_speeds(literature, (0.0, 500.0), 1.0)
+    assert not warnings
+    full = ForwardModes(literature)
+    for critical in found:
+        frequencies, log_dec, _ = full(critical.speed_hz)
+        k = int(np.argmin(np.abs(frequencies - critical.speed_hz)))
+        # the full state-space eigen-solve at the refined speed: f = W to the Newton
+        # tolerance (1e-11) plus the eigen-solver's rounding on a heavily damped root
+        assert frequencies[k] == pytest.approx(critical.speed_hz, rel=1e-8)
+        # log dec = -2 pi sigma / omega: the dense solver's absolute error in sigma is
+        # ~1e-6 rad/s (rounding relative to the largest state root), so 1e-7 absolute on
+        # a lightly damped mode (measured 1.5e-8 at 160 Hz), 1e-6 relative on the others
+        assert log_dec[k] == pytest.approx(critical.log_dec, rel=1e-6, abs=1e-7)
+
+
+def test_no_crossing_is_lost_next_to_the_support_resonances(literature):
+    # the full model scanned on a 0.1 Hz grid (every evaluation a full eigen-solve,
+    # nothing reduced) across both support resonances (S1 325 Hz, S2 387 Hz) and the
+    # stretches above them where Re K_D rises past static: the same crossings, the same
+    # speeds to 1e-8 (both refine to 1e-10; the heavily damped roots are steep in W)
+    found, _ = tabulated_critical_speeds(literature, (0.0, 500.0), 1.0)
+    full = ForwardModes(literature)
+    for window in ((315.0, 345.0), (380.0, 400.0)):
+        reference = []
+        for a in np.arange(*window, 10.0):
+            reference += scan_crossings(full, (a, a + 10.0), 0.1)[0]
+        ours = [c.speed_hz for c in found if window[0] <= c.speed_hz <= window[1]]
+        np.testing.assert_allclose(ours, [c.speed_hz for c in reference], rtol=1e-8)
+    # the literature case's cluster: 320.9 Hz, three heavily damped crossings at
+    # 334-337 Hz (DESIGN.md: several 1X crossings cluster at a sharp support resonance)
+    assert sum(334.0 < c.speed_hz < 338.0 for c in found) == 3
+
+
+def test_the_route_matches_the_full_scan_on_the_two_mass_table(tmp_path):
+    from test_tabulated_supports import problem_pair
+
+    from optirotor.methods.critical import scan_critical_speeds
+
+    _, tabulated = problem_pair(tmp_path)
+    model = optirotor.assemble(tabulated)
+    fast, _ = tabulated_critical_speeds(model, (1.0, 500.0), 1.0)
+    scan, _ = scan_critical_speeds(model, (1.0, 500.0), 1.0)
+    # two independent routes to the same roots, each refined to 1e-10 of the range
+    np.testing.assert_allclose([c.speed_hz for c in fast], [c.speed_hz for c in scan],
+                               rtol=1e-8)

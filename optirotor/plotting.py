@@ -101,27 +101,70 @@ def unbalance_figure(result: AnalysisResult) -> Figure:
                               f"Unbalance response: {result.name}")
 
 
+SUPPORT_CURVE_COLORS = ("tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan",
+                        "tab:gray")
+"""Colours of the supports' Re K_D(f) curves (the map's modes take the first four)."""
+
+
 def critical_speed_map_figure(result: AnalysisResult, key: str = "critical_speed_map") -> Figure:
     """Undamped forward critical speeds against bearing (or, with
     ``key="support_critical_speed_map"``, support) stiffness, log-log, with the problem's
-    actual stiffness marked."""
-    figure, ax = _figure()
+    actual stiffness marked.
+
+    A support map of tabulated supports also draws each support's Re K_D(f) (x solid, y
+    dashed when it differs) in the same axes: x = Re K_D(f), y = f. Where it meets a map
+    curve, that K_D makes a critical (exactly only when every support has the same K_D);
+    parts with Re K_D <= 0 cannot be drawn on the log axis and are omitted."""
     data = result.extras[key]
+    curves = data.get("dynamic_stiffness_curves", {})
+    figure, ax = _figure((7.5, 5.0)) if curves else _figure()
     k = np.array(data["stiffness_n_per_m"])
     rows = data["critical_speeds_hz"]
     for mode in range(max(len(r) for r in rows)):
         values = np.array([r[mode] if len(r) > mode else np.nan for r in rows])
         ax.loglog(k, values, "-", label=f"mode {mode + 1}")
+    if curves:
+        _dynamic_stiffness_curves(ax, curves, k)
+    marks: dict[float, list[str]] = {}  # names sharing one stiffness share one label
     for name, (kxx, _kyy) in data["actual_stiffness_n_per_m"].items():
+        marks.setdefault(kxx, []).append(f"{name} static" if name in curves else name)
+    for kxx, names in marks.items():
         ax.axvline(kxx, color="k", ls="--", lw=0.8)
-        ax.annotate(name, (kxx, ax.get_ylim()[0]), rotation=90, fontsize=8,
+        ax.annotate(", ".join(names), (kxx, ax.get_ylim()[0]), rotation=90, fontsize=8,
                     xytext=(3, 5), textcoords="offset points")
-    ax.set_xlabel(f"{data['parameter']} stiffness, all {data['parameter']}s (N/m)")
+    held = f"; supports held at {data['supports_at']}" if "supports_at" in data else ""
+    ax.set_xlabel(f"{data['parameter']} stiffness, all {data['parameter']}s (N/m){held}",
+                  fontsize=9 if held else None)
     ax.set_ylabel("undamped forward critical speed (Hz)")
     ax.set_title(f"Undamped critical speed map: {result.name}")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, title="Re K_D <= 0 omitted (log axis);\ncrossings exact only if all "
+              "supports\nhave the same K_D" if curves else None, title_fontsize=7)
     return figure
+
+
+def _dynamic_stiffness_curves(ax, curves: dict, map_stiffness: np.ndarray) -> None:
+    """Draw Re K_D(f) of every support (positive parts) as x = stiffness, y = frequency, one
+    colour per support (supports with identical curves share one), keeping the axes to the
+    map's stiffness range and its frequencies."""
+    ylim = ax.get_ylim()
+    groups: dict[tuple, list[str]] = {}
+    for name, curve in curves.items():
+        key = tuple(tuple(curve[k]) for k in ("frequency_hz", "real_n_per_m_x",
+                                              "real_n_per_m_y"))
+        groups.setdefault(key, []).append(name)
+    for i, ((f, x, y), names) in enumerate(groups.items()):
+        color = SUPPORT_CURVE_COLORS[i % len(SUPPORT_CURVE_COLORS)]
+        f, same = np.array(f), x == y
+        for values, style, axis in ((x, "-", "x"), (y, "--", "y")):
+            if axis == "y" and same:
+                continue
+            values = np.array(values)
+            positive = np.where((values > 0) & (f > 0), values, np.nan)
+            ax.loglog(positive, f, style, color=color, lw=2.0, alpha=0.8,
+                      label=f"{', '.join(names)} Re K_D(f)" + ("" if same else f", {axis}"))
+    ax.set_xlim(map_stiffness.min(), map_stiffness.max())
+    ax.set_ylim(ylim)
 
 
 def mode_shapes_figure(result: AnalysisResult, count: int = 6) -> Figure:

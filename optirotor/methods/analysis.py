@@ -8,7 +8,7 @@ import numpy as np
 
 from optirotor.methods.checks import margin_checks
 from optirotor.methods.critical import critical_speeds, speed_grid
-from optirotor.methods.csmap import critical_speed_map
+from optirotor.methods.csmap import critical_speed_map, dynamic_stiffness_curves, static_supports
 from optirotor.methods.modal import campbell, modal_analysis
 from optirotor.methods.tabulated import (
     campbell_own_kd,
@@ -23,7 +23,11 @@ from optirotor.results.analysis import AnalysisResult
 from optirotor.spec.problem import Problem
 
 MAP_STIFFNESS_N_PER_M = np.logspace(5, 10, 51)
-"""Bearing stiffness values of the undamped critical speed map."""
+"""Bearing (or support) stiffness values of the undamped critical speed maps."""
+DYNAMIC_CURVE_NOTE = (
+    "map curves: undamped forward criticals with every support a massless spring k; "
+    "a support's Re K_D(f) curve meets them where that K_D makes a critical, exactly only "
+    "when every support has the same K_D (otherwise an estimate); Re K_D <= 0 is not on the map")
 
 
 def analyze(problem: Problem) -> AnalysisResult:
@@ -81,11 +85,10 @@ def analyze(problem: Problem) -> AnalysisResult:
     realised = {s.name: s.realisation for s in problem.supports if s.realisation}
     if realised:
         extras["realisations"] = realised
-    if not model.tabulated:  # maps of tabulated supports: not yet (they need a K_D model)
-        extras["critical_speed_map"] = _map(problem, "bearing")
-    if problem.supports and not model.tabulated and \
-            all(s.structure is None for s in problem.supports):
-        extras["support_critical_speed_map"] = _map(problem, "support")
+    static_hz = table_range_hz(model)[0] if model.tabulated else None
+    extras["critical_speed_map"] = _map(problem, "bearing", static_hz)
+    if problem.supports and all(s.structure is None for s in problem.supports):
+        extras["support_critical_speed_map"] = _map(problem, "support", static_hz)
     return AnalysisResult(
         name=problem.name, dof=model.lateral_dof_count,
         natural_frequencies_hz=rest.natural_hz, campbell=diagram,
@@ -147,12 +150,28 @@ def _static_comparison(model, settings) -> dict:
     }
 
 
-def _map(problem: Problem, parameter: str) -> dict:
-    """Undamped critical speed map over bearing or support stiffness, with the actual values."""
-    items = problem.bearings if parameter == "bearing" else problem.supports
+def _map(problem: Problem, parameter: str, static_hz: float | None = None) -> dict:
+    """Undamped critical speed map over bearing or support stiffness, with the actual values.
+
+    With tabulated supports (``static_hz`` their static-stiffness frequency) the bearing map
+    holds them at Re K_D(static_hz), the support map sweeps them as springs and adds their
+    Re K_D(f) curves; their actual stiffness is that static value."""
+    held = problem if static_hz is None else static_supports(problem, static_hz)
+    items = held.bearings if parameter == "bearing" else held.supports
     actual = {i.name: ([i.stiffness[0][0], i.stiffness[1][1]] if parameter == "bearing"
                        else list(i.stiffness)) for i in items}
-    return {"parameter": parameter, "stiffness_n_per_m": MAP_STIFFNESS_N_PER_M.tolist(),
-            "critical_speeds_hz": critical_speed_map(problem, MAP_STIFFNESS_N_PER_M, math.inf,
-                                                     parameter=parameter),
-            "actual_stiffness_n_per_m": actual}
+    result = {"parameter": parameter, "stiffness_n_per_m": MAP_STIFFNESS_N_PER_M.tolist(),
+              "critical_speeds_hz": critical_speed_map(held, MAP_STIFFNESS_N_PER_M, math.inf,
+                                                       parameter=parameter),
+              "actual_stiffness_n_per_m": actual}
+    if static_hz is None:
+        return result
+    result["static_frequency_hz"] = static_hz
+    if parameter == "bearing":
+        result["supports_at"] = f"static stiffness Re K_D({static_hz:g} Hz)"
+        return result
+    result["actual_stiffness_is"] = (f"static stiffness Re K_D({static_hz:g} Hz) for tabulated "
+                                     "supports")
+    result["dynamic_stiffness_curves"] = dynamic_stiffness_curves(problem, static_hz)
+    result["dynamic_stiffness_note"] = DYNAMIC_CURVE_NOTE
+    return result

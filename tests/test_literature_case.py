@@ -115,3 +115,80 @@ def test_bundled_two_mass_problem_matches_its_closed_form():
     speeds = undamped_critical_speeds(optirotor.assemble(problem), 150.0)
     # the "light" shaft still weighs 5.5e-4 kg against the 10 kg disk: ~3e-5 shift
     np.testing.assert_allclose(speeds, expected, rtol=1e-4)
+
+
+def literature_tables():
+    """(name, f, K_D) of the bundled tables as the problem reads them (S2 joined to static)."""
+    problem = optirotor.load_problem(ROOT / "problems" / "aero_hp_rotor.toml")
+    return [(s.name, s.dynamic_stiffness[0].frequency_hz, s.dynamic_stiffness[0].dynamic_stiffness)
+            for s in problem.supports]
+
+
+@pytest.mark.parametrize("name, f, table", literature_tables(), ids=["S1", "S2"])
+def test_one_mode_and_the_residual_mode_fit_the_literature_tables_to_their_rounding(name, f,
+                                                                                     table):
+    import math
+
+    from scipy.linalg import eigh
+
+    from optirotor.supports.realisation import fit_modal, realise
+
+    gen = generator()
+    static, resonance, coupling, _, _ = gen.SUPPORTS[name]
+    M, K, _ = gen.support_matrices(static, resonance, coupling)
+    eigenvalues, phi = eigh(K, M)
+    natural_hz = np.sqrt(eigenvalues) / (2 * math.pi)
+    fit = fit_modal(f, table, 1, table[0].real)  # both tables start at 0 Hz with the static K_D
+    # the generator's structure is two modally damped modes: the casing mode in the table
+    # (326/389 Hz) and the housing mode above it (1178/900 Hz); the fit recovers both
+    # (measured <= 4e-12; 1e-8 is the tables' 11-digit rounding 5e-11 times a margin)
+    assert fit.natural_hz[0] == pytest.approx(natural_hz[0], rel=1e-8)
+    assert fit.residual_mode.natural_hz == pytest.approx(natural_hz[1], rel=1e-8)
+    np.testing.assert_allclose(np.r_[fit.residue, fit.residual_mode.residue], phi[0] ** 2,
+                               rtol=1e-8)
+    np.testing.assert_allclose(np.r_[fit.damping_ratio, fit.residual_mode.damping_ratio],
+                               gen.DAMPING_RATIO, rtol=1e-8)
+    assert fit.residual_flexibility == 0.0  # nothing massless: no spurious near-rigid spring
+    # misfit: the report's |H_fit - H| / max|H|, and K_D itself line by line, over the
+    # whole table (which holds the 0-500 Hz speed range) and within 5 % of the resonance;
+    # measured 1.6e-11 / 2.5e-11 (report), 4.9e-11 / 4.6e-11 (K_D), i.e. the rounding of
+    # the 11-digit tables; single starts of the residual mode ended at up to 3.2e-10 and
+    # 8.1e-10: 1e-9 and 2e-9 admit those optimiser paths and nothing coarser (one mode
+    # with a constant residual gave 0.10 / 0.31 and 0.35 / 0.79)
+    assert fit.relative_error.max < 1e-9
+    relative = np.abs(fit.dynamic_stiffness(f) - table) / np.abs(table)
+    assert relative.max() < 2e-9
+    near = np.abs(f - natural_hz[0]) <= 0.05 * natural_hz[0]
+    assert near.sum() > 30 and relative[near].max() < 2e-9
+    # exact static join (the weighted equation, met to rounding: measured 1e-15)
+    assert fit.static_stiffness == pytest.approx(static, rel=1e-12)
+    # realised: no massless dof, and the bearing dof carries the 2 kg housing
+    support = realise(fit)
+    assert support.massless_dofs == ()
+    assert support.mass[0, 0] == pytest.approx(gen.HOUSING_MASS, rel=1e-9)
+    # the diagnosis: without the residual mode one mode fits only to 10 % / 31 %
+    assert fit_modal(f, table, 1, table[0].real, residual_mode=False).relative_error.max > 0.05
+
+
+def test_realised_literature_supports_give_the_physical_critical_speeds(tmp_path):
+    text = (ROOT / "problems" / "aero_hp_rotor.toml").read_text()
+    text = text.replace('file = "data/', f'file = "{(ROOT / "problems").as_posix()}/data/')
+    for quantity in ("dynamic_stiffness", "accelerance"):
+        text = text.replace(f'quantity = "{quantity}" }}',
+                            f'quantity = "{quantity}" }}\nrealisation_modes = 1')
+    path = tmp_path / "aero_hp_rotor_realised.toml"
+    path.write_text(text)
+    problem = optirotor.load_problem(path)
+    assert all(s.realisation["x"]["relative_error_max"] < 1e-9 for s in problem.supports)
+    found, warnings = critical_speeds(optirotor.assemble(problem), (0.0, 500.0), 1.0)
+    exact = exact_structure_criticals()
+    assert not warnings
+    # the realisation is the generator's structure to the tables' rounding, so it has the
+    # physical system's four criticals and none of the table method's extra crossings:
+    # measured 2.4e-12 in speed, 1.5e-9 in log dec; 1e-8 and 1e-6 leave the Newton
+    # tolerance (1e-10) and the fit's 1e-11 room (with a constant residual the criticals
+    # were 161.6, 322.0, 385.7 and 439.2 Hz, off by up to 5 %)
+    np.testing.assert_allclose([c.speed_hz for c in found], [c.speed_hz for c in exact],
+                               rtol=1e-8)
+    np.testing.assert_allclose([c.log_dec for c in found], [c.log_dec for c in exact],
+                               rtol=1e-6)

@@ -19,6 +19,7 @@ from optirotor.supports.measurement import (
     from_hammer_test,
     from_structure,
     mobility_to_dynamic_stiffness,
+    modal_damping_matrix,
     receptance_to_dynamic_stiffness,
 )
 from optirotor.supports.realisation import ModalFit, RelativeError, fit_modal, realise
@@ -288,6 +289,62 @@ def test_fit_modal_reproduces_an_exact_three_mode_table():
     np.testing.assert_allclose(fit.damping_ratio, 0.01, rtol=1e-7)
     np.testing.assert_allclose(fit.modal_mass, MODAL_MASS, rtol=1e-7)
     assert fit.residual_flexibility == pytest.approx(RESIDUAL, rel=1e-6)
+
+
+# a bearing housing (dof 0, 2.5 kg) on its stiff direct path to ground, a casing and a frame
+# behind it, modal damping, and a massless compliance in series (5 % of the static
+# flexibility): two weakly participating modes inside a 20-600 Hz table (194.7, 344.0 Hz) and
+# the housing mode above it (1351 Hz, 92 % of the static flexibility)
+HOUSING_MASS = 2.5
+HOUSED_M = np.diag([HOUSING_MASS, 40.0, 25.0])
+HOUSED_K = np.array([[1.8e8, -2.0e7, 0.0], [-2.0e7, 6.5e7, -1.5e7], [0.0, -1.5e7, 1.15e8]])
+HOUSED_ZETA = [0.01, 0.02, 0.015]
+HOUSED_HZ = np.linspace(20.0, 600.0, 1161)
+
+
+def housed_receptance(f):
+    """Receptance of the housed support at its bearing: structure plus series compliance."""
+    C = modal_damping_matrix(HOUSED_M, HOUSED_K, HOUSED_ZETA)
+    structure = 1 / from_structure(HOUSED_M, HOUSED_K, C, 0, np.r_[0.0, f])
+    return structure[1:] + 0.05 / 0.95 * structure[0].real
+
+
+def test_fit_modal_recovers_the_mass_and_flexibility_above_the_table():
+    from scipy.linalg import eigh
+
+    eigenvalues, phi = eigh(HOUSED_K, HOUSED_M)
+    natural_hz, residue = np.sqrt(eigenvalues) / TWO_PI, phi[0] ** 2
+    compliance = 0.05 / 0.95 * np.sum(residue / eigenvalues)
+    fit = fit_modal(HOUSED_HZ, 1 / housed_receptance(HOUSED_HZ), modes=2)
+    # the table is in the model family (two modes in it, one above, R): the fit lands on it
+    # to rounding, measured 1.5e-14; 1e-9 as for the three-mode table above
+    assert fit.relative_error.max < 1e-9
+    # every parameter comes back, the residual mode's too although the table sees it only
+    # through its curvature ((600/1351)^2 = 20 % at the top): measured <= 1e-14 (R 4e-14);
+    # 1e-7 (1e-6 for R, as for the three-mode table) leaves room for other BLAS/LAPACK
+    # builds and optimiser paths, and is still 5 orders below the misfit of a wrong residual
+    np.testing.assert_allclose(fit.natural_hz, natural_hz[:2], rtol=1e-7)
+    np.testing.assert_allclose(fit.damping_ratio, HOUSED_ZETA[:2], rtol=1e-7)
+    np.testing.assert_allclose(fit.residue, residue[:2], rtol=1e-7)
+    above = fit.residual_mode
+    assert above.natural_hz == pytest.approx(natural_hz[2], rel=1e-7)
+    assert above.damping_ratio == pytest.approx(HOUSED_ZETA[2], rel=1e-7)
+    assert above.residue == pytest.approx(residue[2], rel=1e-7)
+    assert fit.residual_flexibility == pytest.approx(compliance, rel=1e-6)
+    # realised: the compliance is the massless bearing dof, and the chain's first mass is
+    # 1 / sum of all residues = the housing mass (M diagonal: sum phi_0r^2 = 1 / M_00)
+    support = realise(fit)
+    assert support.massless_dofs == (0,)
+    assert support.mass[1, 1] == pytest.approx(HOUSING_MASS, rel=1e-7)
+    # so the realisation is the support also outside the table, up through the housing mode
+    # (rounding of two different routes, measured 2.5e-13)
+    f = np.linspace(0.0, 2000.0, 2001)
+    np.testing.assert_allclose(support.dynamic_stiffness(f), 1 / housed_receptance(f),
+                               rtol=1e-9)
+    # the classical residual (constant flexibility) cannot follow the housing mode: measured
+    # 7 % misfit, and the 344 Hz mode is lost (residue 0)
+    assert fit_modal(HOUSED_HZ, 1 / housed_receptance(HOUSED_HZ), modes=2,
+                     residual_mode=False).relative_error.max > 0.05
 
 
 def test_fit_modal_on_a_noisy_table_and_a_known_static_stiffness():

@@ -311,11 +311,16 @@ def _tabulated_support(reader: TableReader, name: str, file: str) -> Support:
 
 
 def _realised_support(reader: TableReader, name: str, pair, modes: int) -> Support:
-    """Fit each table with ``modes`` modes and realise it as a mass-spring-damper chain."""
+    """Fit each table with ``modes`` modes in it plus the residual (a mode above the table
+    and a constant flexibility) and realise it as a mass-spring-damper chain."""
     from optirotor.supports.realisation import fit_modal, realise
 
     structures, report = [], {"modes": modes}
     for axis, table in zip("xy", pair, strict=True):
+        if axis == "y" and table is pair[0]:  # an isotropic support: one fit serves both
+            structures.append(structures[0])
+            report["y"] = dict(report["x"])
+            continue
         static = table.dynamic_stiffness[0].real if table.frequency_hz[0] == 0.0 else None
         try:
             fit = fit_modal(table.frequency_hz, table.dynamic_stiffness, modes, static)
@@ -323,8 +328,13 @@ def _realised_support(reader: TableReader, name: str, pair, modes: int) -> Suppo
         except (ValueError, ArithmeticError, OptirotorError) as exc:
             raise reader.error("realisation_modes", f"the {axis} table could not be realised "
                                f"with {modes} modes ({exc}); try another number") from None
+        above = fit.residual_mode
         report[axis] = {"natural_hz": fit.natural_hz.tolist(),
                         "damping_ratio": fit.damping_ratio.tolist(),
+                        "residual_mode_hz": above.natural_hz,
+                        "residual_mode_damping_ratio": above.damping_ratio,
+                        "residual_mode_residue": above.residue,
+                        "residual_flexibility": fit.residual_flexibility,
                         "relative_error_max": fit.relative_error.max,
                         "relative_error_rms": fit.relative_error.rms,
                         "table_range_hz": list(table.range_hz), "file": table.file}

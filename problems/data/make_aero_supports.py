@@ -11,6 +11,13 @@ to the casing resonance). Damping is modal, ratio 0.01 in both modes. The static
 K_D(0) is exactly 1.04e8 N/m (S1) and 6.2e7 N/m (S2); the casing resonances sit at 335 Hz and
 395 Hz. S1 is written as dynamic stiffness; S2 as accelerance A/F from 5 Hz, as a hammer test
 would give it (the problem joins it to the static stiffness below 20 Hz).
+
+The two modes of each structure, as seen at the bearing (modal mass 1/phi_0^2, share of the
+static flexibility): a casing mode inside the 0-600 Hz table, 326.2 Hz (443 kg, 6 %) for S1
+and 389.0 Hz (281 kg, 4 %) for S2, where K_D dips (335 and 395 Hz are the casing's
+frequencies with the housing held, where K_D peaks); and the housing mode above the table,
+1178.5 Hz (2.01 kg, 94 %) and 899.8 Hz (2.01 kg, 96 %). A modal fit therefore needs one mode
+in the table plus a residual mode above it (optirotor.supports.realisation).
 """
 
 from __future__ import annotations

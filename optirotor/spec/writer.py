@@ -1,0 +1,320 @@
+"""Write design values back into the text of a TOML problem file.
+
+:func:`with_values` edits only the lines that hold the design-variable targets (CONTRACT names
+``support.NAME.k|mass|c``, ``bearing.NAME.k|c``, ``disk.NAME.position``); comments, order,
+spacing and every other table stay as written, and ``[optimize]`` is kept so the file can be
+optimised again. A small line scanner finds the ``[[support]]``, ``[[bearing]]`` and
+``[[rotor.disk]]`` tables; ``tomllib`` checks the result reads back as intended.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import re
+import tomllib
+from dataclasses import dataclass
+
+ARRAYS = {"support": ("support",), "bearing": ("bearing",), "disk": ("rotor", "disk")}
+"""The array of tables each target kind lives in."""
+QUANTITIES = {"support": ("k", "mass", "c"), "bearing": ("k", "c"), "disk": ("position",)}
+"""The quantities each kind offers as a design variable (as the loader's ``_optimize``)."""
+ABSENT_MEANS_ZERO = ("mass", "c")
+"""Keys the loader defaults to 0 when absent; written as a new line when set."""
+COMMENT = "# optimised by optirotor: {target} {old!r} -> {new!r}"
+
+
+@dataclass(frozen=True)
+class _Statement:
+    """A header or a key/value pair, physical lines ``first`` to ``last`` (inclusive)."""
+
+    first: int
+    last: int
+    key: tuple[str, ...] | None
+    """Dotted key of a pair, or the table name of a header (None when not understood)."""
+    header: str = ""
+    """"[" or "[[" for a table header, "" for a key/value pair."""
+
+
+def with_values(text: str, values: dict[str, float], file: str = "") -> str:
+    """The problem text with each design-variable target set to its new value.
+
+    Parameters
+    ----------
+    text : str
+        TOML problem file text.
+    values : dict of str to float
+        New value of each target, e.g. ``{"support.S1.k": 2.0e8}`` (SI). A support's or
+        bearing's ``k`` (``c``) written as ``kxx``/``kyy`` (``cxx``/``cyy``) sets both direct
+        terms, which must be equal; cross terms are left as they are. A ``mass`` or ``c``
+        the table leaves out (0) is written as a new line after the table's ``name``.
+    file : str
+        Name of the file, for messages.
+
+    Returns
+    -------
+    str
+        The text with the changed lines, each under a comment
+        ``# optimised by optirotor: TARGET old -> new``; values as ``repr(float(value))``.
+
+    Raises
+    ------
+    ValueError
+        An unknown target, a name the file does not declare, a non-finite value, an
+        anisotropic ``kxx != kyy``, a support given by tables, or a table written inline.
+
+    Examples
+    --------
+    >>> text = '[[support]]\\nname = "S1"\\nk = 1.0e8   # pedestal\\n'
+    >>> print(with_values(text, {"support.S1.k": 2.5e8, "support.S1.mass": 12.0}), end="")
+    [[support]]
+    name = "S1"
+    # optimised by optirotor: support.S1.mass 0.0 -> 12.0
+    mass = 12.0
+    # optimised by optirotor: support.S1.k 100000000.0 -> 250000000.0
+    k = 250000000.0   # pedestal
+    """
+    where = file or "<problem>"
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{where}: is not valid TOML: {exc}") from None
+    lines = text.split("\n")
+    statements = _statements(lines)
+    expected = copy.deepcopy(data)
+    above: dict[int, list[str]] = {}
+    below: dict[int, list[str]] = {}
+    for target, value in values.items():
+        kind, name, quantity = _split(target, where)
+        new = _finite(value, target, where)
+        index, entry = _entry(data, kind, name, target, where)
+        body = _body(statements, ARRAYS[kind], index, len(_entries(data, kind)), target, where)
+        for key, old in _keys(entry, kind, quantity, target, where):
+            if old == new:
+                continue
+            note = COMMENT.format(target=target, old=float(old), new=new)
+            if key in body:
+                _replace(lines, above, body[key], key, note, new, target, where)
+            else:
+                _insert(lines, below, body.get("name"), key, note, new, target, where)
+            _entries(expected, kind)[index][key] = new
+    result = "\n".join(_with_inserted(lines, above, below))
+    if tomllib.loads(result) != expected:
+        raise ValueError(f"{where}: the edited text does not read back as intended; write "
+                         "the [[support]], [[bearing]] and [[rotor.disk]] tables one key per line")
+    return result
+
+
+def _split(target: str, where: str) -> tuple[str, str, str]:
+    """(kind, name, quantity) of ``kind.NAME.quantity`` (a name may hold dots)."""
+    kind, _, rest = target.partition(".")
+    name, _, quantity = rest.rpartition(".")
+    if kind not in QUANTITIES or not name or quantity not in QUANTITIES[kind]:
+        valid = ", ".join(f"{k}.NAME.{q}" for k, qs in QUANTITIES.items() for q in qs)
+        raise ValueError(f"{where}: target {target!r} is not a design variable; valid: {valid}")
+    return kind, name, quantity
+
+
+def _finite(value: float, target: str, where: str) -> float:
+    number = float(value)
+    if not math.isfinite(number):
+        raise ValueError(f"{where}: target {target!r}: value {number} is not finite")
+    return number
+
+
+def _entries(data: dict, kind: str) -> list:
+    tables = data
+    for part in ARRAYS[kind]:
+        tables = tables.get(part, {}) if isinstance(tables, dict) else {}
+    return tables if isinstance(tables, list) else []
+
+
+def _entry(data: dict, kind: str, name: str, target: str, where: str) -> tuple[int, dict]:
+    entries = _entries(data, kind)
+    found = [i for i, entry in enumerate(entries) if entry.get("name") == name]
+    if len(found) != 1:
+        array = "[[" + ".".join(ARRAYS[kind]) + "]]"
+        declared = ", ".join(repr(e.get("name")) for e in entries) or "none"
+        how = "no" if not found else "more than one"
+        raise ValueError(f"{where}: target {target!r}: {how} {array} named {name!r} "
+                         f"(declared: {declared})")
+    return found[0], entries[found[0]]
+
+
+def _keys(entry: dict, kind: str, quantity: str, target: str,
+          where: str) -> list[tuple[str, float]]:
+    """(key, old value) of every key the target sets, following the loader's spellings."""
+    if kind == "support" and "dynamic_stiffness" in entry:
+        raise ValueError(f"{where}: target {target!r}: support {entry['name']!r} is given by "
+                         "dynamic_stiffness tables, which hold its mass, k and c; there is no "
+                         "value to write")
+    keys = [quantity]
+    if quantity in ("k", "c") and quantity not in entry:
+        xx, yy = quantity + "xx", quantity + "yy"
+        if xx in entry or yy in entry:
+            keys = [xx, yy]
+            if xx not in entry or yy not in entry or entry[xx] != entry[yy]:
+                raise ValueError(f"{where}: target {target!r}: the table gives {xx} = "
+                                 f"{entry.get(xx)} and {yy} = {entry.get(yy)}; an anisotropic "
+                                 "value has no single design value (make them equal or write "
+                                 f"'{quantity}')")
+    pairs = []
+    for key in keys:
+        old = entry.get(key, 0.0 if key in ABSENT_MEANS_ZERO else None)
+        if isinstance(old, bool) or not isinstance(old, int | float):
+            what = "is missing" if old is None else f"is {old!r}, not a number"
+            raise ValueError(f"{where}: target {target!r}: '{key}' {what}")
+        pairs.append((key, old))
+    return pairs
+
+
+def _body(statements: list[_Statement], array: tuple[str, ...], index: int, count: int,
+          target: str, where: str) -> dict[str, _Statement]:
+    """The plain keys written directly under the ``index``-th ``[[array]]`` header."""
+    headers = [i for i, s in enumerate(statements) if s.header == "[[" and s.key == array]
+    if len(headers) != count:
+        raise ValueError(f"{where}: target {target!r}: found {len(headers)} [[{'.'.join(array)}]] "
+                         f"headers for {count} tables; write each as its own [[...]] table")
+    body = {}
+    for statement in statements[headers[index] + 1:]:
+        if statement.header:
+            break
+        if statement.key is not None and len(statement.key) == 1:
+            body[statement.key[0]] = statement
+    return body
+
+
+def _replace(lines: list[str], above: dict[int, list[str]], statement: _Statement, key: str,
+             note: str, new: float, target: str, where: str) -> None:
+    line = lines[statement.first]
+    match = re.match(r"(\s*)([^=]*=\s*)([^\s#]+)", line)
+    if statement.last != statement.first or match is None:
+        raise ValueError(f"{where}: target {target!r}: cannot edit the '{key}' line {line!r}")
+    lines[statement.first] = match.group(1) + match.group(2) + repr(new) + line[match.end():]
+    above.setdefault(statement.first, []).append(match.group(1) + note + _cr(line))
+
+
+def _insert(lines: list[str], below: dict[int, list[str]], name: _Statement | None, key: str,
+            note: str, new: float, target: str, where: str) -> None:
+    if name is None:
+        raise ValueError(f"{where}: target {target!r}: the table has no name = ... line to "
+                         f"write '{key}' after")
+    line = lines[name.last]
+    indent = re.match(r"\s*", lines[name.first]).group(0)
+    below.setdefault(name.last, []).extend(
+        [indent + note + _cr(line), f"{indent}{key} = {new!r}{_cr(line)}"])
+
+
+def _cr(line: str) -> str:
+    """The carriage return of a CRLF line (lines are split at LF)."""
+    return "\r" if line.endswith("\r") else ""
+
+
+def _with_inserted(lines: list[str], above: dict[int, list[str]],
+                   below: dict[int, list[str]]) -> list[str]:
+    result = []
+    for i, line in enumerate(lines):
+        result += above.get(i, []) + [line] + below.get(i, [])
+    return result
+
+
+def _statements(lines: list[str]) -> list[_Statement]:
+    """Headers and key/value pairs in order; a pair may run over several lines (arrays,
+    inline tables and multi-line strings are followed to their end)."""
+    statements, i = [], 0
+    while i < len(lines):
+        stripped = lines[i].strip()
+        if not stripped or stripped.startswith("#"):
+            i += 1
+            continue
+        first, depth, quote = i, *_advance(lines[i], 0, "")
+        while (depth > 0 or quote) and i + 1 < len(lines):
+            i += 1
+            depth, quote = _advance(lines[i], depth, quote)
+        statements.append(_classify(lines[first], first, i))
+        i += 1
+    return statements
+
+
+def _classify(line: str, first: int, last: int) -> _Statement:
+    text = line[:_outside_quotes(line, "#")].strip()
+    if text.startswith("["):
+        header = "[[" if text.startswith("[[") else "["
+        closing = "]" * len(header)
+        name = text[len(header):-len(header)] if text.endswith(closing) else ""
+        return _Statement(first, last, _key_path(name), header)
+    return _Statement(first, last, _key_path(text[:_outside_quotes(text, "=")]))
+
+
+_KEY_PART = re.compile(r'\s*("(?:[^"\\]|\\.)*"|\'[^\']*\'|[A-Za-z0-9_-]+)\s*')
+
+
+def _key_path(text: str) -> tuple[str, ...] | None:
+    """``a."b c".d`` -> ("a", "b c", "d"); None when ``text`` is not a TOML key."""
+    parts, j = [], 0
+    while True:
+        match = _KEY_PART.match(text, j)
+        if match is None:
+            return None
+        token = match.group(1)
+        parts.append(tomllib.loads(f"x = {token}")["x"] if token[0] in "\"'" else token)
+        j = match.end()
+        if j == len(text):
+            return tuple(parts)
+        if text[j] != ".":
+            return None
+        j += 1
+
+
+def _outside_quotes(line: str, char: str) -> int:
+    """Index of the first ``char`` outside strings (len(line) if there is none)."""
+    j = 0
+    while j < len(line):
+        if line[j] in "\"'":
+            end = _closing(line, j + 1, line[j])
+            j = len(line) if end < 0 else end
+            continue
+        if line[j] == char:
+            return j
+        j += 1
+    return len(line)
+
+
+def _advance(line: str, depth: int, quote: str) -> tuple[int, str]:
+    """Bracket depth and open multi-line string quote after reading ``line``."""
+    j = 0
+    while j < len(line):
+        if quote:
+            end = _closing(line, j, quote)
+            if end < 0:
+                return depth, quote
+            j, quote = end, ""
+            continue
+        char = line[j]
+        if char == "#":
+            break
+        if line.startswith('"""', j) or line.startswith("'''", j):
+            j, quote = j + 3, line[j:j + 3]
+            continue
+        if char in "\"'":
+            end = _closing(line, j + 1, char)
+            j = len(line) if end < 0 else end
+            continue
+        depth += (char in "[{") - (char in "]}")
+        j += 1
+    return depth, quote
+
+
+def _closing(line: str, j: int, quote: str) -> int:
+    """Index just past the ``quote`` that closes a string open at ``j``, or -1."""
+    while j < len(line):
+        if quote[0] == '"' and line[j] == "\\":
+            j += 2
+            continue
+        if line.startswith(quote, j):
+            end = j + len(quote)
+            while len(quote) == 3 and end < len(line) and line[end] == quote[0] and end - j < 5:
+                end += 1
+            return end
+        j += 1
+    return -1

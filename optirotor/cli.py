@@ -1,4 +1,4 @@
-"""Command line: `optirotor analyze | check`. Thin: parse, call the library, print, exit.
+"""Command line: `optirotor analyze | check | optimize`. Thin: parse, call the library, print, exit.
 
 Exit codes: 0 success (check: every check passed), 1 a check failed, 2 invalid problem
 file or data (the message names file, table and field), 3 numerical failure.
@@ -54,6 +54,40 @@ def cmd_check(args: argparse.Namespace) -> int:
     return worst
 
 
+def _progress(entry: dict) -> None:
+    if "start" in entry:
+        print(f"start {entry['start']} of {entry['of']}\n  {'iter':>5} {'objective':>14} "
+              f"{'violation':>11}", flush=True)
+    else:
+        print(f"  {entry['iteration']:>5} {entry['objective']:>14.6g} "
+              f"{entry['violation']:>11.3g}", flush=True)
+
+
+def cmd_optimize(args: argparse.Namespace) -> int:
+    """Ipopt search of the [optimize] statement; exit 1 when no verified feasible design."""
+    import optirotor
+    from optirotor.optimize.driver import optimize
+    from optirotor.results.optimization import save, to_dict
+
+    problem = optirotor.load_problem(args.problem)
+    out = optimize(problem, starts=args.starts, seed=args.seed,
+                   report=None if args.quiet else _progress)
+    toml_path, json_path = save(out, args.out)
+    data = to_dict(out)
+    print(f"\n{data['name']}: {data['status'].upper()} (Ipopt: {data['ipopt_status']}, "
+          f"{data['iterations']} iterations, {data['model_evaluations']} model evaluations)")
+    print(f"  {'variable':<24}{'before':>14}{'after':>14}")
+    for v in data["variables"]:
+        print(f"  {v['target']:<24}{v['before']:>14.6g}{v['after']:>14.6g}")
+    for label, checks in (("before", data["checks_before"]), ("after", data["checks_after"])):
+        print(f"  checks {label}:")
+        for c in checks:
+            print(f"    {'PASS' if c['passed'] else 'FAIL'}  {c['name']}: value "
+                  f"{c['value']:.4g}, required {c['required']:.4g}")
+    print(f"written: {toml_path}, {json_path}")
+    return EXIT_OK if out["feasible"] else EXIT_CHECK_FAILED
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with its subcommands."""
     parser = argparse.ArgumentParser(
@@ -76,6 +110,18 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("problems", nargs="+", help="TOML problem files")
     check.add_argument("--json", metavar="FILE", help="write the result (one problem only)")
     check.set_defaults(run=cmd_check)
+    opt = sub.add_parser(
+        "optimize", help="Ipopt design search; exit 0 verified feasible, 1 infeasible",
+        description="Search the [optimize] design variables; verify every design found.",
+        epilog="example: optirotor optimize problems/jeffcott_design.toml --out design")
+    opt.add_argument("problem", help="TOML problem file with an [optimize] table")
+    opt.add_argument("--out", required=True, metavar="DIR",
+                     help="write DIR/optimized.toml and DIR/optimization.json")
+    opt.add_argument("--starts", type=int, default=1, help="number of starts (default 1: the "
+                     "file's design; more are drawn with --seed)")
+    opt.add_argument("--seed", type=int, default=1, help="seed of the extra starts")
+    opt.add_argument("--quiet", action="store_true", help="no progress lines")
+    opt.set_defaults(run=cmd_optimize)
     return parser
 
 

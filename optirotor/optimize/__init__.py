@@ -1,0 +1,1 @@
+"""Design optimisation: the [optimize] statement as an NLP for Ipopt, verified by analysis."""

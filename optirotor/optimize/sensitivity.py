@@ -1,0 +1,61 @@
+"""Undamped forward synchronous critical speeds and their exact derivatives.
+
+Forward synchronous whirl of the undamped model needs (K - mu (M - i G)) x = 0, mu = W^2
+(see :mod:`optirotor.methods.csmap`). The pencil is Hermitian, so for a simple real root
+the left eigenvector is the right one and
+
+    d mu / d v = x^H (dK - mu dM) x / x^H (M - i G) x,
+
+with x on every dof (a massless dof's part recovered from the static condensation; its
+mass row is zero, so the formula holds on the full dofs). W_hz = sqrt(mu) / 2 pi.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.linalg
+
+from optirotor.methods.modal import shaft_rows
+from optirotor.methods.statespace import condense_static
+from optirotor.methods.whirl import forward_fraction, separate_degenerate
+from optirotor.optimize.design import AffineModel
+
+TWO_PI = 2.0 * math.pi
+REAL_TOLERANCE = 1e-8
+"""|Im mu| / |mu| above this is not a real synchronous root."""
+
+
+def forward_criticals(model: AffineModel, values: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Ascending undamped forward critical speeds (Hz) at the physical ``values`` and their
+    derivatives d W / d v (rows: criticals, columns: variables)."""
+    M, K, _ = model.matrices(values)
+    G = model.base.G
+    n = M.shape[0]
+    massless = np.flatnonzero(np.diag(M) == 0.0)
+    kept = np.setdiff1d(np.arange(n), massless)
+    K_kept, recovery = condense_static(K, massless.tolist(), kept.tolist())
+    B = M - 1j * G
+    mu, vectors = scipy.linalg.eig(K_kept, B[np.ix_(kept, kept)])
+    real = np.isfinite(mu) & (np.abs(mu.imag) <= REAL_TOLERANCE * np.abs(mu)) & (mu.real > 0)
+    mu, vectors = mu[real].real, vectors[:, real]
+    full = np.zeros((n, len(mu)), dtype=complex)
+    full[kept] = vectors
+    if len(massless):
+        full[massless] = recovery @ vectors
+    order = np.argsort(mu)
+    mu, full = mu[order], full[:, order]
+    x_rows, y_rows = shaft_rows(model.base)
+    # an isotropic rotor without gyroscopic coupling has double roots whose eigenvectors
+    # the solver returns in any basis: rotate each pair into its backward and forward whirl
+    full = separate_degenerate(1j * mu, full, x_rows, y_rows)
+    forward = forward_fraction(full[x_rows], full[y_rows]) > 0.5
+    mu, full = mu[forward], full[:, forward]
+    norm = np.einsum("ik,ij,jk->k", full.conj(), B, full).real
+    dmu = (np.einsum("ik,vij,jk->kv", full.conj(), model.dK, full).real
+           - mu[:, None] * np.einsum("ik,vij,jk->kv", full.conj(), model.dM, full).real) \
+        / norm[:, None]
+    speeds = np.sqrt(mu) / TWO_PI
+    return speeds, dmu / (2.0 * np.sqrt(mu)[:, None] * TWO_PI)

@@ -1,0 +1,75 @@
+"""The optimisation result: CONTRACT's DIR/optimization.json and DIR/optimized.toml."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+SCHEMA = "optirotor.optimization/1"
+
+
+def _checks(result) -> list[dict]:
+    return [{k: c[k] for k in ("name", "kind", "passed", "value", "required")}
+            for c in result.checks]
+
+
+def to_dict(out: dict) -> dict:
+    """Plain JSON data of :func:`optirotor.optimize.driver.optimize`'s answer."""
+    statement, best = out["statement"], out["best"]
+    variables = [{"target": t, "lower": s.lower, "upper": s.upper, "scaling":
+                  "log" if s.log else "linear", "before": b, "after": a}
+                 for t, s, b, a in zip(statement.targets, statement.scalings,
+                                       out["before_values"], best["values"], strict=True)]
+    runs = [{k: r[k] for k in ("start", "splits", "ipopt_status", "iterations", "objective",
+                               "values", "nlp_feasible", "verified", "tightening")}
+            for r in out["runs"]]
+    return {
+        "schema": SCHEMA, "name": statement.problem.name,
+        "status": "feasible" if out["feasible"] else "infeasible",
+        "objective": {"name": statement.objective, "after": best["objective"]},
+        "ipopt_status": best["ipopt_status"], "iterations": best["iterations"],
+        "model_evaluations": statement.evaluations,
+        "variables": variables,
+        "checks_before": _checks(out["before"]), "checks_after": _checks(best["result"]),
+        "critical_speeds_before_hz": out["before"].critical_speeds_hz,
+        "critical_speeds_after_hz": best["result"].critical_speeds_hz,
+        "violated_after": [c["name"] for c in best["result"].checks if not c["passed"]],
+        "starts": runs,
+        "local_optima": [{"objective": r["objective"], "values": r["values"]}
+                         for r in out["local_optima"]],
+        "history": [{k: h[k] for k in ("iteration", "objective", "violation")}
+                    for h in best["history"]],
+    }
+
+
+def _write(path: Path, text: str) -> None:
+    """Write through a temporary file in the same folder, so nothing is half-written."""
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(handle, "w") as file:
+            file.write(text)
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+def save(out: dict, directory: str | Path) -> tuple[Path, Path]:
+    """DIR/optimized.toml (the problem with the best design written in) and
+    DIR/optimization.json."""
+    from optirotor.spec.writer import with_values
+
+    statement = out["statement"]
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    source = statement.problem.source
+    text = Path(source).read_text()
+    values = dict(zip(statement.targets, out["best"]["values"], strict=True))
+    toml = with_values(text, values, str(source))
+    data = json.dumps(to_dict(out), indent=1)
+    toml_path, json_path = directory / "optimized.toml", directory / "optimization.json"
+    _write(toml_path, toml)
+    _write(json_path, data)
+    return toml_path, json_path

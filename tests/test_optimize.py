@@ -1,0 +1,120 @@
+"""Design optimisation (optimize/): exact derivatives, known optima, infeasibility, CLI.
+
+The known optimum is problems/jeffcott_design.toml without damping: the lightest support
+mass that pulls the first critical 10 % below the band has a closed form (its header).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import optirotor
+from optirotor.cli import main
+from optirotor.optimize.driver import optimize
+from optirotor.optimize.nlp import constraints, split, start_point, transcribe
+
+ROOT = Path(__file__).resolve().parent.parent
+DESIGN = ROOT / "problems" / "jeffcott_design.toml"
+
+
+def variant(tmp_path, replace: dict[str, str], name="design.toml") -> Path:
+    text = DESIGN.read_text()
+    for old, new in replace.items():
+        assert old in text
+        text = text.replace(old, new)
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+UNDAMPED = {'c = 100.0\nsupport = "S1"': 'support = "S1"', "k = 5.0e6\nc = 100.0\n\n":
+            "k = 5.0e6\n\n", "k = 8.0e5\nc = 50.0\n": "k = 8.0e5\n"}
+
+
+def closed_form_mass() -> float:
+    EI = 2.11e11 * math.pi * 0.03**4 / 64
+    k_shaft, k_b, k_t, m_d = 48 * EI, 5.0e6, 8.0e5, 10.0
+    k_l = 1 / (1 / k_shaft + 1 / (2 * k_b))
+    w = 2 * math.pi * 31.0 * (1 - 0.1)
+    return (k_t + k_l / 4 - (k_l**2 / 4) / (k_l - w**2 * m_d)) / w**2
+
+
+@pytest.mark.parametrize("problem, targets", [
+    (DESIGN, None),
+    (ROOT / "problems" / "two_disk_rotor.toml", ["support.S1.k", "support.S1.mass",
+                                                  "bearing.B1.k"])])
+def test_constraint_jacobian_matches_central_differences(problem, targets, tmp_path):
+    if targets:  # give the bundled rotor an [optimize] table over these targets
+        text = problem.read_text() + '\n[[operating_band]]\nname = "run"\nmin_hz = 150.0\n' \
+            'max_hz = 170.0\nmargin = 0.1\n\n[optimize]\nobjective = "max_margin"\n' + "".join(
+                f'[[optimize.variable]]\ntarget = "{t}"\nlower = 1.0\nupper = 1.0e9\n'
+                for t in targets)
+        problem = tmp_path / "p.toml"
+        problem.write_text(text)
+    statement = transcribe(optirotor.load_problem(problem))
+    z = np.clip(start_point(statement), 0.1, 0.9)
+    x = np.r_[z, [0.05] if statement.margin_variable else []]
+    splits = split(statement, z)
+    g, J = constraints(statement, x, splits, [0.0] * len(splits))
+    h = 1e-6
+    for j in range(len(z)):
+        up, down = x.copy(), x.copy()
+        up[j] += h
+        down[j] -= h
+        central = (constraints(statement, up, splits, [0.0] * len(splits))[0]
+                   - constraints(statement, down, splits, [0.0] * len(splits))[0]) / (2 * h)
+        # central differences in z: truncation h^2 g''' / 6 ~ 1e-12, rounding of the
+        # eigen-solve ~1e-13 / h = 1e-7 relative to the entries (measured below 1e-6)
+        np.testing.assert_allclose(J[:, j], central, rtol=1e-5, atol=1e-7)
+
+
+def test_lightest_support_mass_is_the_closed_form(tmp_path):
+    out = optimize(optirotor.load_problem(variant(tmp_path, UNDAMPED)))
+    assert out["feasible"]
+    # Ipopt to tol 1e-10 on the exact undamped criticals; the analysis verifies the damped
+    # ones, here equal (no damping). The issue asks 1e-4 relative.
+    assert out["best"]["values"][0] == pytest.approx(closed_form_mass(), rel=1e-4)
+
+
+def test_damping_moves_the_verified_optimum_by_the_damped_shift(tmp_path):
+    # with the bundled (damped) problem the NLP's undamped optimum misses the damped
+    # critical's margin by O(zeta^2); the driver tightens and the verified design passes
+    out = optimize(optirotor.load_problem(DESIGN))
+    assert out["feasible"] and out["best"]["result"].passed
+    assert out["best"]["values"][0] == pytest.approx(closed_form_mass(), rel=1e-3)
+
+
+def test_optimum_on_a_bound(tmp_path):
+    # a band far below the first critical: every mass keeps it above, so the lightest
+    # support is the lower bound
+    path = variant(tmp_path, {"min_hz = 31.0": "min_hz = 10.0", "max_hz = 34.0": "max_hz = 15.0"})
+    out = optimize(optirotor.load_problem(path))
+    assert out["feasible"]
+    assert out["best"]["values"][0] == pytest.approx(0.1, rel=1e-6)
+
+
+def test_infeasible_problem_exits_1_and_names_the_violated_check(tmp_path, capsys):
+    # band 31-40 Hz: pulling the first critical below 27.9 Hz brings the support mode
+    # below 44 Hz, so no mass satisfies both edges
+    path = variant(tmp_path, {"max_hz = 34.0": "max_hz = 40.0"})
+    code = main(["optimize", str(path), "--out", str(tmp_path / "out"), "--quiet"])
+    assert code == 1
+    data = json.loads((tmp_path / "out" / "optimization.json").read_text())
+    assert data["status"] == "infeasible" and data["violated_after"]
+    assert "INFEASIBLE" in capsys.readouterr().out
+
+
+def test_cli_writes_a_problem_file_that_passes_its_checks(tmp_path):
+    out = tmp_path / "out"
+    assert main(["optimize", str(variant(tmp_path, UNDAMPED)), "--out", str(out),
+                 "--quiet", "--starts", "2"]) == 0
+    data = json.loads((out / "optimization.json").read_text())
+    assert data["status"] == "feasible" and len(data["starts"]) == 2
+    assert main(["check", str(out / "optimized.toml")]) == 0
+    optimised = optirotor.load_problem(out / "optimized.toml")
+    assert optimised.supports[0].mass == pytest.approx(closed_form_mass(), rel=1e-4)

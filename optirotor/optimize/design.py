@@ -126,7 +126,12 @@ class Scaling:
 
 @dataclass(frozen=True)
 class AffineModel:
-    """M, K, C of the problem as M0 + sum_j v_j dM_j (G does not depend on the targets)."""
+    """M, K, C of the problem as M0 + sum_j v_j dM_j (G does not depend on the targets).
+
+    The interface the NLP uses (any design model provides it): ``matrices(values)`` ->
+    M, K, C, G; ``derivatives(values)`` -> dM, dK, dC, dG with respect to each physical
+    value; ``rotor_model(values)``; ``base`` (a RotorModel: dof map, mesh, problem).
+    """
 
     base: object
     """The RotorModel with every target at zero (dof map, mesh, G)."""
@@ -138,11 +143,21 @@ class AffineModel:
     dK: np.ndarray
     dC: np.ndarray
 
-    def matrices(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """M, K, C at the physical values."""
+    def matrices(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                     np.ndarray]:
+        """M, K, C, G at the physical values."""
         return (self.M0 + np.tensordot(values, self.dM, 1),
                 self.K0 + np.tensordot(values, self.dK, 1),
-                self.C0 + np.tensordot(values, self.dC, 1))
+                self.C0 + np.tensordot(values, self.dC, 1), self.base.G)
+
+    def derivatives(self, values: np.ndarray) -> tuple[np.ndarray, ...]:
+        """dM, dK, dC, dG at the physical values, each (variables, n, n): constant here."""
+        return self.dM, self.dK, self.dC, np.zeros_like(self.dM)
+
+    def rotor_model(self, values: np.ndarray):
+        """A RotorModel with the matrices at the physical values (for the analyses)."""
+        M, K, C, G = self.matrices(values)
+        return dataclasses.replace(self.base, M=M, K=K, C=C, G=G)
 
 
 def affine_model(problem: Problem, targets: list[str]) -> AffineModel:

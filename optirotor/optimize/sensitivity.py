@@ -4,7 +4,7 @@ Forward synchronous whirl of the undamped model needs (K - mu (M - i G)) x = 0, 
 (see :mod:`optirotor.methods.csmap`). The pencil is Hermitian, so for a simple real root
 the left eigenvector is the right one and
 
-    d mu / d v = x^H (dK - mu dM) x / x^H (M - i G) x,
+    d mu / d v = x^H (dK - mu (dM - i dG)) x / x^H (M - i G) x,
 
 with x on every dof (a massless dof's part recovered from the static condensation; its
 mass row is zero, so the formula holds on the full dofs). W_hz = sqrt(mu) / 2 pi.
@@ -20,19 +20,19 @@ import scipy.linalg
 from optirotor.methods.modal import shaft_rows
 from optirotor.methods.statespace import condense_static
 from optirotor.methods.whirl import forward_fraction, separate_degenerate
-from optirotor.optimize.design import AffineModel
 
 TWO_PI = 2.0 * math.pi
 REAL_TOLERANCE = 1e-8
 """|Im mu| / |mu| above this is not a real synchronous root."""
 
 
-def forward_criticals(model: AffineModel, values: np.ndarray
+def forward_criticals(model, values: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray]:
     """Ascending undamped forward critical speeds (Hz) at the physical ``values`` and their
-    derivatives d W / d v (rows: criticals, columns: variables)."""
-    M, K, _ = model.matrices(values)
-    G = model.base.G
+    derivatives d W / d v (rows: criticals, columns: variables). ``model``: a design model
+    (:class:`~optirotor.optimize.design.AffineModel` interface)."""
+    M, K, _, G = model.matrices(values)
+    dM, dK, _, dG = model.derivatives(values)
     n = M.shape[0]
     massless = np.flatnonzero(np.diag(M) == 0.0)
     kept = np.setdiff1d(np.arange(n), massless)
@@ -54,8 +54,9 @@ def forward_criticals(model: AffineModel, values: np.ndarray
     forward = forward_fraction(full[x_rows], full[y_rows]) > 0.5
     mu, full = mu[forward], full[:, forward]
     norm = np.einsum("ik,ij,jk->k", full.conj(), B, full).real
-    dmu = (np.einsum("ik,vij,jk->kv", full.conj(), model.dK, full).real
-           - mu[:, None] * np.einsum("ik,vij,jk->kv", full.conj(), model.dM, full).real) \
+    dB = dM - 1j * dG
+    dmu = (np.einsum("ik,vij,jk->kv", full.conj(), dK, full)
+           - mu[:, None] * np.einsum("ik,vij,jk->kv", full.conj(), dB, full)).real \
         / norm[:, None]
     speeds = np.sqrt(mu) / TWO_PI
     return speeds, dmu / (2.0 * np.sqrt(mu)[:, None] * TWO_PI)

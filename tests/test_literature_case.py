@@ -50,7 +50,10 @@ def exact_structure_criticals():
     for s in problem.supports:
         static, resonance, coupling, _, _ = gen.SUPPORTS[s.name]
         structure = RealisedSupport(*gen.support_matrices(static, resonance, coupling), ())
-        supports.append(dataclasses.replace(s, structure=(structure, structure)))
+        # the structure replaces the static spring (a support's own mass/k/c would be a
+        # modification added at the housing)
+        supports.append(dataclasses.replace(s, mass=0.0, stiffness=(0.0, 0.0),
+                                            damping=(0.0, 0.0), structure=(structure, structure)))
     model = optirotor.assemble(dataclasses.replace(problem, supports=tuple(supports)))
     found, warnings = critical_speeds(model, (0.0, 500.0), 1.0)
     assert not warnings

@@ -220,3 +220,25 @@ def test_uff58_of_the_wrong_function_type_or_quantity_is_refused(tmp_path):
     with pytest.raises(ProblemError, match="the UFF header says receptance"):
         optirotor.load_problem(uff_problem(
             tmp_path, 'dynamic_stiffness = { file = "s1.uff", quantity = "mobility" }'))
+
+
+def test_mass_k_c_on_a_tabulated_support_are_an_added_modification(tmp_path):
+    # the table is the support k - m w^2 + i w c; adding mass, stiffness and damping at the
+    # housing must be the plain support with m + dm, k + dk, c + dc: the response solve is
+    # exact per frequency and the spline reproduces the table exactly (as above), so the
+    # two agree to rounding
+    plain, tabulated = problem_pair(tmp_path, extra="\nmass = 5.0\nk = 1.0e7\nc = 200.0")
+    bigger = tmp_path / "bigger.toml"
+    bigger.write_text((tmp_path / "plain.toml").read_text().replace(
+        "mass = 20.0\nk = 5.0e7\nc = 1000.0", "mass = 25.0\nk = 6.0e7\nc = 1200.0"))
+    grid = speed_grid((1.0, 500.0), 1.0)
+    a = unbalance_sweep(optirotor.assemble(optirotor.load_problem(bigger)), grid)
+    b = unbalance_sweep(optirotor.assemble(tabulated), grid)
+    for name in a.bearing_force:
+        np.testing.assert_allclose(np.abs(b.bearing_force[name]), np.abs(a.bearing_force[name]),
+                                   rtol=1e-8)
+
+
+def test_negative_added_stiffness_on_a_tabulated_support_is_refused(tmp_path):
+    with pytest.raises(ProblemError, match=r"support\[1\].*'k'.*must be >= 0"):
+        problem_pair(tmp_path, extra="\nk = -1.0e7")

@@ -284,10 +284,15 @@ def test_unknown_target_or_name_raises(target: str, message: str):
         with_values(text, {target: 1.0}, "problems/two_disk_rotor.toml")
 
 
-def test_tabulated_support_and_bad_values_raise():
+def test_tabulated_support_gets_its_added_modification_and_bad_values_raise(tmp_path):
+    # a tabulated support's k/mass are the added modification (absent: 0): inserted
     text = (PROBLEMS / "aero_hp_rotor.toml").read_text()
-    with pytest.raises(ValueError, match="'support.S1.k': support 'S1' is given by dynamic_"):
-        with_values(text, {"support.S1.k": 1e8}, "aero.toml")
+    written = with_values(text, {"support.S1.k": 1e7, "support.S1.mass": 3.5}, "aero.toml")
+    assert "k = 10000000.0" in written and "mass = 3.5" in written
+    shutil.copytree(PROBLEMS / "data", tmp_path / "data")
+    (tmp_path / "aero.toml").write_text(written)
+    s1 = load_problem(tmp_path / "aero.toml").supports[0]
+    assert s1.tabulated and s1.stiffness == (1e7, 1e7) and s1.mass == 3.5
     with pytest.raises(ValueError, match="'bearing.B1.k': value nan is not finite"):
         with_values(text, {"bearing.B1.k": float("nan")}, "aero.toml")
     with pytest.raises(ValueError, match="inline.toml: .*found 0 \\[\\[support\\]\\] headers"):

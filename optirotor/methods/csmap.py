@@ -104,9 +104,10 @@ def critical_speed_map(problem: Problem, stiffness_n_per_m: np.ndarray, max_hz: 
 
 
 def static_supports(problem: Problem, frequency_hz: float) -> Problem:
-    """The problem with every tabulated support replaced by a massless, undamped spring of
-    Re K_D(``frequency_hz``) in x and y: its static stiffness when ``frequency_hz`` is the
-    lowest table frequency (0 Hz, or where a ``static_stiffness`` is joined).
+    """The problem with every tabulated support replaced by an undamped spring of
+    Re K_D(``frequency_hz``) in x and y (plus any added stiffness, with any added mass): its
+    static stiffness when ``frequency_hz`` is the lowest table frequency (0 Hz, or where a
+    ``static_stiffness`` is joined).
 
     Examples
     --------
@@ -118,8 +119,9 @@ def static_supports(problem: Problem, frequency_hz: float) -> Problem:
     def spring(support):
         if not support.tabulated:
             return support
-        stiffness = tuple(float(np.real(t(frequency_hz))) for t in support.dynamic_stiffness)
-        return dataclasses.replace(support, mass=0.0, stiffness=stiffness, damping=(0.0, 0.0),
+        stiffness = tuple(float(np.real(t(frequency_hz))) + added for t, added in
+                          zip(support.dynamic_stiffness, support.stiffness, strict=True))
+        return dataclasses.replace(support, stiffness=stiffness, damping=(0.0, 0.0),
                                    dynamic_stiffness=None)
 
     return dataclasses.replace(problem, supports=tuple(spring(s) for s in problem.supports))

@@ -5,9 +5,9 @@ With K_D(W) the state matrix changes with every speed, so the count-verified sca
 Here that scan runs on a Ritz reduction of the same model, and only its results touch the
 full model:
 
-1. Reduction. The massless dofs S (every tabulated support, any massless spring support) stay
-   physical, so K_D(W) enters exactly as in the full model. The rotor dofs R are spanned by
-   the rotor's modes with S clamped, up to :data:`CUTOFF_FACTOR` times the top of the range,
+1. Reduction. The dofs S of every tabulated support and every massless dof stay physical,
+   so K_D(W) enters exactly as in the full model. The rotor dofs R are spanned by the
+   rotor's modes with S clamped, up to :data:`CUTOFF_FACTOR` times the top of the range,
    and by the static shapes for unit displacements of S (Craig-Bampton constraint modes):
    q = T p, T = [[V, 0], [0, I]].
 2. The scan (:func:`scan_crossings`) on the reduced model brackets and estimates every
@@ -60,7 +60,8 @@ class ReducedModel:
     def __init__(self, model: RotorModel, range_hz: tuple[float, float],
                  cutoff_hz: float) -> None:
         n = model.dofs.size
-        S = model.massless
+        tabulated = [dof for dofs, _ in model.tabulated for dof in dofs]
+        S = np.union1d(model.massless, np.array(tabulated, dtype=int))
         R = np.setdiff1d(np.arange(n), S)
         K_rr, M_rr = model.K[np.ix_(R, R)], model.M[np.ix_(R, R)]
         values, modes = scipy.linalg.eigh(K_rr, M_rr)
@@ -74,7 +75,8 @@ class ReducedModel:
         self.model, self.T, self.cutoff_hz = model, T, cutoff_hz
         self.M, self.K, self.C, self.G = (T.T @ A @ T for A in (model.M, model.K, model.C,
                                                                   model.G))
-        self.M[r:, :] = self.M[:, r:] = 0.0  # S carries no mass, exactly as in the model
+        massless = r + np.flatnonzero(np.diag(model.M)[S] == 0.0)
+        self.M[massless, :] = self.M[:, massless] = 0.0  # exactly as in the model
         row = {int(dof): r + j for j, dof in enumerate(S)}
         self.tables = [(row[dof], table) for dofs, tables in model.tabulated
                        for dof, table in zip(dofs, tables, strict=True)]

@@ -147,13 +147,13 @@ def _components(problem: Problem, mesh: Mesh, dofs: DofMap):
             yield journal + dofs.support(b.support), {"K": link_element(b.stiffness),
                                                       "C": link_element(b.damping)}
     for s in problem.supports:
-        if s.tabulated:  # no constant part: K_D(f) enters per frequency (at_frequency)
-            continue
-        if s.structure is not None:  # realised support: its own M, K, C in each direction
+        # a tabulated support's K_D(f) enters per frequency (at_frequency); a realised one
+        # brings its own M, K, C per direction; for both, mass/k/c are a modification added
+        # at the bearing housing (dof 0 of each direction)
+        if s.structure is not None:
             for block, structure in zip(dofs.support_block(s.name), s.structure, strict=True):
                 yield block, {"M": structure.mass, "K": structure.stiffness,
                               "C": structure.damping}
-            continue
         yield dofs.support(s.name), {"M": support_mass(s.mass),
                                      "K": ground_element(diagonal(s.stiffness)),
                                      "C": ground_element(diagonal(s.damping))}

@@ -173,8 +173,10 @@ def affine_model(problem: Problem, targets: list[str]) -> AffineModel:
             raise ProblemError(f"{target}: disk placement (mesh morphing) is not implemented in "
                                "the optimiser yet", _file(problem), "optimize.variable")
     if any(s.tabulated for s in problem.supports):
-        raise ProblemError("optimisation with tabulated (K_D table) supports is not implemented "
-                           "yet", _file(problem), "optimize")
+        raise ProblemError("the optimiser needs tabulated supports as their modal realisation "
+                           "(give realisation_modes = N in the support): with K_D(W) read "
+                           "directly from the table it is not implemented yet", _file(problem),
+                           "optimize")
     base = assemble(with_values(problem, targets, np.zeros(len(targets))))
     dM, dK, dC = [], [], []
     for j in range(len(targets)):

@@ -6,6 +6,7 @@ the second ``[[rotor.disk]]``, counting from 1) and the field, and saying what i
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import tomllib
 from pathlib import Path
@@ -280,10 +281,12 @@ def _tabulated_support(reader: TableReader, name: str, file: str) -> Support:
     """A support given by K_D tables (x, and y if different), replacing mass/k/c."""
     from optirotor.supports.tables import QUANTITIES, read_table
 
-    for key in ("mass", "k", "kxx", "kyy", "c", "cxx", "cyy"):
-        if reader.has(key):
-            raise reader.error(key, "a support given by 'dynamic_stiffness' has no mass, k or c "
-                                    "(the table holds them); remove one or the other")
+    # mass, k and c of a tabulated support are a modification added at the bearing housing
+    # (an added mass, a stiffening spring and a damper to ground), 0 unless given
+    added_mass = reader.number("mass", 0.0, minimum=0.0)
+    (kxx, _), (_, kyy) = _support_diagonal(reader, "k", required=False)
+    (cxx, _), (_, cyy) = _support_diagonal(reader, "c", required=False)
+    added = (added_mass, (kxx, kyy), (cxx, cyy))
     static = reader.number("static_stiffness", strictly_positive=True) \
         if reader.has("static_stiffness") else None
     below = reader.number("static_below_hz", strictly_positive=True) \
@@ -306,8 +309,9 @@ def _tabulated_support(reader: TableReader, name: str, file: str) -> Support:
     reader.finish()
     pair = (tables[0], tables[1] if len(tables) > 1 else tables[0])
     if modes is None:
-        return Support(name, 0.0, (0.0, 0.0), (0.0, 0.0), dynamic_stiffness=pair)
-    return _realised_support(reader, name, pair, modes)
+        return Support(name, *added, dynamic_stiffness=pair)
+    return dataclasses.replace(_realised_support(reader, name, pair, modes), mass=added[0],
+                               stiffness=added[1], damping=added[2])
 
 
 def _realised_support(reader: TableReader, name: str, pair, modes: int) -> Support:

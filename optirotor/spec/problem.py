@@ -85,11 +85,12 @@ class Support:
     name: str
     """Unique support name."""
     mass: float
-    """Mass, kg (0: massless, condensed into its bearing)."""
+    """Mass, kg (0: massless, condensed into its bearing). For a tabulated or realised
+    support: a mass added at the bearing housing (a modification of the measured support)."""
     stiffness: tuple[float, float]
-    """(kxx, kyy) to ground, N/m."""
+    """(kxx, kyy) to ground, N/m (tabulated or realised: added in parallel at the housing)."""
     damping: tuple[float, float]
-    """(cxx, cyy) to ground, N s/m."""
+    """(cxx, cyy) to ground, N s/m (tabulated or realised: added in parallel at the housing)."""
     dynamic_stiffness: tuple[Any, Any] | None = None
     """(x, y) tabulated K_D(f) (DynamicStiffnessTable) replacing mass, stiffness and damping;
     None for a mass/spring/damper support."""

@@ -61,7 +61,7 @@ def with_values(text: str, values: dict[str, float], file: str = "") -> str:
     ------
     ValueError
         An unknown target, a name the file does not declare, a non-finite value, an
-        anisotropic ``kxx != kyy``, a support given by tables, or a table written inline.
+        anisotropic ``kxx != kyy``, or a table written inline.
 
     Examples
     --------
@@ -144,10 +144,9 @@ def _entry(data: dict, kind: str, name: str, target: str, where: str) -> tuple[i
 def _keys(entry: dict, kind: str, quantity: str, target: str,
           where: str) -> list[tuple[str, float]]:
     """(key, old value) of every key the target sets, following the loader's spellings."""
-    if kind == "support" and "dynamic_stiffness" in entry:
-        raise ValueError(f"{where}: target {target!r}: support {entry['name']!r} is given by "
-                         "dynamic_stiffness tables, which hold its mass, k and c; there is no "
-                         "value to write")
+    # a tabulated support's mass, k and c are an added modification, 0 when absent
+    absent_zero = set(ABSENT_MEANS_ZERO) | ({"k"} if kind == "support" and
+                                       "dynamic_stiffness" in entry else set())
     keys = [quantity]
     if quantity in ("k", "c") and quantity not in entry:
         xx, yy = quantity + "xx", quantity + "yy"
@@ -160,7 +159,7 @@ def _keys(entry: dict, kind: str, quantity: str, target: str,
                                  f"'{quantity}')")
     pairs = []
     for key in keys:
-        old = entry.get(key, 0.0 if key in ABSENT_MEANS_ZERO else None)
+        old = entry.get(key, 0.0 if key in absent_zero else None)
         if isinstance(old, bool) or not isinstance(old, int | float):
             what = "is missing" if old is None else f"is {old!r}, not a number"
             raise ValueError(f"{where}: target {target!r}: '{key}' {what}")

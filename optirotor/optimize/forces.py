@@ -1,0 +1,245 @@
+"""Bearing reaction force amplitudes over a speed grid and their exact derivatives with
+respect to the physical design values.
+
+At spin W the unbalance response solves Z u = F, Z = K - W^2 M + i W (C + W G), exactly as
+:func:`~optirotor.methods.unbalance.unbalance_sweep` (massless support dofs stay in: Z is
+regular). The force in a bearing is f = (K_b + i W C_b) r, r = u_journal - u_support
+(u_support = 0 for a bearing to ground), as in
+:func:`~optirotor.methods.unbalance.bearing_forces`. Differentiating with respect to v:
+
+    du = -Z^-1 (dZ u - dF),  dZ = dK - W^2 dM + i W (dC + W dG)
+    df = (dK_b + i W dC_b) r + (K_b + i W C_b) dr
+
+dF = 0: no design target changes an unbalance's magnitude, phase or dof (support k/mass/c
+and bearing k/c do not touch it; a disk position on a morphed mesh,
+:mod:`optirotor.optimize.morph`, moves the disk's node and its unbalance with it, keeping the
+node index). The amplitude is the major semi-axis a = |f+| + |f-| of the force orbit,
+f+- = (fx +- i fy) / 2 (:func:`~optirotor.methods.whirl.major_semi_axis`), so
+
+    da = Re(conj(f+) df+) / |f+| + Re(conj(f-) df-) / |f-|.
+
+One LU factorisation of Z per frequency serves u and all the variables' du.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from optirotor.methods.unbalance import BATCH, dynamic_stiffness_matrices, unbalance_forces
+from optirotor.optimize.design import with_values
+from optirotor.spec.errors import OptirotorError
+
+TWO_PI = 2.0 * math.pi
+CIRCULAR_TOLERANCE = 1e-9
+"""A circular component below this fraction of the orbit's major semi-axis is zero to
+rounding (a circular orbit): its term of da is taken as 0 (see :func:`amplitude_derivative`).
+The solves leave |f-| / |f+| up to ~6e-12 on the isotropic two-disk rotor."""
+
+
+class ForceSensitivityError(OptirotorError, NotImplementedError):
+    """The design model changes a bearing's journal block in a way the bearing's own
+    coefficients cannot be told apart from the rest of the model."""
+
+
+@dataclass(frozen=True)
+class BearingCoefficients:
+    """One bearing's 2 x 2 stiffness and damping at the design values, and their
+    derivatives with respect to each physical value."""
+
+    journal: list[int]
+    """(x, y) dofs of the journal."""
+    support: list[int] | None
+    """(x, y) dofs of the support at the bearing, None for a bearing to ground."""
+    stiffness: np.ndarray
+    """K_b, (2, 2)."""
+    damping: np.ndarray
+    """C_b, (2, 2)."""
+    stiffness_derivative: np.ndarray
+    """d K_b / d v, (variables, 2, 2)."""
+    damping_derivative: np.ndarray
+    """d C_b / d v, (variables, 2, 2)."""
+
+
+def bearing_coefficients(model, values: np.ndarray, name: str,
+                         targets: Sequence[str] | None = None) -> BearingCoefficients:
+    """K_b, C_b of bearing ``name`` at the physical ``values`` and their derivatives.
+
+    A bearing on a support is the only element coupling journal and support dofs (a support
+    serves one bearing), so K_b = -K[journal, support] and dK_b = -dK[:, journal, support]
+    exactly, whatever the design model. A bearing to ground shares its journal block with
+    the shaft. With the design targets (``targets``, else ``model.targets`` if the model has
+    them) its coefficients are those of the problem with the values set, and
+    ``bearing.NAME.k`` / ``.c`` (isotropic) have derivative I. Without them, K_b is the base
+    model's value plus the change of the journal block, which holds when every variable that
+    touches the block touches nothing else in K and C (true of support and bearing targets;
+    refused otherwise, e.g. for disk positions on a morphed mesh).
+    """
+    rotor = model.base
+    bearing = next(b for b in rotor.problem.bearings if b.name == name)
+    journal = rotor.journal(name)
+    _, K, C, _ = model.matrices(values)
+    _, dK, dC, _ = model.derivatives(values)
+    if bearing.support is not None:
+        support = rotor.dofs.support(bearing.support)
+        block = np.ix_(journal, support)
+        return BearingCoefficients(journal, support, -K[block], -C[block],
+                                   -dK[:, journal][:, :, support],
+                                   -dC[:, journal][:, :, support])
+    targets = targets if targets is not None else getattr(model, "targets", None)
+    if targets is not None:
+        return _from_targets(rotor, values, name, journal, list(targets))
+    _check_local(rotor, name, journal, dK, dC)
+    block = np.ix_(journal, journal)
+    return BearingCoefficients(
+        journal, None, np.asarray(bearing.stiffness) + (K - rotor.K)[block],
+        np.asarray(bearing.damping) + (C - rotor.C)[block],
+        dK[:, journal][:, :, journal], dC[:, journal][:, :, journal])
+
+
+def _from_targets(rotor, values: np.ndarray, name: str, journal: list[int],
+                  targets: list[str]) -> BearingCoefficients:
+    """A grounded bearing's coefficients from the problem with the values set
+    (:func:`~optirotor.optimize.design.set_value` sets k or c isotropically)."""
+    problem = with_values(rotor.problem, targets, np.asarray(values, dtype=float))
+    bearing = next(b for b in problem.bearings if b.name == name)
+    unit = np.eye(2)[None]
+    dK = np.array([t == f"bearing.{name}.k" for t in targets], dtype=float)[:, None, None]
+    dC = np.array([t == f"bearing.{name}.c" for t in targets], dtype=float)[:, None, None]
+    return BearingCoefficients(journal, None, np.asarray(bearing.stiffness),
+                               np.asarray(bearing.damping), dK * unit, dC * unit)
+
+
+def _check_local(rotor, name: str, journal: list[int], dK: np.ndarray,
+                 dC: np.ndarray) -> None:
+    """Refuse variables whose change of a grounded bearing's journal block cannot be
+    attributed to that bearing alone."""
+    inside = np.zeros(dK.shape[1:], dtype=bool)
+    inside[np.ix_(journal, journal)] = True
+    shared = [b.name for b in rotor.problem.bearings
+              if b.name != name and b.support is None and rotor.journal(b.name) == journal]
+    for j, (dk, dc) in enumerate(zip(dK, dC, strict=True)):
+        touches = np.any(dk[inside] != 0.0) or np.any(dc[inside] != 0.0)
+        if not touches:
+            continue
+        if np.any(dk[~inside] != 0.0) or np.any(dc[~inside] != 0.0) or shared:
+            raise ForceSensitivityError(
+                f"design variable {j} changes the journal block of bearing {name} (to ground)"
+                " and " + ("another grounded bearing shares that node" if shared else
+                           "other parts of K or C") + ": the bearing's own coefficients "
+                "cannot be separated without the design targets (pass targets, or give the "
+                "design model a `targets` attribute)")
+
+
+def responses(model, values: np.ndarray, omega: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """Unbalance response u (speeds, dofs) and du / dv (speeds, dofs, variables) at the
+    physical ``values`` for every spin speed in ``omega`` (rad/s)."""
+    rotor = model.rotor_model(values)
+    dM, dK, dC, dG = model.derivatives(values)
+    n, nv = rotor.dofs.size, len(dK)
+    forces = unbalance_forces(rotor, omega)
+    u = np.empty((len(omega), n), dtype=complex)
+    du = np.empty((len(omega), n, nv), dtype=complex)
+    buffer = np.empty((BATCH, n, n), dtype=complex)
+    for start in range(0, len(omega), BATCH):
+        chunk = omega[start:start + BATCH]
+        Z = dynamic_stiffness_matrices(rotor, chunk, buffer[:len(chunk)])
+        for k, (w, z) in enumerate(zip(chunk, Z, strict=True)):
+            factors = scipy.linalg.lu_factor(z, check_finite=False)
+            x = scipy.linalg.lu_solve(factors, forces[start + k], check_finite=False)
+            dZx = (dK @ x - w**2 * (dM @ x) + 1j * w * (dC @ x + w * (dG @ x)))  # (nv, n)
+            u[start + k] = x
+            du[start + k] = -scipy.linalg.lu_solve(factors, dZx.T, check_finite=False)
+    return u, du
+
+
+def amplitude_derivative(component: np.ndarray, derivative: np.ndarray,
+                         scale: np.ndarray) -> np.ndarray:
+    """d|c| = Re(conj(c) dc) / |c| for circular components c (speeds,) and dc (speeds,
+    variables); 0 where |c| <= CIRCULAR_TOLERANCE * scale (the major semi-axis).
+
+    |c| has a cone point at c = 0, where it has no derivative. An isotropic rotor on
+    isotropic bearings and supports whirls on circles, so its backward component f- is 0
+    (to rounding), and every isotropy-preserving change (all current targets set x and y
+    alike) keeps it 0: df- = 0 analytically, and the term's limit along such changes is 0.
+    Taking 0 there also stops rounding noise (0/0) from entering the gradient.
+    """
+    size = np.abs(component)
+    small = size <= CIRCULAR_TOLERANCE * scale
+    safe = np.where(small, 1.0, size)
+    return np.where(small[:, None], 0.0,
+                    (component.conj()[:, None] * derivative).real / safe[:, None])
+
+
+def _bearing_amplitude(b: BearingCoefficients, omega: np.ndarray, u: np.ndarray,
+                       du: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Major semi-axis of one bearing's force orbit and its derivative (speeds, variables)."""
+    relative, drelative = u[:, b.journal], du[:, b.journal]
+    if b.support is not None:
+        relative, drelative = relative - u[:, b.support], drelative - du[:, b.support]
+    w = omega[:, None, None]
+    impedance = b.stiffness[None] + 1j * w * b.damping[None]  # (speeds, 2, 2)
+    dimpedance = b.stiffness_derivative[None] + 1j * w[..., None] * b.damping_derivative[None]
+    force = np.einsum("fij,fj->fi", impedance, relative)
+    dforce = (np.einsum("fij,fjv->fiv", impedance, drelative)
+              + np.einsum("fvij,fj->fiv", dimpedance, relative))
+    forward, backward = (force[:, 0] + 1j * force[:, 1]) / 2, (force[:, 0] - 1j * force[:, 1]) / 2
+    dforward = (dforce[:, 0] + 1j * dforce[:, 1]) / 2
+    dbackward = (dforce[:, 0] - 1j * dforce[:, 1]) / 2
+    amplitude = np.abs(forward) + np.abs(backward)
+    return amplitude, (amplitude_derivative(forward, dforward, amplitude)
+                       + amplitude_derivative(backward, dbackward, amplitude))
+
+
+def bearing_force_amplitudes(model, values: np.ndarray, frequencies_hz: np.ndarray,
+                             bearings: Sequence[str], *, targets: Sequence[str] | None = None
+                             ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Bearing force amplitudes at the physical design ``values`` and their exact
+    derivatives.
+
+    Parameters
+    ----------
+    model
+        A design model (:class:`~optirotor.optimize.design.AffineModel` interface).
+    values
+        Physical values of the design variables, (variables,).
+    frequencies_hz
+        Spin speeds = excitation frequencies, Hz.
+    bearings
+        Names of the bearings to report.
+    targets
+        The design targets, if the model does not carry them (``model.targets``); needed
+        only for a bearing to ground on a model whose variables also change the shaft, e.g.
+        disk positions (see :func:`bearing_coefficients`).
+
+    Returns
+    -------
+    dict
+        Per bearing name, (amplitude_n (speeds,), d amplitude_n / d v (speeds, variables)):
+        the major semi-axis of the force orbit, N, as the analysis gives it
+        (:func:`~optirotor.methods.unbalance.unbalance_sweep` of the problem with the values
+        set, :func:`~optirotor.methods.whirl.major_semi_axis`), to rounding.
+
+    Examples
+    --------
+    >>> import optirotor
+    >>> from optirotor.optimize.design import affine_model, get_value
+    >>> p = optirotor.load_problem("problems/jeffcott_support_mass.toml")
+    >>> targets = ["support.S1.k", "bearing.B1.c"]
+    >>> model = affine_model(p, targets)
+    >>> values = np.array([get_value(p, t) for t in targets])
+    >>> forces = bearing_force_amplitudes(model, values, [10.0, 20.0], ["B1"])
+    >>> amplitude_n, gradient = forces["B1"]
+    >>> amplitude_n.shape, gradient.shape
+    ((2,), (2, 2))
+    """
+    values = np.asarray(values, dtype=float)
+    omega = TWO_PI * np.asarray(frequencies_hz, dtype=float)
+    u, du = responses(model, values, omega)
+    return {name: _bearing_amplitude(bearing_coefficients(model, values, name, targets),
+                                     omega, u, du) for name in bearings}

@@ -60,14 +60,15 @@ def test_constraint_jacobian_matches_central_differences(problem, targets, tmp_p
     z = np.clip(start_point(statement), 0.1, 0.9)
     x = np.r_[z, [0.05] if statement.margin_variable else []]
     splits = split(statement, z)
-    g, J = constraints(statement, x, splits, [0.0] * len(splits))
+    margins = [(0.1, 0.1)] * len(splits)
+    g, J = constraints(statement, x, splits, margins)
     h = 1e-6
     for j in range(len(z)):
         up, down = x.copy(), x.copy()
         up[j] += h
         down[j] -= h
-        central = (constraints(statement, up, splits, [0.0] * len(splits))[0]
-                   - constraints(statement, down, splits, [0.0] * len(splits))[0]) / (2 * h)
+        central = (constraints(statement, up, splits, margins)[0]
+                   - constraints(statement, down, splits, margins)[0]) / (2 * h)
         # central differences in z: truncation h^2 g''' / 6 ~ 1e-12, rounding of the
         # eigen-solve ~1e-13 / h = 1e-7 relative to the entries (measured below 1e-6)
         np.testing.assert_allclose(J[:, j], central, rtol=1e-5, atol=1e-7)
@@ -118,3 +119,62 @@ def test_cli_writes_a_problem_file_that_passes_its_checks(tmp_path):
     assert main(["check", str(out / "optimized.toml")]) == 0
     optimised = optirotor.load_problem(out / "optimized.toml")
     assert optimised.supports[0].mass == pytest.approx(closed_form_mass(), rel=1e-4)
+
+
+def test_api684_margins_come_from_the_verified_designs_amplification_factor(tmp_path):
+    # a band above both criticals, a well damped support (AF ~ 4): the search starts from the
+    # rule's largest margin (16 %), then takes the required margin of the verified design's
+    # critical from its AF by half power and solves again; it ends on a verified design whose
+    # NLP margin is that required margin (unchanged between the last two rounds, 1e-9)
+    path = variant(tmp_path, {"margin = 0.1": 'margin = "api684"', "min_hz = 31.0":
+                              "min_hz = 60.0", "max_hz = 34.0": "max_hz = 70.0",
+                              "c = 50.0": "c = 1500.0"})
+    out = optimize(optirotor.load_problem(path))
+    assert out["feasible"]
+    best = out["best"]
+    below = [c for c in best["result"].checks if c["kind"] == "separation_margin"]
+    assert len(below) == 2 and all(c["passed"] for c in below)
+    assert best["margins"][0][0] == pytest.approx(below[-1]["required"], abs=1e-6)
+    assert below[-1]["required"] < 0.16  # the AF is known: less than the rule's largest
+
+
+def test_disk_placement_widens_the_smallest_margin_with_a_verified_design(tmp_path):
+    # the two-disk rotor's disk2 moved along the shaft (a morphed mesh; the dof map never
+    # changes) to maximise the smallest separation margin of its cruise band (150-200 Hz:
+    # criticals at 109.75 Hz below and 255.63 Hz above). The verified design's smallest
+    # margin must be at least the start's, and the analysis (the mesher's own mesh at the
+    # new position) must agree with the NLP's optimum margin to the discretisation error
+    text = (ROOT / "problems" / "two_disk_rotor.toml").read_text()
+    text += ('\n[optimize]\nobjective = "max_margin"\n[[optimize.variable]]\n'
+             'target = "disk.disk2.position"\nlower = 0.5\nupper = 0.9\n')
+    path = tmp_path / "placement.toml"
+    path.write_text(text)
+    out = optimize(optirotor.load_problem(path))
+    assert out["feasible"]
+    smallest = lambda result: min(c["value"] for c in result.checks  # noqa: E731
+                                  if c["kind"] == "separation_margin")
+    assert smallest(out["best"]["result"]) >= smallest(out["before"])
+    # -objective = the NLP's margin t on undamped criticals of the morphed mesh; the
+    # damped criticals of the re-meshed design differ by O(zeta^2) + mesh error (< 1e-3)
+    assert smallest(out["best"]["result"]) == pytest.approx(-out["best"]["objective"], abs=2e-3)
+
+
+def test_force_cap_is_met_and_min_peak_force_lowers_the_peak(tmp_path):
+    # jeffcott_design with a cap on B2's force over the band, tighter than the start's: the
+    # lightest mass that also meets the cap; then min_peak_force, which must end at or below
+    # the capped design's peak (it minimises exactly that quantity)
+    text = DESIGN.read_text() + '\n[[force_limit]]\nbearing = "B2"\nmax_n = 30.0\n' \
+        'over = "operating"\n'
+    path = tmp_path / "capped.toml"
+    path.write_text(text)
+    out = optimize(optirotor.load_problem(path))
+    assert out["feasible"]
+    force = [c for c in out["best"]["result"].checks if c["kind"] == "bearing_force"][0]
+    assert force["value"] <= 30.0
+    peak = tmp_path / "peak.toml"
+    peak.write_text(text.replace('objective = "min_support_mass"',
+                                 'objective = "min_peak_force"'))
+    low = optimize(optirotor.load_problem(peak))
+    assert low["feasible"]
+    low_force = [c for c in low["best"]["result"].checks if c["kind"] == "bearing_force"][0]
+    assert low_force["value"] <= force["value"] * (1 + 1e-6)

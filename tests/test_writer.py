@@ -111,6 +111,10 @@ def _expected(problem, values: dict[str, float]):
 def _comparable(problem):
     """The problem with support tables as plain lists (numpy arrays do not compare with ==)."""
     def plain(support):
+        if support.structure is not None:  # a realised support: its chain's arrays
+            chains = tuple((s.mass.tolist(), s.stiffness.tolist(), s.damping.tolist())
+                           for s in support.structure)
+            support = dataclasses.replace(support, structure=chains, realisation=None)
         if support.dynamic_stiffness is None:
             return support
         tables = tuple((t.file, t.frequency_hz.tolist(), t.dynamic_stiffness.tolist(), t.support)

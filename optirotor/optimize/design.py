@@ -65,10 +65,12 @@ def _file(problem: Problem) -> str:
 def set_value(problem: Problem, target: str, value: float) -> Problem:
     """The problem with ``target`` set to ``value`` (x and y alike)."""
     kind, name, quantity = _split(target)
-    if kind == "disk":
+    if kind == "disk":  # an unbalance given by the disk's name moves with it
         disks = tuple(dataclasses.replace(d, position=value) if d.name == name else d
                       for d in problem.disks)
-        return dataclasses.replace(problem, disks=disks)
+        unbalances = tuple(dataclasses.replace(u, position=value) if u.disk == name else u
+                           for u in problem.unbalances)
+        return dataclasses.replace(problem, disks=disks, unbalances=unbalances)
     if kind == "support":
         field = {"mass": "mass", "k": "stiffness", "c": "damping"}[quantity]
         new = value if quantity == "mass" else (value, value)
@@ -98,7 +100,9 @@ class Scaling:
 
     @classmethod
     def of(cls, variable: DesignVariable) -> Scaling:
-        return cls(variable.lower, variable.upper, variable.lower > 0.0)
+        """Log for positive stiffness-like bounds; linear for positions and zero bounds."""
+        return cls(variable.lower, variable.upper,
+                   variable.lower > 0.0 and not variable.target.startswith("disk."))
 
     def value(self, z):
         """Physical value at z (floats or CasADi symbols)."""
@@ -135,6 +139,8 @@ class AffineModel:
 
     base: object
     """The RotorModel with every target at zero (dof map, mesh, G)."""
+    targets: tuple[str, ...]
+    """The design targets, in the order of the values."""
     M0: np.ndarray
     K0: np.ndarray
     C0: np.ndarray
@@ -155,9 +161,12 @@ class AffineModel:
         return self.dM, self.dK, self.dC, np.zeros_like(self.dM)
 
     def rotor_model(self, values: np.ndarray):
-        """A RotorModel with the matrices at the physical values (for the analyses)."""
+        """A RotorModel with the matrices at the physical values and its problem holding
+        them too (bearing forces read the bearings' k and c from the problem)."""
         M, K, C, G = self.matrices(values)
-        return dataclasses.replace(self.base, M=M, K=K, C=C, G=G)
+        problem = self.base.problem if self.targets is None else \
+            with_values(self.base.problem, list(self.targets), values)
+        return dataclasses.replace(self.base, problem=problem, M=M, K=K, C=C, G=G)
 
 
 def affine_model(problem: Problem, targets: list[str]) -> AffineModel:
@@ -170,8 +179,9 @@ def affine_model(problem: Problem, targets: list[str]) -> AffineModel:
     for target in targets:
         kind, name, quantity = _split(target)
         if (kind, quantity) not in AFFINE_TARGETS:
-            raise ProblemError(f"{target}: disk placement (mesh morphing) is not implemented in "
-                               "the optimiser yet", _file(problem), "optimize.variable")
+            raise ProblemError(f"{target} is not affine in the matrices: use "
+                               "optirotor.optimize.morph.morphed_model", _file(problem),
+                               "optimize.variable")
     if any(s.tabulated for s in problem.supports):
         raise ProblemError("the optimiser needs tabulated supports as their modal realisation "
                            "(give realisation_modes = N in the support): with K_D(W) read "
@@ -186,4 +196,5 @@ def affine_model(problem: Problem, targets: list[str]) -> AffineModel:
         dM.append(model.M - base.M)
         dK.append(model.K - base.K)
         dC.append(model.C - base.C)
-    return AffineModel(base, base.M, base.K, base.C, np.array(dM), np.array(dK), np.array(dC))
+    return AffineModel(base, tuple(targets), base.M, base.K, base.C, np.array(dM), np.array(dK),
+                       np.array(dC))

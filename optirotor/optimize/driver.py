@@ -3,10 +3,11 @@
 The NLP sees undamped forward criticals (smooth, exact derivatives); the verification is
 :func:`optirotor.analyze` of the design: the CONTRACT's damped criticals on the analysis
 grid, every declared check. Damping moves a critical by O(zeta^2), so a design that sits on
-a margin in the NLP can miss it by a hair in the verification: then that band's margin is
-tightened by the shortfall and the search resumed from the design (at most
-:data:`TIGHTENING_ROUNDS` times). A design that fails verification is never reported as
-feasible.
+a margin in the NLP can miss it by a hair in the verification: then that row's margin is
+tightened by the shortfall and the search resumed from the design. An ``"api684"`` band
+starts from the rule's largest margins and takes the required ones from the verified
+design's amplification factors in the next round (at most :data:`TIGHTENING_ROUNDS` more
+rounds). A design that fails verification is never reported as feasible.
 """
 
 from __future__ import annotations
@@ -17,12 +18,22 @@ import numpy as np
 
 from optirotor.methods.analysis import analyze
 from optirotor.optimize.design import get_value, with_values
-from optirotor.optimize.nlp import Solution, Statement, solve, split, start_point, transcribe
+from optirotor.optimize.nlp import (
+    Solution,
+    Statement,
+    initial_margins,
+    solve,
+    split,
+    start_point,
+    transcribe,
+)
 from optirotor.spec.problem import Problem
 
 TIGHTENING_ROUNDS = 3
 TIGHTENING_SLACK = 1e-9
 """Added to each shortfall when a margin is tightened."""
+TIGHTENING_LIMIT = 0.01
+"""Largest shortfall (a margin fraction) that tightening may absorb."""
 
 
 def _verify(statement: Statement, solution: Solution) -> tuple[Problem, object, bool]:
@@ -38,41 +49,96 @@ def _verify(statement: Statement, solution: Solution) -> tuple[Problem, object, 
     return design, result, bool(result.passed) and counted == len(result.critical_speeds_hz)
 
 
-def _shortfalls(statement: Statement, result) -> list[float]:
-    """Per band, the largest (required - value) of its failed separation checks."""
-    out = []
-    for name, *_ in statement.bands:
-        worst = [c["required"] - c["value"] for c in result.checks
-                 if c["kind"] == "separation_margin" and not c["passed"]
-                 and c["name"].startswith(f"{name}: ")]
-        out.append(max(worst, default=0.0))
-    return out
+def _row_checks(statement: Statement, z: np.ndarray, splits: list[int], result
+                ) -> list[tuple[dict | None, dict | None]]:
+    """For each band, the analysis' separation checks of the criticals its two constraint
+    rows act on (the damped critical nearest the NLP's W_n and W_(n+1)), or None."""
+    speeds, _ = statement.criticals(z)
+    criticals = np.array(result.critical_speeds_hz)
+    rows = []
+    for (name, *_), n in zip(statement.bands, splits, strict=True):
+        checks = {}
+        for c in result.checks:
+            if c["kind"] == "separation_margin" and c["name"].startswith(f"{name}: "):
+                checks.setdefault(float(c["name"].split()[-2]), c)
+        pair = []
+        for k in (n - 1, n):
+            if not 0 <= k < len(speeds) or not len(criticals):
+                pair.append(None)
+                continue
+            nearest = float(criticals[np.argmin(np.abs(criticals - speeds[k]))])
+            key = min(checks, key=lambda s: abs(s - nearest), default=None)
+            pair.append(checks.get(key))
+        rows.append(tuple(pair))
+    return rows
+
+
+def _next_margins(statement: Statement, z: np.ndarray, splits: list[int], result,
+                  margins: list[tuple[float, float]], extra: list[list[float]],
+                  tighten: bool = True) -> tuple[list[tuple[float, float]], bool]:
+    """Margins for the next round, and whether a further round is worth it.
+
+    api684 bands take the required margins of their two criticals from the analysis (AF by
+    half power); a row whose critical misses its required margin by at most
+    :data:`TIGHTENING_LIMIT` (what damping does to an undamped design) is tightened by the
+    miss (only when the NLP met its margins: ``tighten``). A larger miss is left alone: the
+    analysis sees something the NLP model does not.
+    """
+    new, again = [], False
+    for b, ((*_, margin), checks) in enumerate(zip(statement.bands,
+                                                   _row_checks(statement, z, splits, result),
+                                                   strict=True)):
+        pair = []
+        for r, check in enumerate(checks):
+            base = margins[b][r] - extra[b][r]
+            if check is not None and margin == "api684":
+                base = check["required"]
+            if tighten and check is not None and not check["passed"] and \
+                    0 < check["required"] - check["value"] <= TIGHTENING_LIMIT:
+                extra[b][r] += check["required"] - check["value"] + TIGHTENING_SLACK
+            value = base + extra[b][r]
+            again |= abs(value - margins[b][r]) > 1e-9
+            pair.append(value)
+        new.append(tuple(pair))
+    return new, again
 
 
 def search(statement: Statement, start: np.ndarray, report: Callable | None = None) -> dict:
-    """One verified search from ``start`` (z)."""
+    """One verified search from ``start`` (z): solve, verify, update the margins (api684,
+    tightening), until verified or nothing changes (at most TIGHTENING_ROUNDS + 1 solves)."""
     splits = split(statement, start)
-    extra = [0.0] * len(statement.bands)
+    margins = initial_margins(statement)
+    extra = [[0.0, 0.0] for _ in statement.bands]
     history: list[dict] = []
     iterations, x = 0, start
+    kept = None  # the last verified round
     for _ in range(TIGHTENING_ROUNDS + 1):
-        solution = solve(statement, x[:len(statement.targets)], splits, extra, report)
+        solution = solve(statement, x[:len(statement.targets)], splits, margins, report)
         history += solution.history
         iterations += solution.iterations
         design, result, verified = _verify(statement, solution)
-        short = _shortfalls(statement, result)
         nlp_feasible = float(np.max(solution.constraints, initial=-1.0)) <= 1e-8
-        if verified or not nlp_feasible or not any(s > 0 for s in short):
+        if verified:
+            kept = (solution, design, result, nlp_feasible, margins)
+        # api684 margins follow the verified design's AF (a design with a lower AF may
+        # need less margin, so a verified design can still improve); tightening absorbs
+        # damping's hair-breadth misses
+        margins, again = _next_margins(statement, solution.x[:len(statement.targets)], splits,
+                                       result, margins, extra,
+                                       tighten=nlp_feasible and not verified)
+        if not again:
             break
-        extra = [e + s + TIGHTENING_SLACK if s > 0 else e for e, s in zip(extra, short,
-                                                                          strict=True)]
         x = solution.x
+    if kept is not None:
+        solution, design, result, nlp_feasible, margins = kept
+    verified = kept is not None
     values = statement.values(solution.x[:len(statement.targets)])
     return {"start": statement.values(start).tolist(), "splits": splits,
             "ipopt_status": solution.status, "iterations": iterations,
             "objective": solution.objective, "values": values.tolist(),
             "nlp_feasible": nlp_feasible, "verified": verified,
-            "tightening": extra, "design": design, "result": result, "history": history}
+            "margins": [list(m) for m in margins], "design": design, "result": result,
+            "history": history}
 
 
 def optimize(problem: Problem, starts: int = 1, seed: int = 1,

@@ -2,10 +2,13 @@
 
 Variables: z in [0, 1] per design variable (:class:`~optirotor.optimize.design.Scaling`),
 plus the margin t for ``max_margin``. Constraints, for every operating band with lower
-edge a and upper edge b and margin t, on the ascending undamped forward criticals W_k:
+edge a and upper edge b, on the ascending undamped forward criticals W_k:
 
-    W_n / a - 1 + t <= 0      (the n-th critical stays below the band)
-    1 + t - W_(n+1) / b <= 0  (the next one stays above it)
+    W_n / a - 1 + m_below <= 0      (the n-th critical stays below the band)
+    1 + m_above - W_(n+1) / b <= 0  (the next one stays above it)
+
+m = the band's margin (fixed), or t plus an extra (``max_margin``); with ``"api684"`` the
+driver sets m_below / m_above from the amplification factors of the verified design.
 
 n (how many criticals lie below the band) is fixed per search: constraints on sorted
 criticals with a fixed split cannot let two "modes" merge while one sits in the band
@@ -29,8 +32,11 @@ from optirotor.optimize.sensitivity import forward_criticals
 from optirotor.spec.errors import ProblemError
 from optirotor.spec.problem import Problem
 
-OBJECTIVES = ("min_support_mass", "max_margin")
-"""Objectives the NLP transcribes (``min_peak_force`` needs the force constraints)."""
+FORCE_BACKOFF = 1e-7
+"""The NLP keeps each force this fraction under its cap, so a design on the cap passes the
+analysis' check (peak <= cap) despite Ipopt's 1e-10 constraint tolerance."""
+OBJECTIVES = ("min_support_mass", "max_margin", "min_peak_force")
+"""Objectives the NLP transcribes."""
 
 
 @dataclass
@@ -41,16 +47,38 @@ class Statement:
     targets: list[str]
     scalings: list[Scaling]
     model: AffineModel
-    bands: list[tuple[str, float, float, float]]
-    """(name, min_hz, max_hz, margin) of every operating band."""
+    """The design model (AffineModel, or MorphedModel when disks move)."""
+    bands: list[tuple[str, float, float, float | str]]
+    """(name, min_hz, max_hz, margin) of every operating band (margin a fraction or
+    "api684")."""
     objective: str
+    forces: list[tuple[str, np.ndarray, float]] = field(default_factory=list)
+    """(bearing, grid speeds Hz, max_n) of every force limit: one constraint per speed."""
     evaluations: int = 0
     """Model evaluations (dense eigen-solves) so far."""
     cache: dict = field(default_factory=dict)
 
     @property
     def margin_variable(self) -> bool:
-        return self.objective == "max_margin"
+        """The NLP has one extra variable: the margin t (max_margin) or the force bound s
+        (min_peak_force, the epigraph of the largest force over the limits)."""
+        return self.objective in ("max_margin", "min_peak_force")
+
+    def force_amplitudes(self, z: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Per force limit, the amplitudes on its speeds (N) and d amplitude / d z."""
+        from optirotor.optimize.forces import bearing_force_amplitudes
+
+        key = ("forces",) + tuple(np.round(z, 15))
+        if key not in self.cache:
+            values = self.values(z)
+            scale = np.array([s.dvalue_dz(float(zi)) for s, zi in zip(self.scalings, z,
+                                                                        strict=True)])
+            out = []
+            for bearing, speeds, _ in self.forces:
+                a, da = bearing_force_amplitudes(self.model, values, speeds, [bearing])[bearing]
+                out.append((a, da * scale[None, :]))
+            self.cache[key] = out
+        return self.cache[key]
 
     def values(self, z: np.ndarray) -> np.ndarray:
         """Physical values of the design variables at z."""
@@ -64,7 +92,9 @@ class Statement:
             speeds, dv = forward_criticals(self.model, self.values(z))
             scale = np.array([s.dvalue_dz(float(zi)) for s, zi in zip(self.scalings, z,
                                                                         strict=True)])
-            self.cache = {key: (speeds, dv * scale[None, :])}
+            self.cache = {k: v for k, v in self.cache.items()
+                          if k[0] == "forces" and k[1:] == key}  # keep this point's forces
+            self.cache[key] = (speeds, dv * scale[None, :])
         return self.cache[key]
 
 
@@ -80,15 +110,39 @@ def transcribe(problem: Problem) -> Statement:
     if not problem.operating_bands:
         raise ProblemError("an optimisation needs at least one [[operating_band]]", file)
     for band in problem.operating_bands:
-        if band.margin == "api684":
-            raise ProblemError(f"operating band {band.name}: margin \"api684\" is not "
-                               "implemented in the optimiser yet (use a fraction)", file,
-                               "operating_band", "margin")
+        if band.margin == "api684" and problem.optimize.objective == "max_margin":
+            raise ProblemError(f"operating band {band.name}: objective max_margin maximises a "
+                               "margin fraction; it cannot be combined with margin "
+                               "\"api684\"", file, "operating_band", "margin")
     targets = [v.target for v in problem.optimize.variables]
     scalings = [Scaling.of(v) for v in problem.optimize.variables]
-    bands = [(b.name, b.min_hz, b.max_hz, float(b.margin)) for b in problem.operating_bands]
-    return Statement(problem, targets, scalings, affine_model(problem, targets), bands,
-                     problem.optimize.objective)
+    bands = [(b.name, b.min_hz, b.max_hz, b.margin if b.margin == "api684" else float(b.margin))
+             for b in problem.operating_bands]
+    if problem.optimize.objective == "min_peak_force" and not problem.force_limits:
+        raise ProblemError("objective min_peak_force needs a [[force_limit]] (which bearing, "
+                           "over which speeds)", file, "optimize", "objective")
+    if any(t.startswith("disk.") for t in targets):  # disk placement: a morphed mesh
+        from optirotor.optimize.morph import morphed_model
+
+        model = morphed_model(problem, targets)
+    else:
+        model = affine_model(problem, targets)
+    return Statement(problem, targets, scalings, model, bands, problem.optimize.objective,
+                     _force_rows(problem))
+
+
+def _force_rows(problem: Problem) -> list[tuple[str, np.ndarray, float]]:
+    """(bearing, speeds, cap) per force limit, on the analysis grid (where the analysis
+    checks it: the operating bands, or the whole range)."""
+    from optirotor.methods.critical import speed_grid
+
+    grid = speed_grid(problem.analysis.speed_range_hz, problem.analysis.speed_step_hz)
+    grid = grid[grid > 0.0]  # no unbalance force at rest
+    inside = np.zeros(len(grid), dtype=bool)
+    for band in problem.operating_bands:
+        inside |= (grid >= band.min_hz) & (grid <= band.max_hz)
+    return [(limit.bearing, grid[inside] if limit.over == "operating" else grid, limit.max_n)
+            for limit in problem.force_limits]
 
 
 def start_point(statement: Statement) -> np.ndarray:
@@ -103,23 +157,42 @@ def split(statement: Statement, z: np.ndarray) -> list[int]:
     return [int(np.sum(speeds < 0.5 * (lo + hi))) for _, lo, hi, _ in statement.bands]
 
 
+def initial_margins(statement: Statement) -> list[tuple[float, float]]:
+    """(below, above) margins of every band to start from: the fraction; for "api684" the
+    rule's largest (16 %, 26 %: the AF is not known before the response is); 0 for
+    max_margin (t is the margin)."""
+    if statement.margin_variable:
+        return [(0.0, 0.0) for _ in statement.bands]
+    return [(0.16, 0.26) if m == "api684" else (m, m) for *_, m in statement.bands]
+
+
 def constraints(statement: Statement, x: np.ndarray, splits: list[int],
-                extra_margin: list[float]) -> tuple[np.ndarray, np.ndarray]:
-    """g(x) <= 0 and its Jacobian; x = [z, t] (t only for max_margin)."""
+                margins: list[tuple[float, float]]) -> tuple[np.ndarray, np.ndarray]:
+    """g(x) <= 0 and its Jacobian; x = [z, t] (t only for max_margin, where ``margins``
+    are extras on top of t)."""
     nz = len(statement.targets)
     z = x[:nz]
     speeds, dz = statement.criticals(z)
     rows, jac = [], []
-    for (_, lo, hi, margin), n, extra in zip(statement.bands, splits, extra_margin,
-                                             strict=True):
-        t = x[nz] if statement.margin_variable else margin
-        dt = [1.0] if statement.margin_variable else []
+    t = x[nz] if statement.margin_variable else 0.0
+    dt = [1.0] if statement.margin_variable else []
+    if statement.objective == "min_peak_force":
+        t, dt = 0.0, [0.0]  # the extra variable is the force bound, not a margin
+    for (_, lo, hi, _), n, (below, above) in zip(statement.bands, splits, margins,
+                                                 strict=True):
         if n >= 1:  # the n-th critical below the band
-            rows.append(speeds[n - 1] / lo - 1.0 + t + extra)
+            rows.append(speeds[n - 1] / lo - 1.0 + t + below)
             jac.append(np.r_[dz[n - 1] / lo, dt])
         if n < len(speeds):  # the next one above it
-            rows.append(1.0 + t + extra - speeds[n] / hi)
+            rows.append(1.0 + t + above - speeds[n] / hi)
             jac.append(np.r_[-dz[n] / hi, dt])
+    for (_, _, cap), (a, da) in zip(statement.forces, statement.force_amplitudes(z),
+                                    strict=True):  # a / cap - 1 <= 0 at every speed
+        rows += list(a / cap - 1.0 + FORCE_BACKOFF)
+        jac += [np.r_[row / cap, dt and [0.0]] for row in da]
+        if statement.objective == "min_peak_force":  # a / cap <= s
+            rows += list(a / cap - x[nz])
+            jac += [np.r_[row / cap, [-1.0]] for row in da]
     return np.array(rows), np.array(jac).reshape(len(rows), len(x))
 
 
@@ -135,6 +208,8 @@ def objective(statement: Statement) -> Callable:
     def f(x):
         if statement.objective == "max_margin":
             return -x[nz]
+        if statement.objective == "min_peak_force":
+            return x[nz]  # the largest force over the limits, in units of each cap
         total = fixed + sum(statement.scalings[j].value(x[j]) for j in masses.values())
         return total / reference  # O(1) for Ipopt
 
@@ -144,18 +219,21 @@ def objective(statement: Statement) -> Callable:
 class _Constraints(casadi.Callback):
     """g(x) as a CasADi function with its exact Jacobian (both from one eigen-solve)."""
 
-    def __init__(self, statement: Statement, splits: list[int], extra: list[float],
-                 size: int) -> None:
+    def __init__(self, statement: Statement, splits: list[int],
+                 margins: list[tuple[float, float]], size: int) -> None:
         casadi.Callback.__init__(self)
-        self.statement, self.splits, self.extra, self.size = statement, splits, extra, size
+        self.statement, self.splits, self.margins, self.size = statement, splits, margins, size
         self.count = self._count()
         self.construct("constraints", {})
 
     def _count(self) -> int:
-        return sum((n >= 1) + 1 for n in self.splits)  # the "above" row may vanish: padded
+        forces = sum(len(speeds) for _, speeds, _ in self.statement.forces)
+        forces *= 2 if self.statement.objective == "min_peak_force" else 1
+        # the "above" row may vanish (no critical above): padded
+        return sum((n >= 1) + 1 for n in self.splits) + forces
 
     def _evaluate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        g, J = constraints(self.statement, x, self.splits, self.extra)
+        g, J = constraints(self.statement, x, self.splits, self.margins)
         pad = self.count - len(g)
         return np.r_[g, -np.ones(pad)], np.vstack([J, np.zeros((pad, self.size))])
 
@@ -245,6 +323,14 @@ class _Progress(casadi.Callback):
         return [0]
 
 
+def _extra_start(statement: Statement, start: np.ndarray) -> float:
+    """Start of the extra variable: margin 0, or the largest force / cap at the start."""
+    if statement.objective != "min_peak_force":
+        return 0.0
+    return max(float(np.max(a, initial=0.0)) / cap for (_, _, cap), (a, _) in
+               zip(statement.forces, statement.force_amplitudes(start), strict=True))
+
+
 @dataclass
 class Solution:
     """One Ipopt run."""
@@ -258,12 +344,13 @@ class Solution:
     splits: list[int]
 
 
-def solve(statement: Statement, start: np.ndarray, splits: list[int], extra: list[float],
-          report: Callable | None = None, max_iterations: int = 200) -> Solution:
-    """One Ipopt run from ``start`` (z) with the band splits fixed."""
+def solve(statement: Statement, start: np.ndarray, splits: list[int],
+          margins: list[tuple[float, float]], report: Callable | None = None,
+          max_iterations: int = 200) -> Solution:
+    """One Ipopt run from ``start`` (z) with the band splits and margins fixed."""
     nz = len(statement.targets)
     size = nz + statement.margin_variable
-    g = _Constraints(statement, splits, extra, size)
+    g = _Constraints(statement, splits, margins, size)
     x = casadi.MX.sym("x", size)
     progress = _Progress(size, g.count, report)
     solver = casadi.nlpsol("design", "ipopt", {"x": x, "f": objective(statement)(x),
@@ -274,9 +361,10 @@ def solve(statement: Statement, start: np.ndarray, splits: list[int], extra: lis
                             "ipopt.constr_viol_tol": 1e-10,
                             "ipopt.max_iter": max_iterations,
                             "iteration_callback": progress})
-    x0 = np.r_[start, [0.0] if statement.margin_variable else []]
-    lbx = np.r_[np.zeros(nz), [-1.0] if statement.margin_variable else []]
-    ubx = np.r_[np.ones(nz), [1.0] if statement.margin_variable else []]
+    x0 = np.r_[start, [_extra_start(statement, start)] if statement.margin_variable else []]
+    low, high = (-1.0, 1.0) if statement.objective == "max_margin" else (0.0, 1e6)
+    lbx = np.r_[np.zeros(nz), [low] if statement.margin_variable else []]
+    ubx = np.r_[np.ones(nz), [high] if statement.margin_variable else []]
     out = solver(x0=x0, lbx=lbx, ubx=ubx, ubg=0.0)
     stats = solver.stats()
     return Solution(np.array(out["x"]).ravel(), stats["return_status"], stats["iter_count"],

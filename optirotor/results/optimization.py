@@ -23,7 +23,7 @@ def to_dict(out: dict) -> dict:
                  for t, s, b, a in zip(statement.targets, statement.scalings,
                                        out["before_values"], best["values"], strict=True)]
     runs = [{k: r[k] for k in ("start", "splits", "ipopt_status", "iterations", "objective",
-                               "values", "nlp_feasible", "verified", "tightening")}
+                               "values", "nlp_feasible", "verified", "margins")}
             for r in out["runs"]]
     return {
         "schema": SCHEMA, "name": statement.problem.name,

@@ -56,8 +56,9 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 def _progress(entry: dict) -> None:
     if "start" in entry:
-        print(f"start {entry['start']} of {entry['of']}\n  {'iter':>5} {'objective':>14} "
-              f"{'violation':>11}", flush=True)
+        print(f"search {entry['start']} of {entry['of']} (criticals below each band: "
+              f"{entry['splits']})\n  {'iter':>5} {'objective':>14} {'violation':>11}",
+              flush=True)
     else:
         print(f"  {entry['iteration']:>5} {entry['objective']:>14.6g} "
               f"{entry['violation']:>11.3g}", flush=True)

@@ -260,3 +260,69 @@ def response_comparison_figure(static: AnalysisResult, dynamic: AnalysisResult,
         figure, top, bottom, "disk response, major semi-axis (µm)", "bearing force amplitude (N)",
         "speed = excitation frequency (Hz)",
         title or f"Unbalance response, static vs dynamic supports: {dynamic.name}", 2)
+
+
+def _bands(ax, result: AnalysisResult, vertical: bool = False) -> None:
+    """Shade each operating band (and its margin, lighter) of a result."""
+    for i, band in enumerate(result.extras.get("operating_bands", [])):
+        lo, hi = band["min_hz"], band["max_hz"]
+        margin = band["margin"] if isinstance(band["margin"], float) else 0.0
+        span = ax.axvspan if vertical else ax.axhspan
+        span(lo * (1 - margin), hi * (1 + margin), color="tab:orange", alpha=0.12, lw=0,
+             label="band with margin" if i == 0 else None)
+        span(lo, hi, color="tab:orange", alpha=0.3, lw=0,
+             label=f"operating band {band['name']}" if i == 0 else None)
+
+
+def design_campbell_figure(before: AnalysisResult, after: AnalysisResult) -> Figure:
+    """Forward damped frequencies before and after an optimisation, with the 1X line, the
+    operating bands (and margins) and both sets of critical speeds."""
+    figure, ax = _figure((7.5, 5.0))
+    for result, color, label in ((before, "tab:gray", "before"), (after, "tab:blue", "after")):
+        diagram = result.campbell
+        points: dict[int, list] = {}
+        for s, freqs, whirls, ids in zip(diagram.speed_rpm, diagram.damped_hz, diagram.whirl,
+                                         diagram.track, strict=True):
+            for f, w, t in zip(freqs, whirls, ids, strict=True):
+                if w == "forward":
+                    points.setdefault(t, []).append((s / 60.0, f))
+        for i, pts in enumerate(points.values()):
+            s, f = zip(*pts, strict=True)
+            ax.plot(s, f, "-", marker=".", color=color, label=f"forward modes, {label}"
+                    if i == 0 else None)
+        for i, c in enumerate(result.critical_speeds_hz):
+            ax.plot(c, c, "o" if label == "after" else "s", mfc="none", mec=color, ms=8,
+                    label=f"critical, {label}" if i == 0 else None)
+    top = max(np.max(after.campbell.speed_rpm) / 60.0, 1.0)
+    _bands(ax, after, vertical=True)
+    ax.plot([0, top], [0, top], "k-", lw=1, label="1X")
+    ax.set_xlim(0, top)
+    ax.set_ylim(0, top * 1.1)
+    ax.set_xlabel("rotor speed (Hz)")
+    ax.set_ylabel("forward damped natural frequency (Hz)")
+    ax.set_title(f"Campbell diagram before and after optimisation: {after.name}")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left")
+    return figure
+
+
+def design_response_figure(before: AnalysisResult, after: AnalysisResult) -> Figure:
+    """Unbalance response of the disks and bearing forces before (dotted) and after (solid)
+    an optimisation, with the operating bands and each bearing's force cap."""
+    figure = response_comparison_figure(before, after, ("before", "after"),
+                                        f"Unbalance response before and after optimisation: "
+                                        f"{after.name}")
+    top, bottom = figure.axes[:2]
+    for ax in (top, bottom):
+        _bands(ax, after, vertical=True)
+    bands = after.extras.get("operating_bands", [])
+    for i, check in enumerate(c for c in after.checks if c["kind"] == "bearing_force"):
+        label = f"cap: {check['name']}" if i < 4 else None
+        if check["name"].endswith("over operating") and bands:  # the cap holds in the bands
+            for j, band in enumerate(bands):
+                bottom.hlines(check["required"], band["min_hz"], band["max_hz"], color="tab:red",
+                              lw=2, label=label if j == 0 else None)
+        else:
+            bottom.axhline(check["required"], color="tab:red", ls="--", lw=1, label=label)
+    bottom.legend(fontsize=7, ncol=2)
+    return figure

@@ -36,7 +36,27 @@ def main() -> int:
         print(f"{relative}: {path.name} and {len(FIGURES)} figures", file=sys.stderr)
     literature_case(out)
     support_mass_case(out)
+    design_case(out)
     return 0
+
+
+def design_case(out: Path) -> None:
+    """The literature case as a design problem: `optirotor optimize` into
+    results/aero_hp_rotor_design/, then the before/after figures from the saved analyses."""
+    from optirotor.optimize.driver import optimize
+    from optirotor.results.optimization import save
+
+    problem = optirotor.load_problem(ROOT / "problems" / "aero_hp_rotor_design.toml")
+    directory = out / problem.name
+    save(optimize(problem), directory)
+    before = AnalysisResult.load(directory / "analysis_before.json")
+    after = AnalysisResult.load(directory / "analysis_after.json")
+    plotting.design_campbell_figure(before, after).savefig(
+        out / f"{problem.name}_campbell.png", dpi=110)
+    plotting.design_response_figure(before, after).savefig(
+        out / f"{problem.name}_response.png", dpi=110)
+    print(f"problems/aero_hp_rotor_design.toml: {problem.name}/ and 2 figures",
+          file=sys.stderr)
 
 
 def support_mass_case(out: Path) -> None:

@@ -115,20 +115,21 @@ def test_cli_writes_a_problem_file_that_passes_its_checks(tmp_path):
     assert main(["optimize", str(variant(tmp_path, UNDAMPED)), "--out", str(out),
                  "--quiet", "--starts", "2"]) == 0
     data = json.loads((out / "optimization.json").read_text())
-    assert data["status"] == "feasible" and len(data["starts"]) == 2
+    assert data["status"] == "feasible" and len(data["starts"]) >= 2  # starts x splits
     assert main(["check", str(out / "optimized.toml")]) == 0
     optimised = optirotor.load_problem(out / "optimized.toml")
     assert optimised.supports[0].mass == pytest.approx(closed_form_mass(), rel=1e-4)
 
 
 def test_api684_margins_come_from_the_verified_designs_amplification_factor(tmp_path):
-    # a band above both criticals, a well damped support (AF ~ 4): the search starts from the
+    # a band just above both criticals, a well damped support (AF ~ 4): the search starts at the
     # rule's largest margin (16 %), then takes the required margin of the verified design's
     # critical from its AF by half power and solves again; it ends on a verified design whose
     # NLP margin is that required margin (unchanged between the last two rounds, 1e-9)
+    # (mass >= 5 kg keeps the support mode from leaving above the band: it must go below)
     path = variant(tmp_path, {"margin = 0.1": 'margin = "api684"', "min_hz = 31.0":
                               "min_hz = 60.0", "max_hz = 34.0": "max_hz = 70.0",
-                              "c = 50.0": "c = 1500.0"})
+                              "c = 50.0": "c = 1500.0", "lower = 0.1": "lower = 5.0"})
     out = optimize(optirotor.load_problem(path))
     assert out["feasible"]
     best = out["best"]

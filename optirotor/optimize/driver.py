@@ -24,6 +24,7 @@ from optirotor.optimize.nlp import (
     initial_margins,
     solve,
     split,
+    split_candidates,
     start_point,
     transcribe,
 )
@@ -32,6 +33,8 @@ from optirotor.spec.problem import Problem
 TIGHTENING_ROUNDS = 3
 TIGHTENING_SLACK = 1e-9
 """Added to each shortfall when a margin is tightened."""
+ROW_MATCH = 0.05
+"""A damped critical within this fraction of an NLP critical is taken to be the same one."""
 TIGHTENING_LIMIT = 0.01
 """Largest shortfall (a margin fraction) that tightening may absorb."""
 
@@ -67,6 +70,9 @@ def _row_checks(statement: Statement, z: np.ndarray, splits: list[int], result
                 pair.append(None)
                 continue
             nearest = float(criticals[np.argmin(np.abs(criticals - speeds[k]))])
+            if abs(nearest - speeds[k]) > ROW_MATCH * speeds[k]:  # not in the analysis
+                pair.append(None)
+                continue
             key = min(checks, key=lambda s: abs(s - nearest), default=None)
             pair.append(checks.get(key))
         rows.append(tuple(pair))
@@ -103,10 +109,12 @@ def _next_margins(statement: Statement, z: np.ndarray, splits: list[int], result
     return new, again
 
 
-def search(statement: Statement, start: np.ndarray, report: Callable | None = None) -> dict:
-    """One verified search from ``start`` (z): solve, verify, update the margins (api684,
-    tightening), until verified or nothing changes (at most TIGHTENING_ROUNDS + 1 solves)."""
-    splits = split(statement, start)
+def search(statement: Statement, start: np.ndarray, report: Callable | None = None,
+           splits: list[int] | None = None) -> dict:
+    """One verified search from ``start`` (z) with the band ``splits`` (default: where the
+    start's criticals sit): solve, verify, update the margins (api684, tightening), until
+    verified or nothing changes (at most TIGHTENING_ROUNDS + 1 solves)."""
+    splits = split(statement, start) if splits is None else splits
     margins = initial_margins(statement)
     extra = [[0.0, 0.0] for _ in statement.bands]
     history: list[dict] = []
@@ -146,17 +154,21 @@ def optimize(problem: Problem, starts: int = 1, seed: int = 1,
     """Every start's verified search, the best verified design, the distinct local optima.
 
     The first start is the problem file's own design; the others are drawn uniformly in
-    the scaled variables with ``numpy.random.default_rng(seed)`` (reproducible).
+    the scaled variables with ``numpy.random.default_rng(seed)`` (reproducible). From each
+    start every split of the criticals in a band's margin zone is searched
+    (:func:`~optirotor.optimize.nlp.split_candidates`).
     """
     statement = transcribe(problem)
     rng = np.random.default_rng(seed)
     points = [start_point(statement)] + [rng.uniform(0.0, 1.0, len(statement.targets))
                                          for _ in range(starts - 1)]
     runs = []
-    for i, point in enumerate(points):
+    plan = [(point, splits) for point in points
+            for splits in split_candidates(statement, point)]
+    for i, (point, splits) in enumerate(plan):
         if report:
-            report({"start": i + 1, "of": len(points)})
-        runs.append(search(statement, point, report))
+            report({"start": i + 1, "of": len(plan), "splits": splits})
+        runs.append(search(statement, point, report, splits))
     verified = [r for r in runs if r["verified"]]
     best = min(verified, key=lambda r: r["objective"]) if verified else \
         min(runs, key=lambda r: _violation(r["result"]))

@@ -57,8 +57,9 @@ def _write(path: Path, text: str) -> None:
 
 
 def save(out: dict, directory: str | Path) -> tuple[Path, Path]:
-    """DIR/optimized.toml (the problem with the best design written in) and
-    DIR/optimization.json."""
+    """DIR/optimized.toml (the problem with the best design written in),
+    DIR/optimization.json, and the analyses DIR/analysis_before.json and
+    DIR/analysis_after.json (CONTRACT result files)."""
     from optirotor.spec.writer import with_values
 
     statement = out["statement"]
@@ -72,4 +73,7 @@ def save(out: dict, directory: str | Path) -> tuple[Path, Path]:
     toml_path, json_path = directory / "optimized.toml", directory / "optimization.json"
     _write(toml_path, toml)
     _write(json_path, data)
+    # the analyses before and after, so figures and reports need no recomputation
+    for name, result in (("before", out["before"]), ("after", out["best"]["result"])):
+        result.save(directory / f"analysis_{name}.json")
     return toml_path, json_path

@@ -179,3 +179,29 @@ def test_force_cap_is_met_and_min_peak_force_lowers_the_peak(tmp_path):
     assert low["feasible"]
     low_force = [c for c in low["best"]["result"].checks if c["kind"] == "bearing_force"][0]
     assert low_force["value"] <= force["value"] * (1 + 1e-6)
+
+
+def test_band_adjacent_mode_changes_identity_and_the_design_verifies(tmp_path):
+    # start heavy (60 kg): below a 40-45 Hz band lie the support mode (~20 Hz) and then the
+    # disk mode (~30 Hz), so W_2, the critical next to the band, is the disk mode. The
+    # lightest support keeps W_2 <= 38 Hz: lightening raises the support mode through the
+    # disk mode (they veer), and at the optimum W_2 is the support mode. Which mode W_2 is
+    # is read from Rayleigh's quotient: (m / W) dW/dm = -1/2 x the support's share of the
+    # mode's kinetic energy (exact derivative from forward_criticals)
+    from optirotor.optimize.sensitivity import forward_criticals
+
+    path = variant(tmp_path, {"mass = 8.0": "mass = 60.0", "min_hz = 31.0": "min_hz = 40.0",
+                              "max_hz = 34.0": "max_hz = 45.0", "margin = 0.1": "margin = 0.05"})
+    problem = optirotor.load_problem(path)
+    statement = transcribe(problem)
+
+    def support_share(mass: float) -> float:
+        speeds, dv = forward_criticals(statement.model, np.array([mass]))
+        return float(-2.0 * mass / speeds[1] * dv[1, 0])
+
+    assert support_share(60.0) < 0.5  # W_2 is the disk mode at the start
+    out = optimize(problem)
+    assert out["feasible"]
+    mass = out["best"]["values"][0]
+    assert support_share(mass) > 0.5  # and the support mode at the optimum
+    assert max(out["best"]["result"].critical_speeds_hz) <= 40.0 * 0.95 * (1 + 1e-6)

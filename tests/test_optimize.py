@@ -205,3 +205,32 @@ def test_band_adjacent_mode_changes_identity_and_the_design_verifies(tmp_path):
     mass = out["best"]["values"][0]
     assert support_share(mass) > 0.5  # and the support mode at the optimum
     assert max(out["best"]["result"].critical_speeds_hz) <= 40.0 * 0.95 * (1 + 1e-6)
+
+
+def test_user_objective_equal_to_min_support_mass_gives_the_same_optimum(tmp_path):
+    # the built-in objective written by hand through the Python API: the same optimum
+    # (both to Ipopt's 1e-10)
+    path = variant(tmp_path, UNDAMPED)
+    out = optimize(optirotor.load_problem(path), objective=lambda q: q.support_mass)
+    assert out["feasible"]
+    assert out["best"]["values"][0] == pytest.approx(closed_form_mass(), rel=1e-6)
+
+
+def test_user_objective_gradient_through_the_critical_speeds_is_exact(tmp_path):
+    # an objective built from critical speeds: CasADi's gradient (the callback's exact
+    # Jacobian) against central differences of the same expression (1e-6 relative: the
+    # eigen-solve's rounding over h = 1e-6)
+    import casadi
+
+    from optirotor.optimize.custom import Quantities
+
+    statement = transcribe(optirotor.load_problem(variant(tmp_path, UNDAMPED)),
+                           objective=lambda q: q.critical_hz(1) - q.critical_hz(0))
+    x = casadi.MX.sym("x", 1)
+    expression = statement.custom(Quantities(statement, x))
+    f = casadi.Function("f", [x], [expression, casadi.gradient(expression, x)])
+    value, gradient = (float(v) for v in f(0.4))
+    h = 1e-6
+    central = (float(f(0.4 + h)[0]) - float(f(0.4 - h)[0])) / (2 * h)
+    assert gradient == pytest.approx(central, rel=1e-6)
+    assert value > 0

@@ -145,20 +145,22 @@ def search(statement: Statement, start: np.ndarray, report: Callable | None = No
             "ipopt_status": solution.status, "iterations": iterations,
             "objective": solution.objective, "values": values.tolist(),
             "nlp_feasible": nlp_feasible, "verified": verified,
-            "margins": [list(m) for m in margins], "design": design, "result": result,
+            "margins": [list(m) for m in margins],
+            "constraints": solution.constraints.tolist(), "design": design, "result": result,
             "history": history}
 
 
 def optimize(problem: Problem, starts: int = 1, seed: int = 1,
-             report: Callable | None = None) -> dict:
+             report: Callable | None = None, objective: Callable | None = None) -> dict:
     """Every start's verified search, the best verified design, the distinct local optima.
 
     The first start is the problem file's own design; the others are drawn uniformly in
     the scaled variables with ``numpy.random.default_rng(seed)`` (reproducible). From each
     start every split of the criticals in a band's margin zone is searched
-    (:func:`~optirotor.optimize.nlp.split_candidates`).
+    (:func:`~optirotor.optimize.nlp.split_candidates`). ``objective``: a user-written
+    objective (:mod:`optirotor.optimize.custom`) in place of the file's.
     """
-    statement = transcribe(problem)
+    statement = transcribe(problem, objective)
     rng = np.random.default_rng(seed)
     points = [start_point(statement)] + [rng.uniform(0.0, 1.0, len(statement.targets))
                                          for _ in range(starts - 1)]

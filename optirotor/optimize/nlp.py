@@ -56,6 +56,10 @@ class Statement:
     """(bearing, grid speeds Hz, max_n) of every force limit: one constraint per speed."""
     evaluations: int = 0
     """Model evaluations (dense eigen-solves) so far."""
+    custom: Callable | None = None
+    """A user-written objective (:mod:`optirotor.optimize.custom`), or None."""
+    callbacks: list = field(default_factory=list)
+    """CasADi callbacks a solve uses (kept alive)."""
     cache: dict = field(default_factory=dict)
 
     @property
@@ -98,19 +102,21 @@ class Statement:
         return self.cache[key]
 
 
-def transcribe(problem: Problem) -> Statement:
-    """The NLP statement of a problem with an ``[optimize]`` table."""
+def transcribe(problem: Problem, objective: Callable | None = None) -> Statement:
+    """The NLP statement of a problem with an ``[optimize]`` table; ``objective`` (a
+    function of :class:`~optirotor.optimize.custom.Quantities`) replaces the file's."""
     file = str(problem.source) if problem.source else "<problem>"
     if problem.optimize is None:
         raise ProblemError("the problem has no [optimize] table", file, "optimize")
-    if problem.optimize.objective not in OBJECTIVES:
+    if objective is None and problem.optimize.objective not in OBJECTIVES:
         raise ProblemError(f"objective {problem.optimize.objective!r} is not implemented in the "
                            f"optimiser yet; implemented: {', '.join(OBJECTIVES)}", file,
                            "optimize", "objective")
     if not problem.operating_bands:
         raise ProblemError("an optimisation needs at least one [[operating_band]]", file)
     for band in problem.operating_bands:
-        if band.margin == "api684" and problem.optimize.objective == "max_margin":
+        if band.margin == "api684" and objective is None and \
+                problem.optimize.objective == "max_margin":
             raise ProblemError(f"operating band {band.name}: objective max_margin maximises a "
                                "margin fraction; it cannot be combined with margin "
                                "\"api684\"", file, "operating_band", "margin")
@@ -118,7 +124,8 @@ def transcribe(problem: Problem) -> Statement:
     scalings = [Scaling.of(v) for v in problem.optimize.variables]
     bands = [(b.name, b.min_hz, b.max_hz, b.margin if b.margin == "api684" else float(b.margin))
              for b in problem.operating_bands]
-    if problem.optimize.objective == "min_peak_force" and not problem.force_limits:
+    name = "custom" if objective is not None else problem.optimize.objective
+    if name == "min_peak_force" and not problem.force_limits:
         raise ProblemError("objective min_peak_force needs a [[force_limit]] (which bearing, "
                            "over which speeds)", file, "optimize", "objective")
     if any(t.startswith("disk.") for t in targets):  # disk placement: a morphed mesh
@@ -127,8 +134,8 @@ def transcribe(problem: Problem) -> Statement:
         model = morphed_model(problem, targets)
     else:
         model = affine_model(problem, targets)
-    return Statement(problem, targets, scalings, model, bands, problem.optimize.objective,
-                     _force_rows(problem))
+    return Statement(problem, targets, scalings, model, bands, name, _force_rows(problem),
+                     custom=objective)
 
 
 def _force_rows(problem: Problem) -> list[tuple[str, np.ndarray, float]]:
@@ -233,6 +240,10 @@ def objective(statement: Statement) -> Callable:
                                 for n in masses), 1.0)
 
     def f(x):
+        if statement.custom is not None:
+            from optirotor.optimize.custom import Quantities
+
+            return statement.custom(Quantities(statement, x))
         if statement.objective == "max_margin":
             return -x[nz]
         if statement.objective == "min_peak_force":

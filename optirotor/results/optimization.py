@@ -36,6 +36,11 @@ def to_dict(out: dict) -> dict:
         "critical_speeds_before_hz": out["before"].critical_speeds_hz,
         "critical_speeds_after_hz": best["result"].critical_speeds_hz,
         "violated_after": [c["name"] for c in best["result"].checks if not c["passed"]],
+        "nlp_constraints_after": best["constraints"],
+        "nlp_constraints_note": "g <= 0: per band W_n/min - 1 + margin_below and "
+                                "1 + margin_above - W_(n+1)/max (undamped criticals), then "
+                                "force/cap - 1 per speed of each force limit",
+        "nlp_margins_after": best["margins"],
         "starts": runs,
         "local_optima": [{"objective": r["objective"], "values": r["values"]}
                          for r in out["local_optima"]],

@@ -1,0 +1,119 @@
+"""User-written objectives: a Python function of the model's quantities as CasADi expressions.
+
+    >>> import optirotor
+    >>> from optirotor.optimize.driver import optimize
+    >>> def lightest_with_room(q):  # added mass, plus a reward for a wider first gap
+    ...     return q.support_mass - 0.01 * (q.critical_hz(1) - q.critical_hz(0))
+    >>> problem = optirotor.load_problem("problems/jeffcott_design.toml")
+    >>> out = optimize(problem, objective=lightest_with_room)  # doctest: +SKIP
+
+The function receives a :class:`Quantities` and returns a scalar CasADi expression; Ipopt gets
+its exact gradient (CasADi differentiates the expression; the critical speeds carry their
+exact derivatives through a Callback). The constraints are those of the problem file.
+"""
+
+from __future__ import annotations
+
+import casadi
+import numpy as np
+
+PADDING_HZ = 1e9
+"""Value of a critical that does not exist at the current design (zero derivative)."""
+
+
+class _Criticals(casadi.Callback):
+    """z -> the lowest ``count`` undamped forward criticals (Hz), with their Jacobian."""
+
+    def __init__(self, statement, count: int) -> None:
+        casadi.Callback.__init__(self)
+        self.statement, self.count = statement, count
+        self.size = len(statement.targets)
+        self.construct("criticals", {})
+
+    def _evaluate(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        speeds, dz = self.statement.criticals(z)
+        speeds, dz = speeds[:self.count], dz[:self.count]
+        pad = self.count - len(speeds)
+        return (np.r_[speeds, np.full(pad, PADDING_HZ)],
+                np.vstack([dz, np.zeros((pad, self.size))]))
+
+    def get_n_in(self):
+        return 1
+
+    def get_n_out(self):
+        return 1
+
+    def get_sparsity_in(self, i):
+        return casadi.Sparsity.dense(self.size, 1)
+
+    def get_sparsity_out(self, i):
+        return casadi.Sparsity.dense(self.count, 1)
+
+    def eval(self, arg):
+        return [self._evaluate(np.array(arg[0]).ravel())[0]]
+
+    def has_jacobian(self):
+        return True
+
+    def get_jacobian(self, name, inames, onames, opts):
+        self._jacobian = _CriticalsJacobian(name, self, opts)
+        return self._jacobian
+
+
+class _CriticalsJacobian(casadi.Callback):
+    def __init__(self, name: str, outer: _Criticals, opts: dict) -> None:
+        casadi.Callback.__init__(self)
+        self.outer = outer
+        self.construct(name, opts)
+
+    def get_n_in(self):
+        return 2
+
+    def get_n_out(self):
+        return 1
+
+    def get_sparsity_in(self, i):
+        return casadi.Sparsity.dense(self.outer.size, 1) if i == 0 else \
+            casadi.Sparsity.dense(self.outer.count, 1)
+
+    def get_sparsity_out(self, i):
+        return casadi.Sparsity.dense(self.outer.count, self.outer.size)
+
+    def eval(self, arg):
+        return [self.outer._evaluate(np.array(arg[0]).ravel())[1]]
+
+
+class Quantities:
+    """The model quantities a user objective may use, as CasADi expressions of the NLP
+    variables (built once per solve)."""
+
+    COUNT = 12
+    """How many of the lowest forward criticals :meth:`critical_hz` can reach."""
+
+    def __init__(self, statement, x) -> None:
+        self.statement = statement
+        nz = len(statement.targets)
+        self._values = {t: statement.scalings[j].value(x[j])
+                        for j, t in enumerate(statement.targets)}
+        self._criticals = _Criticals(statement, self.COUNT)
+        statement.callbacks.append(self._criticals)  # CasADi needs it alive while solving
+        self._speeds = self._criticals(x[:nz])
+
+    def value(self, target: str):
+        """The physical value of a design target (e.g. "support.S1.k"), SI."""
+        if target in self._values:
+            return self._values[target]
+        from optirotor.optimize.design import get_value
+
+        return get_value(self.statement.problem, target)
+
+    @property
+    def support_mass(self):
+        """Total mass of the supports (design values where they are variables), kg."""
+        return sum(self.value(f"support.{s.name}.mass") for s in self.statement.problem.supports)
+
+    def critical_hz(self, k: int):
+        """The (k+1)-th lowest undamped forward critical speed, Hz (k from 0)."""
+        if not 0 <= k < self.COUNT:
+            raise ValueError(f"critical_hz({k}): 0 <= k < {self.COUNT}")
+        return self._speeds[k]

@@ -30,8 +30,8 @@ from optirotor.optimize.nlp import (
 )
 from optirotor.spec.problem import Problem
 
-TIGHTENING_ROUNDS = 3
-TIGHTENING_SLACK = 1e-9
+TIGHTENING_ROUNDS = 5
+TIGHTENING_SLACK = 1e-6
 """Added to each shortfall when a margin is tightened."""
 ROW_MATCH = 0.05
 """A damped critical within this fraction of an NLP critical is taken to be the same one."""

@@ -1,0 +1,417 @@
+"""Optimisation benchmark (issue 4): optirotor's Ipopt with exact derivatives against scipy's
+SLSQP with finite differences over the same analysis, in one run.
+
+    python benchmarks/bench_optimize.py [--out results/benchmark_optimize.txt]
+
+Both methods solve the same NLP (:func:`optirotor.optimize.nlp.transcribe`): the same scaled
+variables z in [0, 1], start (``start_point``, the file's design), band split (``split``),
+constraints g(x) <= 0 (``constraints``) and objective (``objective``). SLSQP
+(``scipy.optimize.minimize(method="SLSQP")``, bounds [0, 1], maxiter 200 as Ipopt's max_iter)
+gets the values only: constraint -g(x) >= 0 without a Jacobian, so scipy differences it
+(2-point, absolute step 1.49e-8 in z), and the objective without a gradient. It runs at
+ftol 1e-10 (Ipopt's tol) and at scipy's default 1e-6. A model evaluation is one dense
+eigen-solve (``Statement.evaluations``; the counter and the one-point cache are reset before
+every run, so a repeated point costs nothing for either method); where the NLP carries a
+problem's force limits as rows, each new point also costs one force sweep (counted apart).
+
+Problems: problems/jeffcott_design.toml (1 variable; undamped optimum in closed form) and
+problems/two_disk_rotor.toml with a 350-450 Hz band and four variables (support S1's
+stiffness and mass, both bearings' stiffness), the variant written to a temporary file: once
+with B2's stiffness bounded at 8e6 N/m (the optimum is a vertex of two active constraints and
+two active bounds) and once up to 5e7 N/m ("valley": the optimum lies in a nearly flat
+valley of the two bearing stiffnesses).
+
+Two measurements per method:
+
+- the NLP alone: ``split`` and one solve from the file's design, margins as declared;
+- the verified search: :func:`optirotor.optimize.driver.search` (NLP, verification of the
+  design by :func:`optirotor.analyze`, margin tightening for the damped shift, resumed
+  solve), with SLSQP put in the same loop in place of Ipopt for the SLSQP rows.
+
+The targets are judged on the verified search (only its designs are meant to pass the
+analysis). Every final design is analysed once more here (``optirotor.analyze`` of
+``design.with_values``): whether every check passes, and its objective. A run is timed best
+of 3 when one run is cheap (< 2 s), else once. One BLAS thread (optirotor sets it on
+import). The committed output is results/benchmark_optimize.txt. The machine is shared:
+read ratios, not absolute times.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from contextlib import nullcontext
+from pathlib import Path
+from unittest import mock
+
+import numpy as np
+import scipy.optimize
+
+import optirotor
+from optirotor.optimize import driver
+from optirotor.optimize.design import with_values
+from optirotor.optimize.nlp import (
+    Solution,
+    Statement,
+    constraints,
+    initial_margins,
+    objective,
+    solve,
+    split,
+    start_point,
+    transcribe,
+)
+
+ROOT = Path(__file__).resolve().parent.parent
+JEFFCOTT = ROOT / "problems" / "jeffcott_design.toml"
+TWO_DISK = ROOT / "problems" / "two_disk_rotor.toml"
+REPEATS = 3
+CHEAP_S = 2.0
+"""A run shorter than this is repeated REPEATS times (best time kept)."""
+EQUAL_RTOL = 1e-6
+TARGET_RATIO = 10.0
+MAX_ITERATIONS = 200
+TWO_DISK_BAND = ('min_hz = 150.0\nmax_hz = 200.0\nmargin = 0.15',
+                 'min_hz = 350.0\nmax_hz = 450.0\nmargin = 0.1')
+"""350-450 Hz, 10 %: the support mode must stay below 315 Hz, the next critical above
+495 Hz; the lightest support pulls the support mode onto 315 Hz (the constraint is active)."""
+
+
+def two_disk_bounds(b2_upper: float) -> dict[str, tuple[float, float]]:
+    return {"support.S1.k": (1.0e7, 2.0e8), "support.S1.mass": (1.0, 100.0),
+            "bearing.B1.k": (1.0e6, 5.0e7), "bearing.B2.k": (1.0e6, b2_upper)}
+
+
+def two_disk_variant(b2_upper: float) -> optirotor.Problem:
+    """problems/two_disk_rotor.toml with the 350-450 Hz band, B2 at 8e6 N/m (the start) and
+    an [optimize] table over S1's stiffness and mass and both bearings' stiffness."""
+    text = TWO_DISK.read_text()
+    b2_start = ('k = 1.0e7\nc = 500.0\nsupport = "S1"', 'k = 8.0e6\nc = 500.0\nsupport = "S1"')
+    for old, new in (TWO_DISK_BAND, b2_start):
+        if old not in text:
+            raise RuntimeError(f"{TWO_DISK.name} changed: {old!r} not found; update the variant")
+        text = text.replace(old, new)
+    text += '\n[optimize]\nobjective = "min_support_mass"\n' + "".join(
+        f'[[optimize.variable]]\ntarget = "{target}"\nlower = {lower:e}\nupper = {upper:e}\n'
+        for target, (lower, upper) in two_disk_bounds(b2_upper).items())
+    with tempfile.TemporaryDirectory() as folder:  # outside the repository: nothing to clean
+        path = Path(folder) / "two_disk_design.toml"
+        path.write_text(text)
+        return optirotor.load_problem(path)
+
+
+def jeffcott_closed_form_mass() -> float:
+    """Lightest support mass of the undamped problems/jeffcott_design.toml (its header)."""
+    EI = 2.11e11 * math.pi * 0.03**4 / 64
+    k_shaft, k_b, k_t, m_d = 48 * EI, 5.0e6, 8.0e5, 10.0
+    k_l = 1 / (1 / k_shaft + 1 / (2 * k_b))
+    w = 2 * math.pi * 31.0 * (1 - 0.1)
+    return (k_t + k_l / 4 - (k_l**2 / 4) / (k_l - w**2 * m_d)) / w**2
+
+
+def slsqp_solver(ftol: float):
+    """A solver with :func:`optirotor.optimize.nlp.solve`'s signature: SLSQP, values only."""
+
+    def slsqp(statement: Statement, start: np.ndarray, splits: list[int],
+              margins: list[tuple[float, float]], report=None,
+              max_iterations: int = MAX_ITERATIONS) -> Solution:
+        f = objective(statement)
+        rows = []  # SLSQP needs a fixed count: a vanished "above" row is padded, as Ipopt's
+
+        def separation(z: np.ndarray) -> np.ndarray:  # -g(z) >= 0
+            g, _ = constraints(statement, z, splits, margins)
+            if not rows:
+                rows.append(len(g))
+            return -np.r_[g, -np.ones(rows[0] - len(g))]
+
+        out = scipy.optimize.minimize(lambda z: float(f(z)), start, method="SLSQP",
+                                      bounds=[(0.0, 1.0)] * len(start),
+                                      constraints=[{"type": "ineq", "fun": separation}],
+                                      options={"ftol": ftol, "maxiter": max_iterations})
+        status = "Solve_Succeeded" if out.success else f"SLSQP: {out.message}"
+        return Solution(out.x, status, int(out.nit), float(out.fun), -separation(out.x), [],
+                        splits)
+
+    return slsqp
+
+
+METHODS = {"optirotor (Ipopt, exact)": solve,
+           "SLSQP + FD, ftol 1e-10": slsqp_solver(1e-10),
+           "SLSQP + FD, ftol 1e-6": slsqp_solver(1e-6)}
+"""The first is the reference of the ratios."""
+
+
+def run_nlp(statement: Statement, solver) -> dict:
+    start = start_point(statement)
+    splits = split(statement, start)
+    solution = solver(statement, start, splits, initial_margins(statement))
+    return {"z": solution.x[:len(statement.targets)], "iterations": solution.iterations,
+            "status": solution.status, "analyses": 0, "analysis_seconds": 0.0}
+
+
+def run_search(statement: Statement, solver) -> dict:
+    """driver.search with ``solver`` in place of Ipopt; counts and times its verification
+    analyses."""
+    analyses = []
+
+    def counted(problem):
+        begin = time.perf_counter()
+        result = optirotor.analyze(problem)
+        analyses.append(time.perf_counter() - begin)
+        return result
+
+    with mock.patch.object(driver, "solve", solver), mock.patch.object(driver, "analyze",
+                                                                       counted):
+        out = driver.search(statement, start_point(statement))
+    z = np.array([s.z(v) for s, v in zip(statement.scalings, out["values"], strict=True)])
+    return {"z": z, "iterations": out["iterations"], "status": out["ipopt_status"],
+            "analyses": len(analyses), "analysis_seconds": sum(analyses)}
+
+
+def counting_force_sweeps(sweeps: list[int]):
+    """Patch the force-limit rows' sweep (bearing force amplitudes and their derivatives on
+    the limit's speeds, cached per point like the criticals) to count its calls."""
+    from optirotor.optimize import forces
+
+    original = forces.bearing_force_amplitudes
+
+    def counted(*args, **kwargs):
+        sweeps[0] += 1
+        return original(*args, **kwargs)
+
+    return mock.patch.object(forces, "bearing_force_amplitudes", counted)
+
+
+def measure(statement: Statement, run, solver) -> dict:
+    """Best wall time (REPEATS runs when cheap), model evaluations and the outcome."""
+    runs = []  # (seconds, outcome)
+    while len(runs) < (REPEATS if not runs or runs[0][0] < CHEAP_S else 1):
+        statement.evaluations, statement.cache, sweeps = 0, {}, [0]
+        with counting_force_sweeps(sweeps) if force_limits(statement) else nullcontext():
+            begin = time.perf_counter()
+            outcome = run(statement, solver)
+            seconds = time.perf_counter() - begin
+        outcome.update(evaluations=statement.evaluations, force_sweeps=sweeps[0])
+        runs.append((seconds, outcome))
+    seconds, best = min(runs, key=lambda r: r[0])
+    counts = {(o["evaluations"], o["force_sweeps"]) for _, o in runs}
+    best.update(seconds=seconds, runs=len(runs), evaluations_differ=len(counts) > 1)
+    return best
+
+
+def force_limits(statement: Statement) -> int:
+    """How many force limits the NLP carries as constraints."""
+    return len(getattr(statement, "forces", []))
+
+
+def verify(statement: Statement, z: np.ndarray) -> dict:
+    """optirotor.analyze of the design at z: every check passed, objective, support mass."""
+    values = statement.values(z)
+    result = optirotor.analyze(with_values(statement.problem, statement.targets, values))
+    masses = [v for t, v in zip(statement.targets, values, strict=True) if t.endswith(".mass")]
+    return {"passed": bool(result.passed), "objective": float(objective(statement)(z)),
+            "mass_kg": sum(masses), "values": values}
+
+
+def model_evaluation_seconds(statement: Statement) -> float:
+    """Best of REPEATS: the model at one point (the start): the dense eigen-solve with its
+    derivatives, and the force-limit sweeps with theirs when the NLP has force limits."""
+    z = start_point(statement)
+    times = []
+    for _ in range(REPEATS):
+        statement.cache = {}
+        begin = time.perf_counter()
+        statement.criticals(z)
+        if force_limits(statement):
+            statement.force_amplitudes(z)
+        times.append(time.perf_counter() - begin)
+    statement.evaluations, statement.cache = 0, {}
+    return min(times)
+
+
+def benchmark(name: str, problem: optirotor.Problem) -> dict:
+    statement = transcribe(problem)
+    rows = {}
+    for label, solver in METHODS.items():
+        for kind, run in (("nlp", run_nlp), ("search", run_search)):
+            outcome = measure(statement, run, solver)
+            outcome.update(verify(statement, outcome["z"]))
+            rows[label, kind] = outcome
+            print(f"  {name}: {label}, {kind}: {outcome['evaluations']} evaluations, "
+                  f"{outcome['seconds']:.3f} s", file=sys.stderr, flush=True)
+    begin = time.perf_counter()
+    optirotor.analyze(problem)
+    return {"name": name, "statement": statement, "rows": rows,
+            "analysis_s": time.perf_counter() - begin,
+            "evaluation_s": model_evaluation_seconds(statement)}
+
+
+def lighter_or_equal(ours: dict, theirs: dict) -> bool:
+    """Our objective is lower, or equal within EQUAL_RTOL."""
+    return ours["objective"] <= theirs["objective"] * (1 + EQUAL_RTOL)
+
+
+def equal_or_better(ours: dict, theirs: dict) -> bool:
+    """Our design passes every check, and theirs fails or is not lighter (EQUAL_RTOL)."""
+    return ours["passed"] and (not theirs["passed"] or lighter_or_equal(ours, theirs))
+
+
+def converged(row: dict) -> bool:
+    return row["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+def table(results: list[dict]) -> list[str]:
+    lines = [f"{'problem':<16}{'method':<26}{'run':<8}{'evals':>6}{'sweeps':>7}{'iters':>6}"
+             f"{'analyses':>9}{'in s':>6}"
+             f"{'wall s':>9}{'runs':>5}{'objective':>16}{'mass kg':>11}  solver  checks"]
+    for bench in results:
+        for (label, kind), row in bench["rows"].items():
+            flag = "*" if row["evaluations_differ"] else ""
+            lines.append(f"{bench['name']:<16}{label:<26}{kind:<8}{row['evaluations']:>5}{flag:1}"
+                         f"{row['force_sweeps']:>7}{row['iterations']:>6}{row['analyses']:>9}"
+                         f"{row['analysis_seconds']:>6.2f}{row['seconds']:>9.3f}"
+                         f"{row['runs']:>5}{row['objective']:>16.10f}{row['mass_kg']:>11.5f}  "
+                         f"{'ok' if converged(row) else 'FAILED':<8}"
+                         f"{'pass' if row['passed'] else 'FAIL'}")
+    return lines
+
+
+def ratios(results: list[dict]) -> tuple[list[str], bool]:
+    """Per problem and SLSQP setting: evaluation and time ratios and the optima compared
+    (NLP alone: the NLP objectives; search: verified designs)."""
+    ours_label = next(iter(METHODS))
+    lines, met = [], True
+    for bench in results:
+        for label in list(METHODS)[1:]:
+            for kind in ("nlp", "search"):
+                ours, theirs = bench["rows"][ours_label, kind], bench["rows"][label, kind]
+                evals = theirs["evaluations"] / ours["evaluations"]
+                wall = theirs["seconds"] / ours["seconds"]
+                relative = ours["objective"] / theirs["objective"] - 1.0
+                head = (f"{bench['name']:<16}{label:<24}{kind:<7} evaluations {evals:5.2f}x  "
+                        f"wall time {wall:5.2f}x  objective ours/theirs - 1 = {relative:+.1e}")
+                if kind == "nlp":
+                    verdict = "equal or lower" if lighter_or_equal(ours, theirs) else "HIGHER"
+                    lines.append(f"{head}: {verdict} (NLP alone, not judged)")
+                    continue
+                ok = evals >= TARGET_RATIO and wall >= TARGET_RATIO and \
+                    equal_or_better(ours, theirs)
+                met &= ok
+                checks = f"checks ours {'pass' if ours['passed'] else 'FAIL'}, theirs " \
+                         f"{'pass' if theirs['passed'] else 'FAIL'}"
+                verdict = ("" if equal_or_better(ours, theirs) else "NOT ") + "equal or better"
+                lines.append(f"{head}, {checks}: {verdict} -> target "
+                             f"{'met' if ok else 'NOT met'}")
+    return lines, met
+
+
+def explanation(results: list[dict]) -> list[str]:
+    """The numbers behind the ratios, per problem."""
+    ours_label, slsqp = next(iter(METHODS)), list(METHODS)[1]
+    lines = []
+    for bench in results:
+        n = len(bench["statement"].targets)
+        ours, theirs = bench["rows"][ours_label, "nlp"], bench["rows"][slsqp, "nlp"]
+        per_iteration = theirs["evaluations"] / max(theirs["iterations"], 1)
+        # rough: SLSQP's evaluations grow with n + 1, the iteration counts held as measured
+        needed = math.ceil((n + 1) * TARGET_RATIO * ours["evaluations"]
+                           / theirs["evaluations"]) - 1
+        overhead = ours["seconds"] / ours["evaluations"] / bench["evaluation_s"]
+        lines.append(
+            f"  {bench['name']}: {n} variable(s): a finite-difference Jacobian costs {n + 1} "
+            f"evaluations, an exact one 1. NLP alone: Ipopt {ours['iterations']} iterations, "
+            f"{ours['evaluations']} evaluations; SLSQP (ftol 1e-10) {theirs['iterations']} "
+            f"iterations, {theirs['evaluations']} evaluations ({per_iteration:.1f} per "
+            f"iteration). At these iteration counts 10x would need about {needed} variables.")
+        lines.append(
+            f"  {' ' * len(bench['name'])}  one model evaluation "
+            f"{1e3 * bench['evaluation_s']:.1f} ms (Ipopt's NLP time is {overhead:.2f} x its "
+            f"evaluations' cost); one optirotor.analyze of the file's design "
+            f"{bench['analysis_s']:.2f} s.")
+        ours, theirs = bench["rows"][ours_label, "search"], bench["rows"][slsqp, "search"]
+        lines.append(
+            f"  {' ' * len(bench['name'])}  search: the verification analyses took "
+            f"{ours['analysis_seconds']:.2f} of {ours['seconds']:.2f} s (Ipopt) and "
+            f"{theirs['analysis_seconds']:.2f} of {theirs['seconds']:.2f} s (SLSQP): the same "
+            "analysis per round for both, its cost varying with the design.")
+    return lines
+
+
+def report(results: list[dict]) -> str:
+    jeffcott = next(b for b in results if b["name"] == "jeffcott")
+    nlp_mass = jeffcott["rows"][next(iter(METHODS)), "nlp"]["mass_kg"]
+    lines = [
+        "benchmark: Ipopt + exact derivatives (optirotor) against scipy SLSQP + finite "
+        "differences on the same NLP (optirotor.optimize.nlp: variables, start, split, "
+        "constraints, objective); one BLAS thread",
+        "run 'nlp': split + one solve from the file's design; run 'search': driver.search = "
+        "NLP + optirotor.analyze verification + margin tightening, SLSQP in Ipopt's place",
+        "evals: dense eigen-solves (Statement.evaluations, counter and cache reset per run); "
+        "sweeps: force-limit sweeps of the NLP's force rows; analyses: optirotor.analyze calls "
+        "in the search (not in evals), 'in s' the wall time they took; * after evals: the "
+        "counts differed between repeats",
+        f"wall s: best of {REPEATS} when one run < {CHEAP_S:g} s, else one run ('runs'); "
+        "objective: the NLP's (support mass / reference mass); solver: converged or not in its "
+        "last solve; checks: optirotor.analyze of the final design (an 'nlp' design sits on "
+        "the undamped margin and misses the damped one by O(zeta^2): FAIL is expected there)",
+        "problems: jeffcott = problems/jeffcott_design.toml; two_disk = "
+        "problems/two_disk_rotor.toml with the 350-450 Hz band (10 %), B2 k = 8e6 N/m and "
+        "variables " + ", ".join(f"{t} [{lo:g}, {hi:g}]" for t, (lo, hi) in
+                                  two_disk_bounds(8.0e6).items())
+        + " (its B2 force limit becomes NLP rows); two_disk_valley = the same with B2 k up to "
+        "5e7 N/m: the optimum lies in a flat valley of the B1/B2 stiffnesses", ""]
+    lines += table(results)
+    lines += ["", f"jeffcott NLP (undamped criticals) optimum {nlp_mass:.5f} kg, closed form "
+              f"{jeffcott_closed_form_mass():.5f} kg; the file is damped, so the verified "
+              "design is a little heavier",
+              "", f"ratios SLSQP / optirotor; target >= {TARGET_RATIO:g}x fewer evaluations and "
+              f">= {TARGET_RATIO:g}x less wall time at an equal or better verified optimum "
+              f"(objective within {EQUAL_RTOL:g} relative or lower, checks passing), judged on "
+              "'search':"]
+    ratio_lines, met = ratios(results)
+    lines += ratio_lines
+    lines += ["", "target MET on every problem and SLSQP setting" if met else
+              "TARGET NOT MET. What sets the ratios:"]
+    lines += explanation(results)
+    return "\n".join(lines)
+
+
+def commit() -> str:
+    """' at commit abc1234' of the working tree (' + changes' when optirotor/ differs)."""
+    def git(*args):
+        return subprocess.run(["git", *args], capture_output=True, text=True, cwd=ROOT)
+
+    head = git("rev-parse", "--short", "HEAD")
+    if head.returncode != 0:
+        return ""
+    dirty = git("status", "--porcelain", "--", "optirotor").stdout.strip()
+    return f" at commit {head.stdout.strip()}" + (" + changes" if dirty else "")
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default=str(ROOT / "results" / "benchmark_optimize.txt"),
+                        help="also write the output here ('' for none)")
+    args = parser.parse_args()
+    problems = {"jeffcott": optirotor.load_problem(JEFFCOTT),
+                "two_disk": two_disk_variant(b2_upper=8.0e6),
+                "two_disk_valley": two_disk_variant(b2_upper=5.0e7)}
+    results = [benchmark(name, problem) for name, problem in problems.items()]
+    text = report(results)
+    print(text)
+    if args.out:
+        header = (f"# regenerate: python benchmarks/bench_optimize.py\n# (run on "
+                  f"{datetime.date.today()}{commit()}, {os.cpu_count()}-core shared machine: "
+                  "read the ratios, not the absolute times)\n")
+        Path(args.out).write_text(header + text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 import optirotor
-from optirotor.methods.critical import critical_speeds, speed_grid
+from optirotor.methods.critical import critical_speeds, scan_critical_speeds, speed_grid
 from optirotor.methods.modal import campbell, modal_analysis
 from optirotor.methods.unbalance import (
     dynamic_stiffness_matrices,
@@ -95,6 +95,10 @@ def tabulated_times() -> dict[str, float]:
         times[f"{kind}_critical_s"] = best_time(lambda m=model, s=settings: critical_speeds(
             m, s.speed_range_hz, s.speed_step_hz))
         times[f"{kind}_sweep_s"] = best_time(lambda m=model, g=grid: unbalance_sweep(m, g))
+        if kind == "table":  # the direct route: a full eigen-solve per scan evaluation
+            start = time.perf_counter()
+            scan_critical_speeds(model, settings.speed_range_hz, settings.speed_step_hz)
+            times["table_full_scan_critical_s"] = time.perf_counter() - start
     return times
 
 
@@ -151,6 +155,14 @@ def main() -> int:
                      f"{tab[f'table_{key}_s']:.4f} s = {tab[f'table_{key}_s'] / static:.2f}x | "
                      f"realised table {tab[f'realised_{key}_s']:.4f} s = "
                      f"{tab[f'realised_{key}_s'] / static:.2f}x")
+    both = {k: tab[f"{k}_critical_s"] + tab[f"{k}_sweep_s"] for k in ("static", "table")}
+    lines.append(f"  {'both together':<26} static {both['static']:.4f} s | table (K_D at W) "
+                 f"{both['table']:.4f} s = {both['table'] / both['static']:.2f}x")
+    lines.append(f"  table critical speeds by the reduced route (scan of a Ritz reduction, "
+                 f"every root refined on the full model) against the direct full-model scan "
+                 f"(one run): {tab['table_full_scan_critical_s']:.4f} / "
+                 f"{tab['table_critical_s']:.4f} s = "
+                 f"{tab['table_full_scan_critical_s'] / tab['table_critical_s']:.1f}x faster")
     print("\n".join(lines))
     return 0
 

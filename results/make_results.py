@@ -86,7 +86,9 @@ def literature_case(out: Path) -> None:
     static, dynamic = results["aero_hp_rotor_static"], results["aero_hp_rotor"]
     figures = {"aero_hp_rotor_dynamic_stiffness": plotting.dynamic_stiffness_figure(dynamic),
                "aero_hp_rotor_campbell": plotting.campbell_comparison_figure(static, dynamic),
-               "aero_hp_rotor_response": plotting.response_comparison_figure(static, dynamic)}
+               "aero_hp_rotor_response": plotting.response_comparison_figure(static, dynamic),
+               "aero_hp_rotor_support_critical_speed_map": plotting.critical_speed_map_figure(
+                   dynamic, "support_critical_speed_map")}
     for name, figure in figures.items():
         figure.savefig(out / f"{name}.png", dpi=110)
 

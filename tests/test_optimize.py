@@ -234,3 +234,18 @@ def test_user_objective_gradient_through_the_critical_speeds_is_exact(tmp_path):
     central = (float(f(0.4 + h)[0]) - float(f(0.4 - h)[0])) / (2 * h)
     assert gradient == pytest.approx(central, rel=1e-6)
     assert value > 0
+
+
+def test_written_problem_with_support_tables_loads_where_it_is_written(tmp_path):
+    # a problem whose supports are tables (paths relative to the problem file): the
+    # optimized.toml written elsewhere must point at the same data files
+    from optirotor.results.optimization import _relocated
+
+    source = ROOT / "problems" / "aero_hp_rotor_design.toml"
+    out = tmp_path / "elsewhere" / "design"
+    out.mkdir(parents=True)
+    (out / "optimized.toml").write_text(_relocated(source.read_text(), source.parent, out))
+    moved = optirotor.load_problem(out / "optimized.toml")
+    original = optirotor.load_problem(source)
+    for a, b in zip(moved.supports, original.supports, strict=True):
+        np.testing.assert_array_equal(a.structure[0].mass, b.structure[0].mass)

@@ -61,6 +61,22 @@ def _write(path: Path, text: str) -> None:
         raise
 
 
+def _relocated(text: str, source_dir: Path, directory: Path) -> str:
+    """The problem text with every data-file path (``file = "..."`` of a support table,
+    relative to the problem file) made relative to ``directory`` instead, so the written
+    problem loads where it is written."""
+    import re
+
+    def move(match: re.Match) -> str:
+        path = Path(match.group(2))
+        if path.is_absolute():
+            return match.group(0)
+        moved = os.path.relpath((source_dir / path).resolve(), directory.resolve())
+        return f'{match.group(1)}"{Path(moved).as_posix()}"'
+
+    return re.sub(r'(\bfile\s*=\s*)"([^"]+)"', move, text)
+
+
 def save(out: dict, directory: str | Path) -> tuple[Path, Path]:
     """DIR/optimized.toml (the problem with the best design written in),
     DIR/optimization.json, and the analyses DIR/analysis_before.json and
@@ -73,7 +89,7 @@ def save(out: dict, directory: str | Path) -> tuple[Path, Path]:
     source = statement.problem.source
     text = Path(source).read_text()
     values = dict(zip(statement.targets, out["best"]["values"], strict=True))
-    toml = with_values(text, values, str(source))
+    toml = _relocated(with_values(text, values, str(source)), Path(source).parent, directory)
     data = json.dumps(to_dict(out), indent=1)
     toml_path, json_path = directory / "optimized.toml", directory / "optimization.json"
     _write(toml_path, toml)

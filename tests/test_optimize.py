@@ -208,12 +208,16 @@ def test_band_adjacent_mode_changes_identity_and_the_design_verifies(tmp_path):
 
 
 def test_user_objective_equal_to_min_support_mass_gives_the_same_optimum(tmp_path):
-    # the built-in objective written by hand through the Python API: the same optimum
-    # (both to Ipopt's 1e-10)
-    path = variant(tmp_path, UNDAMPED)
-    out = optimize(optirotor.load_problem(path), objective=lambda q: q.support_mass)
-    assert out["feasible"]
-    assert out["best"]["values"][0] == pytest.approx(closed_form_mass(), rel=1e-6)
+    # the built-in objective written by hand through the Python API: the same optimum as
+    # the built-in one (the same NLP up to the objective's scale). Both end on the margin
+    # the verification tightened by its rounding-level miss (~1e-9) plus the 1e-6 slack;
+    # the misses differ between the runs, and the mass moves ~10x the margin here, so the
+    # two agree to ~1e-7 (measured 1.5e-7): 1e-6 relative
+    problem = optirotor.load_problem(variant(tmp_path, UNDAMPED))
+    out = optimize(problem, objective=lambda q: q.support_mass)
+    built_in = optimize(problem)
+    assert out["feasible"] and built_in["feasible"]
+    assert out["best"]["values"][0] == pytest.approx(built_in["best"]["values"][0], rel=1e-6)
 
 
 def test_user_objective_gradient_through_the_critical_speeds_is_exact(tmp_path):

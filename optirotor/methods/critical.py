@@ -76,7 +76,14 @@ class ForwardModes:
         """
         self.evaluations += 1
         values, left, right = self.state.roots_with_left(TWO_PI * speed_hz)
-        full = self.state.displacements(right)
+        order = np.argsort(values.imag)
+        values, left, right = values[order], left[:, order], right[:, order]
+        # a double root (isotropic rotor without gyroscopic coupling) comes in any basis:
+        # classify its backward and forward combinations; within such a cluster S1 acts as
+        # a multiple of the identity (else it would split the root), so any member's slope
+        # is the cluster's
+        full = separate_degenerate(values, self.state.displacements(right), self.x_rows,
+                                   self.y_rows)
         fraction = forward_fraction(full[self.x_rows], full[self.y_rows])
         candidates = np.flatnonzero(fraction > 0.5)
         if not len(candidates):

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -253,3 +254,94 @@ def test_written_problem_with_support_tables_loads_where_it_is_written(tmp_path)
     original = optirotor.load_problem(source)
     for a, b in zip(moved.supports, original.supports, strict=True):
         np.testing.assert_array_equal(a.structure[0].mass, b.structure[0].mass)
+
+
+def test_log_decrement_derivatives_match_central_differences():
+    # d log dec / d v at the top speed, for every mode in range of the two-disk rotor,
+    # against central differences with h = 1e-3 v: the log decrements carry ~1e-11 of
+    # eigen-solver noise, which a smaller step amplifies (measured: error 1e-7 of the
+    # largest slope at 1e-3, 1e-4 at 1e-6); truncation at 1e-3 is ~1e-7 too
+    from optirotor.optimize.design import affine_model, get_value
+    from optirotor.optimize.stability import log_decrements
+
+    problem = optirotor.load_problem(ROOT / "problems" / "two_disk_rotor.toml")
+    targets = ["support.S1.k", "support.S1.c", "bearing.B1.c"]
+    model = affine_model(problem, targets)
+    values = np.array([get_value(problem, t) for t in targets])
+    _, delta, slope = log_decrements(model, values, 300.0, 500.0)
+    for j in range(len(targets)):
+        h = 1e-3 * values[j]
+        up, down = values.copy(), values.copy()
+        up[j] += h
+        down[j] -= h
+        central = (log_decrements(model, up, 300.0, 500.0)[1]
+                   - log_decrements(model, down, 300.0, 500.0)[1]) / (2 * h)
+        np.testing.assert_allclose(slope[:, j], central, atol=1e-5 * np.abs(slope[:, j]).max())
+
+
+def test_log_decrement_floor_is_met_by_the_verified_design(tmp_path):
+    # jeffcott_design with a floor of 0.05 on every mode up to 100 Hz at 100 Hz and support
+    # damping as a variable: at the file's c = 50 N s/m the disk mode's log dec is far below
+    # (~0.01); the verified design meets the floor (its own state-space roots)
+    text = DESIGN.read_text().replace(
+        'objective = "min_support_mass"', 'objective = "min_support_mass"\nmin_log_dec = 0.05'
+    ) + '[[optimize.variable]]\ntarget = "support.S1.c"\nlower = 10.0\nupper = 1.0e5\n'
+    path = tmp_path / "stable.toml"
+    path.write_text(text)
+    out = optimize(optirotor.load_problem(path))
+    before = out["before"].extras["log_decrement_check"]
+    assert not before["passed"]
+    assert out["feasible"]
+    after = out["best"]["result"].extras["log_decrement_check"]
+    assert after["passed"] and after["value"] >= 0.05
+
+
+def test_damped_critical_derivatives_by_the_implicit_function_theorem():
+    # the CONTRACT's damped criticals of the two-disk rotor and dW/dv from
+    # d omega/dv = -(d Im lambda/dv) / (d Im lambda/d omega - 1), against central
+    # differences with h = 1e-4 v: truncation ~1e-8 relative; each refined critical carries
+    # up to ~1e-9 Hz of Newton/eigen-solver noise, so the difference quotient is good to
+    # 1e-9 Hz / h absolute (the bearing damper's tiny entries sit at that level)
+    from optirotor.optimize.design import affine_model, get_value
+    from optirotor.optimize.sensitivity import damped_forward_criticals
+
+    problem = optirotor.load_problem(ROOT / "problems" / "two_disk_rotor.toml")
+    targets = ["support.S1.k", "support.S1.c", "bearing.B1.c", "support.S1.mass"]
+    model = affine_model(problem, targets)
+    values = np.array([get_value(problem, t) for t in targets])
+    speeds, slope = damped_forward_criticals(model, values, 500.0, 1.0)
+    assert len(speeds) == 3
+    for j in range(len(targets)):
+        h = 1e-4 * values[j]
+        up, down = values.copy(), values.copy()
+        up[j] += h
+        down[j] -= h
+        central = (damped_forward_criticals(model, up, 500.0, 1.0)[0]
+                   - damped_forward_criticals(model, down, 500.0, 1.0)[0]) / (2 * h)
+        np.testing.assert_allclose(slope[:, j], central, rtol=1e-4, atol=1e-9 / h)
+
+
+@pytest.mark.parametrize("replace, table, field, message", [
+    ({'objective = "min_support_mass"': 'objective = "min_support_mass"\nmin_log_dec = -0.1'},
+     "optimize", "min_log_dec", "must be >= 0"),
+    ({'objective = "min_support_mass"': 'objective = "fastest"'}, "optimize", "objective",
+     "min_support_mass"),
+    ({"lower = 0.1": "lower = 200.0"}, "optimize.variable[1]", "upper", "must be above lower"),
+    ({'target = "support.S1.mass"': 'target = "support.S9.mass"'}, "optimize.variable[1]",
+     "target", "is not a design variable of this problem"),
+])
+def test_bad_optimize_table_is_refused_naming_table_and_field(tmp_path, replace, table, field,
+                                                              message):
+    from optirotor.spec.errors import ProblemError
+
+    with pytest.raises(ProblemError, match=rf"\[{re.escape(table)}\] field '{field}'.*"
+                                           rf"{re.escape(message)}"):
+        optirotor.load_problem(variant(tmp_path, replace))
+
+
+def test_force_limit_objective_without_a_limit_is_refused(tmp_path):
+    from optirotor.spec.errors import ProblemError
+
+    path = variant(tmp_path, {'objective = "min_support_mass"': 'objective = "min_peak_force"'})
+    with pytest.raises(ProblemError, match="min_peak_force needs a \\[\\[force_limit\\]\\]"):
+        transcribe(optirotor.load_problem(path))

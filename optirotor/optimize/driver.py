@@ -35,6 +35,9 @@ TIGHTENING_SLACK = 1e-6
 """Added to each shortfall when a margin is tightened."""
 ROW_MATCH = 0.05
 """A damped critical within this fraction of an NLP critical is taken to be the same one."""
+SWITCH_AFTER = 2
+"""Unverified rounds on undamped criticals after which the NLP switches to the damped ones
+(tightening chases a damping shift that moves with the design, e.g. a damper variable)."""
 TIGHTENING_LIMIT = 0.01
 """Largest shortfall (a margin fraction) that tightening may absorb."""
 
@@ -49,7 +52,29 @@ def _verify(statement: Statement, solution: Solution) -> tuple[Problem, object, 
     lo, hi = statement.problem.analysis.speed_range_hz
     speeds, _ = statement.criticals(z)
     counted = int(np.sum((speeds >= lo) & (speeds <= hi)))
-    return design, result, bool(result.passed) and counted == len(result.critical_speeds_hz)
+    stable = stability_check(statement, design)
+    if stable is not None:
+        result.extras["log_decrement_check"] = stable
+    return design, result, bool(result.passed) and counted == len(result.critical_speeds_hz) \
+        and (stable is None or stable["passed"])
+
+
+def stability_check(statement: Statement, design: Problem) -> dict | None:
+    """The log-decrement floor on the design's own analysis model (the mesher's mesh, the
+    state space's roots at the top speed), or None when the problem sets no floor."""
+    if statement.min_log_dec is None:
+        return None
+    from optirotor.methods.statespace import StateSpace
+    from optirotor.model.assembly import assemble
+
+    top = design.analysis.speed_range_hz[1]
+    roots = StateSpace(assemble(design)).roots(2 * np.pi * top).eigenvalues
+    roots = roots[roots.imag / (2 * np.pi) <= top]
+    delta = -2 * np.pi * roots.real / roots.imag
+    smallest = float(delta.min()) if len(delta) else float("inf")
+    return {"name": f"log decrement of every mode up to {top:g} Hz at {top:g} Hz",
+            "kind": "log_decrement", "passed": bool(smallest >= statement.min_log_dec),
+            "value": smallest, "required": statement.min_log_dec}
 
 
 def _row_checks(statement: Statement, z: np.ndarray, splits: list[int], result
@@ -109,17 +134,27 @@ def _next_margins(statement: Statement, z: np.ndarray, splits: list[int], result
     return new, again
 
 
+def _misses_beyond_tightening(statement: Statement, result) -> bool:
+    """True when a separation check misses its margin by more than tightening absorbs."""
+    names = tuple(f"{name}: " for name, *_ in statement.bands)
+    return any(c["kind"] == "separation_margin" and not c["passed"]
+               and c["required"] - c["value"] > TIGHTENING_LIMIT
+               and c["name"].startswith(names) for c in result.checks)
+
+
 def search(statement: Statement, start: np.ndarray, report: Callable | None = None,
            splits: list[int] | None = None) -> dict:
     """One verified search from ``start`` (z) with the band ``splits`` (default: where the
     start's criticals sit): solve, verify, update the margins (api684, tightening), until
     verified or nothing changes (at most TIGHTENING_ROUNDS + 1 solves)."""
+    statement.damped, statement.cache = False, {}
     splits = split(statement, start) if splits is None else splits
     margins = initial_margins(statement)
     extra = [[0.0, 0.0] for _ in statement.bands]
     history: list[dict] = []
     iterations, x = 0, start
     kept = None  # the last verified round
+    rounds = 0
     for _ in range(TIGHTENING_ROUNDS + 1):
         solution = solve(statement, x[:len(statement.targets)], splits, margins, report)
         history += solution.history
@@ -134,6 +169,12 @@ def search(statement: Statement, start: np.ndarray, report: Callable | None = No
         margins, again = _next_margins(statement, solution.x[:len(statement.targets)], splits,
                                        result, margins, extra,
                                        tighten=nlp_feasible and not verified)
+        rounds += 1
+        if not verified and nlp_feasible and not statement.damped and \
+                (_misses_beyond_tightening(statement, result) or rounds >= SWITCH_AFTER):
+            statement.damped, statement.cache, again = True, {}, True  # exact from here on
+            extra = [[0.0, 0.0] for _ in statement.bands]
+            margins = initial_margins(statement)
         if not again:
             break
         x = solution.x
@@ -146,7 +187,8 @@ def search(statement: Statement, start: np.ndarray, report: Callable | None = No
             "objective": solution.objective, "values": values.tolist(),
             "nlp_feasible": nlp_feasible, "verified": verified,
             "margins": [list(m) for m in margins],
-            "constraints": solution.constraints.tolist(), "design": design, "result": result,
+            "constraints": solution.constraints.tolist(), "damped_criticals": statement.damped,
+            "design": design, "result": result,
             "history": history}
 
 
@@ -180,6 +222,9 @@ def optimize(problem: Problem, starts: int = 1, seed: int = 1,
                    and np.allclose(r["values"], o["values"], rtol=1e-3) for o in optima):
             optima.append(r)
     before = analyze(problem)
+    stable = stability_check(statement, problem)
+    if stable is not None:
+        before.extras["log_decrement_check"] = stable
     return {"statement": statement, "runs": runs, "best": best, "feasible": bool(verified),
             "local_optima": optima, "before": before,
             "before_values": [get_value(problem, t) for t in statement.targets]}

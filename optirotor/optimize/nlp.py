@@ -28,10 +28,12 @@ import casadi
 import numpy as np
 
 from optirotor.optimize.design import AffineModel, Scaling, affine_model, get_value
-from optirotor.optimize.sensitivity import forward_criticals
+from optirotor.optimize.sensitivity import damped_forward_criticals, forward_criticals
 from optirotor.spec.errors import ProblemError
 from optirotor.spec.problem import Problem
 
+LOG_DEC_BACKOFF = 1e-7
+"""The NLP keeps each log decrement this much above the floor (see FORCE_BACKOFF)."""
 FORCE_BACKOFF = 1e-7
 """The NLP keeps each force this fraction under its cap, so a design on the cap passes the
 analysis' check (peak <= cap) despite Ipopt's 1e-10 constraint tolerance."""
@@ -58,6 +60,15 @@ class Statement:
     """Model evaluations (dense eigen-solves) so far."""
     custom: Callable | None = None
     """A user-written objective (:mod:`optirotor.optimize.custom`), or None."""
+    min_log_dec: float | None = None
+    """Floor on the log decrement of every mode in the speed range at its top speed."""
+    stability_rows: int = 0
+    """How many modes the log-decrement rows cover (fixed at the start of a search)."""
+    damped: bool = False
+    """False: undamped synchronous criticals (one pencil solve per evaluation); True: the
+    CONTRACT's damped crossings (a critical-speed search per evaluation, derivatives by the
+    implicit-function theorem), which the driver switches to when damping moves a critical
+    further than tightening may absorb."""
     callbacks: list = field(default_factory=list)
     """CasADi callbacks a solve uses (kept alive)."""
     cache: dict = field(default_factory=dict)
@@ -67,6 +78,26 @@ class Statement:
         """The NLP has one extra variable: the margin t (max_margin) or the force bound s
         (min_peak_force, the epigraph of the largest force over the limits)."""
         return self.objective in ("max_margin", "min_peak_force")
+
+    def search_top_hz(self) -> float:
+        """Top of the damped critical-speed search: the speed range, or past every band's
+        margin zone (a critical above the range but inside a zone must be seen)."""
+        edges = [hi * (1 + (0.26 if m == "api684" else m)) for _, _, hi, m in self.bands]
+        return max([self.problem.analysis.speed_range_hz[1]] + [1.25 * e for e in edges])
+
+    def log_decrements(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Log decrements (ascending by frequency) of the modes in the speed range at its
+        top speed, and d log dec / d z."""
+        from optirotor.optimize.stability import log_decrements
+
+        key = ("stability",) + tuple(np.round(z, 15))
+        if key not in self.cache:
+            top = self.problem.analysis.speed_range_hz[1]
+            _, delta, dv = log_decrements(self.model, self.values(z), top, top)
+            scale = np.array([s.dvalue_dz(float(zi)) for s, zi in zip(self.scalings, z,
+                                                                        strict=True)])
+            self.cache[key] = (delta, dv * scale[None, :])
+        return self.cache[key]
 
     def force_amplitudes(self, z: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
         """Per force limit, the amplitudes on its speeds (N) and d amplitude / d z."""
@@ -93,11 +124,16 @@ class Statement:
         key = tuple(np.round(z, 15))
         if key not in self.cache:
             self.evaluations += 1
-            speeds, dv = forward_criticals(self.model, self.values(z))
+            if self.damped:
+                speeds, dv = damped_forward_criticals(self.model, self.values(z),
+                                                      self.search_top_hz(),
+                                                      self.problem.analysis.speed_step_hz)
+            else:
+                speeds, dv = forward_criticals(self.model, self.values(z))
             scale = np.array([s.dvalue_dz(float(zi)) for s, zi in zip(self.scalings, z,
                                                                         strict=True)])
-            self.cache = {k: v for k, v in self.cache.items()
-                          if k[0] == "forces" and k[1:] == key}  # keep this point's forces
+            self.cache = {k: v for k, v in self.cache.items()  # keep this point's others
+                          if k[0] in ("forces", "stability") and k[1:] == key}
             self.cache[key] = (speeds, dv * scale[None, :])
         return self.cache[key]
 
@@ -135,7 +171,7 @@ def transcribe(problem: Problem, objective: Callable | None = None) -> Statement
     else:
         model = affine_model(problem, targets)
     return Statement(problem, targets, scalings, model, bands, name, _force_rows(problem),
-                     custom=objective)
+                     custom=objective, min_log_dec=problem.optimize.min_log_dec)
 
 
 def _force_rows(problem: Problem) -> list[tuple[str, np.ndarray, float]]:
@@ -227,6 +263,15 @@ def constraints(statement: Statement, x: np.ndarray, splits: list[int],
         if statement.objective == "min_peak_force":  # a / cap <= s
             rows += list(a / cap - x[nz])
             jac += [np.r_[row / cap, [-1.0]] for row in da]
+    if statement.min_log_dec is not None:  # floor - delta_k <= 0 for the modes in range
+        delta, ddelta = statement.log_decrements(z)
+        for k in range(statement.stability_rows):
+            if k < len(delta):
+                rows.append(statement.min_log_dec + LOG_DEC_BACKOFF - delta[k])
+                jac.append(np.r_[-ddelta[k], dt and [0.0]])
+            else:  # fewer modes in range than at the start: nothing to hold
+                rows.append(-1.0)
+                jac.append(np.zeros(len(x)))
     return np.array(rows), np.array(jac).reshape(len(rows), len(x))
 
 
@@ -268,7 +313,7 @@ class _Constraints(casadi.Callback):
         forces = sum(len(speeds) for _, speeds, _ in self.statement.forces)
         forces *= 2 if self.statement.objective == "min_peak_force" else 1
         # the "above" row may vanish (no critical above): padded
-        return sum((n >= 1) + 1 for n in self.splits) + forces
+        return sum((n >= 1) + 1 for n in self.splits) + forces + self.statement.stability_rows
 
     def _evaluate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         g, J = constraints(self.statement, x, self.splits, self.margins)
@@ -388,6 +433,8 @@ def solve(statement: Statement, start: np.ndarray, splits: list[int],
     """One Ipopt run from ``start`` (z) with the band splits and margins fixed."""
     nz = len(statement.targets)
     size = nz + statement.margin_variable
+    if statement.min_log_dec is not None:  # the modes in range at the start: fixed rows
+        statement.stability_rows = len(statement.log_decrements(start)[0])
     g = _Constraints(statement, splits, margins, size)
     x = casadi.MX.sym("x", size)
     progress = _Progress(size, g.count, report)

@@ -60,3 +60,43 @@ def forward_criticals(model, values: np.ndarray
         / norm[:, None]
     speeds = np.sqrt(mu) / TWO_PI
     return speeds, dmu / (2.0 * np.sqrt(mu)[:, None] * TWO_PI)
+
+
+def damped_forward_criticals(model, values: np.ndarray, top_hz: float, step_hz: float
+                             ) -> tuple[np.ndarray, np.ndarray]:
+    """The CONTRACT's critical speeds (damped forward crossings, Hz) in [0, ``top_hz``] at
+    the physical ``values`` and their derivatives d W / d v, by the implicit-function
+    theorem on g(omega, v) = Im lambda(omega, v) - omega = 0:
+
+        d omega / d v = -(d Im lambda / d v) / (d Im lambda / d omega - 1),
+
+    with d lambda / d v = -y^H (lambda^2 dM + lambda (dC + omega dG) + dK) x / y^H Z' x and
+    d lambda / d omega from the same left and right vectors (DESIGN.md pitfall 5)."""
+    from optirotor.methods.critical import critical_speeds
+    from optirotor.methods.statespace import StateSpace
+    from optirotor.methods.tabulated_critical import _eigenpair
+    from optirotor.optimize.stability import _left_vector
+
+    rotor = model.rotor_model(values)
+    found, _ = critical_speeds(rotor, (0.0, top_hz), step_hz)
+    dM, dK, dC, dG = model.derivatives(values)
+    state = StateSpace(rotor)
+    x_rows, y_rows = shaft_rows(rotor)
+    speeds, slopes = [], []
+    for critical in found:
+        w = TWO_PI * critical.speed_hz
+        roots = state.roots(w)
+        vectors = separate_degenerate(roots.eigenvalues, roots.vectors, x_rows, y_rows)
+        forward = forward_fraction(vectors[x_rows], vectors[y_rows]) > 0.5
+        candidates = np.flatnonzero(forward)
+        k = candidates[np.argmin(np.abs(roots.eigenvalues[candidates].imag - w))]
+        value, x, dlam_dw = _eigenpair(rotor, critical.speed_hz, roots.eigenvalues[k],
+                                       vectors[:, k])
+        D = rotor.C + w * rotor.G
+        Z = value**2 * rotor.M + value * D + rotor.K
+        y = _left_vector(Z, 2 * value * rotor.M + D, x)
+        dZ = value**2 * dM + value * (dC + w * dG) + dK
+        dlam_dv = -np.einsum("i,vij,j->v", y.conj(), dZ, x)
+        speeds.append(critical.speed_hz)
+        slopes.append(-dlam_dv.imag / (dlam_dw.imag - 1.0) / TWO_PI)
+    return np.array(speeds), np.array(slopes).reshape(len(speeds), -1)

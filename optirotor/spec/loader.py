@@ -481,8 +481,9 @@ def _force_limit(body, index: int, bearings, file: str) -> ForceLimit:
 
 
 def _optimize(body, disks, bearings, supports, file: str) -> Optimize:
-    reader = TableReader(body, "optimize", file, {"objective", "variable"})
+    reader = TableReader(body, "optimize", file, {"objective", "variable", "min_log_dec"})
     objective = reader.string("objective", choices=OBJECTIVES)
+    floor = reader.number("min_log_dec", minimum=0.0) if reader.has("min_log_dec") else None
     valid = {f"support.{s.name}.{q}" for s in supports for q in ("k", "mass", "c")}
     valid |= {f"bearing.{b.name}.{q}" for b in bearings for q in ("k", "c")}
     valid |= {f"disk.{d.name}.position" for d in disks}
@@ -499,4 +500,4 @@ def _optimize(body, disks, bearings, supports, file: str) -> Optimize:
         item.finish()
         variables.append(DesignVariable(target, lower, upper))
     reader.finish()
-    return Optimize(objective, tuple(variables))
+    return Optimize(objective, tuple(variables), floor)

@@ -187,6 +187,9 @@ class Optimize:
     """min_support_mass | max_margin | min_peak_force."""
     variables: tuple[DesignVariable, ...]
     """The design variables with their bounds."""
+    min_log_dec: float | None = None
+    """Smallest logarithmic decrement allowed for every mode whose damped frequency lies in
+    the speed range, at the top speed of the range; None: no such constraint."""
 
 
 @dataclass(frozen=True)

@@ -283,16 +283,15 @@ def test_log_decrement_floor_is_met_by_the_verified_design(tmp_path):
     # jeffcott_design with a floor of 0.05 on every mode up to 100 Hz at 100 Hz and support
     # damping as a variable: at the file's c = 50 N s/m the disk mode's log dec is far below
     # (~0.01); the verified design meets the floor (its own state-space roots)
-    text = DESIGN.read_text().replace(
-        'objective = "min_support_mass"', 'objective = "min_support_mass"\nmin_log_dec = 0.05'
-    ) + '[[optimize.variable]]\ntarget = "support.S1.c"\nlower = 10.0\nupper = 1.0e5\n'
+    text = DESIGN.read_text() + '[[optimize.variable]]\ntarget = "support.S1.c"\n' \
+        'lower = 10.0\nupper = 1.0e5\n\n[stability]\nmin_log_dec = 0.05\n'
     path = tmp_path / "stable.toml"
     path.write_text(text)
     out = optimize(optirotor.load_problem(path))
-    before = out["before"].extras["log_decrement_check"]
-    assert not before["passed"]
+    floor = [c for c in out["before"].checks if c["kind"] == "log_decrement"]
+    assert len(floor) == 1 and not floor[0]["passed"]
     assert out["feasible"]
-    after = out["best"]["result"].extras["log_decrement_check"]
+    after = [c for c in out["best"]["result"].checks if c["kind"] == "log_decrement"][0]
     assert after["passed"] and after["value"] >= 0.05
 
 
@@ -322,8 +321,8 @@ def test_damped_critical_derivatives_by_the_implicit_function_theorem():
 
 
 @pytest.mark.parametrize("replace, table, field, message", [
-    ({'objective = "min_support_mass"': 'objective = "min_support_mass"\nmin_log_dec = -0.1'},
-     "optimize", "min_log_dec", "must be >= 0"),
+    ({"[optimize]": "[stability]\nmin_log_dec = -0.1\n\n[optimize]"},
+     "stability", "min_log_dec", "must be >= 0"),
     ({'objective = "min_support_mass"': 'objective = "fastest"'}, "optimize", "objective",
      "min_support_mass"),
     ({"lower = 0.1": "lower = 200.0"}, "optimize.variable[1]", "upper", "must be above lower"),

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from optirotor.methods.checks import margin_checks
+from optirotor.methods.checks import log_decrement_check, margin_checks
 from optirotor.methods.critical import critical_speeds, speed_grid
 from optirotor.methods.csmap import critical_speed_map, dynamic_stiffness_curves, static_supports
 from optirotor.methods.modal import campbell, modal_analysis
@@ -67,6 +67,9 @@ def analyze(problem: Problem) -> AnalysisResult:
         phase[name] = np.degrees(np.angle(x))
     forces = {name: major_semi_axis(f[:, 0], f[:, 1]) for name, f in sweep.bearing_force.items()}
     checks = margin_checks(problem, criticals, grid, amplitude, forces)
+    stability = log_decrement_check(problem, model)
+    if stability is not None:
+        checks.append(stability)
     peak_index = {name: int(np.argmax(f)) for name, f in forces.items()}
     extras.update({
         "model": {"element": problem.element, "nodes_z_m": model.mesh.nodes_z.tolist(),

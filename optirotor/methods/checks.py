@@ -59,6 +59,25 @@ def api684_required(af: float | None, below: bool) -> float:
     return min(16.0, term) / 100.0 if below else min(26.0, 10.0 + term) / 100.0
 
 
+def log_decrement_check(problem: Problem, model) -> dict | None:
+    """``[stability] min_log_dec``: every mode whose damped frequency lies in the speed range,
+    at the range's top speed (state-space roots of ``model``; tabulated supports with K_D at
+    that speed), or None when not declared."""
+    if problem.min_log_dec is None:
+        return None
+    from optirotor.methods.statespace import StateSpace
+
+    top = problem.analysis.speed_range_hz[1]
+    state = StateSpace(model.at_frequency(top) if model.tabulated else model)
+    roots = state.roots(2 * np.pi * top).eigenvalues
+    roots = roots[roots.imag / (2 * np.pi) <= top]
+    delta = -2 * np.pi * roots.real / roots.imag
+    smallest = float(delta.min()) if len(delta) else float("inf")
+    return {"name": f"log decrement of every mode up to {top:g} Hz at {top:g} Hz",
+            "kind": "log_decrement", "passed": bool(smallest >= problem.min_log_dec),
+            "value": smallest, "required": float(problem.min_log_dec)}
+
+
 def margin_checks(problem: Problem, criticals_hz: list[float], frequency_hz: np.ndarray,
                   responses: dict[str, np.ndarray], forces: dict[str, np.ndarray]) -> list[dict]:
     """CONTRACT checks: one per (band, critical) and one per force limit."""

@@ -52,29 +52,7 @@ def _verify(statement: Statement, solution: Solution) -> tuple[Problem, object, 
     lo, hi = statement.problem.analysis.speed_range_hz
     speeds, _ = statement.criticals(z)
     counted = int(np.sum((speeds >= lo) & (speeds <= hi)))
-    stable = stability_check(statement, design)
-    if stable is not None:
-        result.extras["log_decrement_check"] = stable
-    return design, result, bool(result.passed) and counted == len(result.critical_speeds_hz) \
-        and (stable is None or stable["passed"])
-
-
-def stability_check(statement: Statement, design: Problem) -> dict | None:
-    """The log-decrement floor on the design's own analysis model (the mesher's mesh, the
-    state space's roots at the top speed), or None when the problem sets no floor."""
-    if statement.min_log_dec is None:
-        return None
-    from optirotor.methods.statespace import StateSpace
-    from optirotor.model.assembly import assemble
-
-    top = design.analysis.speed_range_hz[1]
-    roots = StateSpace(assemble(design)).roots(2 * np.pi * top).eigenvalues
-    roots = roots[roots.imag / (2 * np.pi) <= top]
-    delta = -2 * np.pi * roots.real / roots.imag
-    smallest = float(delta.min()) if len(delta) else float("inf")
-    return {"name": f"log decrement of every mode up to {top:g} Hz at {top:g} Hz",
-            "kind": "log_decrement", "passed": bool(smallest >= statement.min_log_dec),
-            "value": smallest, "required": statement.min_log_dec}
+    return design, result, bool(result.passed) and counted == len(result.critical_speeds_hz)
 
 
 def _row_checks(statement: Statement, z: np.ndarray, splits: list[int], result
@@ -222,9 +200,6 @@ def optimize(problem: Problem, starts: int = 1, seed: int = 1,
                    and np.allclose(r["values"], o["values"], rtol=1e-3) for o in optima):
             optima.append(r)
     before = analyze(problem)
-    stable = stability_check(statement, problem)
-    if stable is not None:
-        before.extras["log_decrement_check"] = stable
     return {"statement": statement, "runs": runs, "best": best, "feasible": bool(verified),
             "local_optima": optima, "before": before,
             "before_values": [get_value(problem, t) for t in statement.targets]}

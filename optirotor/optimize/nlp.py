@@ -171,7 +171,7 @@ def transcribe(problem: Problem, objective: Callable | None = None) -> Statement
     else:
         model = affine_model(problem, targets)
     return Statement(problem, targets, scalings, model, bands, name, _force_rows(problem),
-                     custom=objective, min_log_dec=problem.optimize.min_log_dec)
+                     custom=objective, min_log_dec=problem.min_log_dec)
 
 
 def _force_rows(problem: Problem) -> list[tuple[str, np.ndarray, float]]:

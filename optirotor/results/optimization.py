@@ -11,11 +11,8 @@ SCHEMA = "optirotor.optimization/1"
 
 
 def _checks(result) -> list[dict]:
-    """The analysis' checks, and the optimiser's log-decrement floor when it has one."""
-    extra = [result.extras["log_decrement_check"]] if "log_decrement_check" in result.extras \
-        else []
     return [{k: c[k] for k in ("name", "kind", "passed", "value", "required")}
-            for c in list(result.checks) + extra]
+            for c in result.checks]
 
 
 def to_dict(out: dict) -> dict:

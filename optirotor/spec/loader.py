@@ -31,7 +31,7 @@ from optirotor.spec.problem import (
 ELEMENTS = ("timoshenko", "euler_bernoulli")
 OBJECTIVES = ("min_support_mass", "max_margin", "min_peak_force")
 TOP_LEVEL = {"name", "materials", "rotor", "bearing", "support", "unbalance", "analysis",
-             "operating_band", "force_limit", "optimize"}
+             "operating_band", "force_limit", "optimize", "stability"}
 
 
 def load_problem(path: str | Path) -> Problem:
@@ -96,10 +96,12 @@ def problem_from_dict(data: dict, file: str = "<problem>", source: Path | None =
                    for i, f in enumerate(top.sub_tables("force_limit"), 1))
     optimize = _optimize(top.raw("optimize"), disks, bearings, supports, file) \
         if top.has("optimize") else None
+    min_log_dec = _stability(top.raw("stability"), file) if top.has("stability") else None
     top.finish()
     return Problem(name=name, element=element, shaft=shaft, disks=disks, bearings=bearings,
                    supports=supports, unbalances=unbalances, analysis=analysis,
                    operating_bands=bands, force_limits=limits, optimize=optimize,
+                   min_log_dec=min_log_dec,
                    materials=tuple(materials.values()), source=source)
 
 
@@ -481,9 +483,8 @@ def _force_limit(body, index: int, bearings, file: str) -> ForceLimit:
 
 
 def _optimize(body, disks, bearings, supports, file: str) -> Optimize:
-    reader = TableReader(body, "optimize", file, {"objective", "variable", "min_log_dec"})
+    reader = TableReader(body, "optimize", file, {"objective", "variable"})
     objective = reader.string("objective", choices=OBJECTIVES)
-    floor = reader.number("min_log_dec", minimum=0.0) if reader.has("min_log_dec") else None
     valid = {f"support.{s.name}.{q}" for s in supports for q in ("k", "mass", "c")}
     valid |= {f"bearing.{b.name}.{q}" for b in bearings for q in ("k", "c")}
     valid |= {f"disk.{d.name}.position" for d in disks}
@@ -500,4 +501,12 @@ def _optimize(body, disks, bearings, supports, file: str) -> Optimize:
         item.finish()
         variables.append(DesignVariable(target, lower, upper))
     reader.finish()
-    return Optimize(objective, tuple(variables), floor)
+    return Optimize(objective, tuple(variables))
+
+
+def _stability(body, file: str) -> float:
+    """``[stability] min_log_dec``: the log-decrement floor of the modes in the range."""
+    reader = TableReader(body, "stability", file, {"min_log_dec"})
+    floor = reader.number("min_log_dec", minimum=0.0)
+    reader.finish()
+    return floor

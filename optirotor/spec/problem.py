@@ -187,9 +187,6 @@ class Optimize:
     """min_support_mass | max_margin | min_peak_force."""
     variables: tuple[DesignVariable, ...]
     """The design variables with their bounds."""
-    min_log_dec: float | None = None
-    """Smallest logarithmic decrement allowed for every mode whose damped frequency lies in
-    the speed range, at the top speed of the range; None: no such constraint."""
 
 
 @dataclass(frozen=True)
@@ -218,6 +215,10 @@ class Problem:
     """Bearing force caps."""
     optimize: Optimize | None = None
     """The optimisation statement, if any."""
+    min_log_dec: float | None = None
+    """``[stability] min_log_dec``: the smallest logarithmic decrement allowed for every mode
+    whose damped frequency lies in the speed range, at the top speed of the range (a check,
+    and a constraint of the optimiser); None: not checked."""
     materials: tuple[Material, ...] = ()
     """Every declared material."""
     source: Path | None = field(default=None, compare=False)

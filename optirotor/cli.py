@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 import traceback
+from pathlib import Path
 
 from optirotor.spec.errors import NumericalError, ProblemError
 
@@ -35,22 +36,50 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def cmd_check(args: argparse.Namespace) -> int:
-    """Run the analysis and every declared check; exit 1 when one fails."""
+def _check_one(path: str, json_file: str | None) -> tuple[int, dict]:
+    """Analyse one problem file: (exit code, JUnit outcome); the error is printed."""
     import optirotor
+    from optirotor.reporting.checks import check_table
 
-    worst = EXIT_OK
+    try:
+        problem = optirotor.load_problem(path)
+        result = optirotor.analyze(problem)
+    except ProblemError as exc:
+        print(f"{path}: INVALID\n  error: {exc}")
+        return EXIT_INVALID, {"file": path, "name": None, "checks": None, "error": str(exc)}
+    except NumericalError as exc:
+        print(f"{path}: NUMERICAL FAILURE\n  {exc}")
+        return EXIT_NUMERICAL, {"file": path, "name": None, "checks": None,
+                                "error": f"numerical failure: {exc}"}
+    if json_file:
+        result.save(json_file)
+    failed = sum(not c["passed"] for c in result.checks)
+    print(f"{path}: {result.name}: {'FAIL' if failed else 'PASS'} "
+          f"({len(result.checks) - failed} of {len(result.checks)} checks passed)")
+    print(check_table(result.checks))
+    code = EXIT_CHECK_FAILED if failed else EXIT_OK
+    return code, {"file": path, "name": result.name, "checks": result.checks, "error": None}
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    """Run the analysis and every declared check of each file; the exit code is the worst."""
+    from optirotor.reporting.checks import junit_xml
+
+    if args.json and len(args.problems) > 1:
+        raise ProblemError("--json writes one result file: give one problem file (or none)",
+                           args.json)
+    worst, outcomes = EXIT_OK, []
     for path in args.problems:
-        result = optirotor.analyze(optirotor.load_problem(path))
-        if args.json and len(args.problems) == 1:
-            result.save(args.json)
-        print(f"{path}:")
-        for c in result.checks:
-            print(f"  {'PASS' if c['passed'] else 'FAIL'}  {c['name']}: value {c['value']:.4g}, "
-                  f"required {c['required']:.4g}")
-        if not result.checks:
-            print("  (no checks declared)")
-        worst = max(worst, EXIT_OK if result.passed else EXIT_CHECK_FAILED)
+        code, outcome = _check_one(path, args.json)
+        worst = max(worst, code)
+        outcomes.append(outcome)
+    if args.junit:
+        from optirotor.results.optimization import _write
+
+        target = Path(args.junit)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        _write(target, junit_xml(outcomes))
+        print(f"JUnit XML written to {args.junit}")
     return worst
 
 
@@ -106,10 +135,15 @@ def build_parser() -> argparse.ArgumentParser:
     analyze.set_defaults(run=cmd_analyze)
     check = sub.add_parser(
         "check", help="margin checks; exit 0 pass, 1 fail, 2 invalid input, 3 numerical",
-        description="Run every check the problem files declare.",
-        epilog="example: optirotor check problems/jeffcott.toml")
+        description="Run every check the problem files declare (separation margins, bearing "
+                    "force caps, the [stability] log-decrement floor) and print a margin "
+                    "table per file. Exit 0 all pass, 1 a check failed, 2 invalid input, "
+                    "3 numerical failure: the worst over the files.",
+        epilog="example: optirotor check problems/*.toml --junit margins.xml")
     check.add_argument("problems", nargs="+", help="TOML problem files")
     check.add_argument("--json", metavar="FILE", help="write the result (one problem only)")
+    check.add_argument("--junit", metavar="FILE",
+                       help="write a JUnit XML file: one test case per check, for CI systems")
     check.set_defaults(run=cmd_check)
     opt = sub.add_parser(
         "optimize", help="Ipopt design search; exit 0 verified feasible, 1 infeasible",

@@ -107,9 +107,39 @@ def test_cli_check_exit_codes(tmp_path):
     failing.write_text(JEFFCOTT.read_text().replace("min_hz = 60.0", "min_hz = 25.0"))
     done = run_cli("check", str(failing))
     assert done.returncode == 1
-    assert "FAIL  running: critical 29.08 Hz" in done.stdout
+    # the failing line names the band and the critical, with value, required, margin left
+    line = next(x for x in done.stdout.splitlines() if "running: critical 29.08 Hz" in x)
+    assert line.rstrip().endswith("FAIL") and " pp" in line
     # several files: the exit code is the worst of them
     assert run_cli("check", str(JEFFCOTT), str(failing)).returncode == 1
+    broken = tmp_path / "broken.toml"
+    broken.write_text(JEFFCOTT.read_text().replace("k = ", "k = -", 1))
+    done = run_cli("check", str(JEFFCOTT), str(failing), str(broken))
+    assert done.returncode == 2 and "Traceback" not in done.stdout + done.stderr
+    assert "field 'k'" in done.stdout
+
+
+def test_cli_check_junit_has_one_case_per_check(tmp_path):
+    import xml.etree.ElementTree as ET
+
+    failing = tmp_path / "fail.toml"
+    failing.write_text(JEFFCOTT.read_text().replace("min_hz = 60.0", "min_hz = 25.0"))
+    report = tmp_path / "ci" / "margins.xml"
+    done = run_cli("check", str(JEFFCOTT), str(failing), "--junit", str(report))
+    assert done.returncode == 1
+    root = ET.parse(report).getroot()
+    assert root.tag == "testsuites"
+    suites = root.findall("testsuite")
+    assert len(suites) == 2
+    for suite, path in zip(suites, (JEFFCOTT, failing), strict=True):
+        result = optirotor.analyze(optirotor.load_problem(path))
+        cases = suite.findall("testcase")
+        assert [c.get("name") for c in cases] == [c["name"] for c in result.checks]
+        assert int(suite.get("tests")) == len(cases)
+        assert int(suite.get("failures")) == sum(not c["passed"] for c in result.checks)
+        assert [c.find("failure") is not None for c in cases] == \
+            [not c["passed"] for c in result.checks]
+    assert int(root.get("tests")) == sum(int(s.get("tests")) for s in suites)
 
 
 def test_modal_result_round_trips_through_json():

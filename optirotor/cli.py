@@ -1,4 +1,6 @@
-"""Command line: `optirotor analyze | check | optimize`. Thin: parse, call the library, print, exit.
+"""Command line: `optirotor analyze | check | optimize | report`.
+
+Thin: parse, call the library, print, exit.
 
 Exit codes: 0 success (check: every check passed), 1 a check failed, 2 invalid problem
 file or data (the message names file, table and field), 3 numerical failure.
@@ -118,6 +120,16 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     return EXIT_OK if out["feasible"] else EXIT_CHECK_FAILED
 
 
+def cmd_report(args: argparse.Namespace) -> int:
+    """A self-contained HTML report of a result, an optimisation directory or a problem."""
+    from optirotor.reporting.html import write_report
+
+    out = write_report(args.source, args.out, args.figures)
+    if not args.quiet:
+        print(f"report written to {out}")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with its subcommands."""
     parser = argparse.ArgumentParser(
@@ -157,6 +169,18 @@ def build_parser() -> argparse.ArgumentParser:
     opt.add_argument("--seed", type=int, default=1, help="seed of the extra starts")
     opt.add_argument("--quiet", action="store_true", help="no progress lines")
     opt.set_defaults(run=cmd_optimize)
+    report = sub.add_parser(
+        "report", help="one self-contained HTML report (figures embedded)",
+        description="Write an HTML report from saved results: a result JSON (optirotor "
+                    "analyze --json), an optimisation directory (optirotor optimize --out) or "
+                    "a problem file (analysed once). No network is needed to open it.",
+        epilog="example: optirotor report design --out report.html --figures svg")
+    report.add_argument("source", help="result JSON, optimisation directory or problem TOML")
+    report.add_argument("--out", required=True, metavar="FILE", help="the HTML file to write")
+    report.add_argument("--figures", choices=("png", "svg", "pdf"),
+                        help="also write every figure beside the report in this format")
+    report.add_argument("--quiet", action="store_true", help="print nothing")
+    report.set_defaults(run=cmd_report)
     return parser
 
 

@@ -326,3 +326,106 @@ def design_response_figure(before: AnalysisResult, after: AnalysisResult) -> Fig
             bottom.axhline(check["required"], color="tab:red", ls="--", lw=1, label=label)
     bottom.legend(fontsize=7, ncol=2)
     return figure
+
+
+def geometry_figure(result: AnalysisResult) -> Figure:
+    """The rotor as built: shaft segments (outer and bore), disks (equivalent diameter from
+    Ip), bearings (triangles) and their supports (springs to ground), to scale in z."""
+    from matplotlib.patches import Polygon, Rectangle
+
+    model = result.extras["model"]
+    figure, ax = _figure((8.0, 3.2))
+    radius = max(s["outer_diameter_m"] for s in model["segments"]) / 2
+    for s in model["segments"]:
+        ro, ri = s["outer_diameter_m"] / 2, s["inner_diameter_m"] / 2
+        ax.add_patch(Rectangle((s["start_m"], -ro), s["length_m"], 2 * ro, fc="lightsteelblue",
+                               ec="k", lw=0.8))
+        if ri > 0:
+            ax.add_patch(Rectangle((s["start_m"], -ri), s["length_m"], 2 * ri, fc="white",
+                                   ec="k", lw=0.4, ls=":"))
+    top = radius
+    for d in model["disks"]:
+        r = (d["diameter_m"] or 4 * radius) / 2
+        width = 0.02 * model["shaft_length_m"]
+        ax.add_patch(Rectangle((d["position_m"] - width / 2, -r), width, 2 * r, fc="tab:blue",
+                               ec="k", alpha=0.8))
+        ax.annotate(f"{d['name']}\n{d['mass_kg']:.3g} kg", (d["position_m"], r),
+                    ha="center", va="bottom", fontsize=7)
+        top = max(top, r)
+    for b in model["bearings"]:
+        z, h = b["position_m"], 0.6 * radius + 0.05 * top
+        ax.add_patch(Polygon([(z, -radius), (z - h / 2, -radius - h), (z + h / 2, -radius - h)],
+                             fc="tab:red", ec="k"))
+        label = b["name"] + (f"\non {b['support']}" if b["support"] else "")
+        if b["support"]:
+            ys = -radius - h - np.linspace(0, 1.2 * h, 9)
+            xs = z + 0.15 * h * np.array([0, 1, -1, 1, -1, 1, -1, 1, 0])
+            ax.plot(xs, ys, "k-", lw=0.8)
+        ax.annotate(label, (z, -radius - 2.4 * h), ha="center", va="top", fontsize=7)
+        top = max(top, radius + 3.5 * h)
+    for z in model["nodes_z_m"]:
+        ax.plot([z, z], [-radius * 0.3, radius * 0.3], color="k", lw=0.3)
+    ax.set_xlim(-0.05 * model["shaft_length_m"], 1.05 * model["shaft_length_m"])
+    ax.set_ylim(-1.3 * top, 1.3 * top)
+    ax.set_xlabel("axial position (m)")
+    ax.set_ylabel("radius (m), not to the z scale")
+    ax.set_title(f"Model: {result.name} ({result.dof} lateral dofs, {model['elements']} "
+                 f"{model['element']} elements)")
+    return figure
+
+
+def response_phase_figure(result: AnalysisResult) -> Figure:
+    """Unbalance response amplitude (log) and phase (x direction) at every disk and
+    journal, with the critical speeds and the operating bands."""
+    figure, top, bottom = _two_panels()
+    u = result.unbalance_response
+    for name, amplitude in u["amplitude_m"].items():
+        line, = top.semilogy(u["frequency_hz"], np.array(amplitude) * 1e6, label=name)
+        bottom.plot(u["frequency_hz"], u["phase_deg"][name], color=line.get_color(),
+                    label=name)
+    for ax in (top, bottom):
+        _bands(ax, result, vertical=True)
+        for critical in result.critical_speeds_hz:
+            ax.axvline(critical, color="k", lw=0.6, ls=":")
+    return _finish_two_panels(figure, top, bottom, "response, major semi-axis (µm)",
+                              "phase of x (deg)", "speed = excitation frequency (Hz)",
+                              f"Unbalance response: {result.name}")
+
+
+def bearing_forces_figure(result: AnalysisResult) -> Figure:
+    """Bearing force amplitudes over the sweep against their caps (over the operating bands
+    or the whole range), with the bands."""
+    figure, ax = _figure()
+    b = result.bearing_forces
+    for name, force in b["amplitude_n"].items():
+        ax.semilogy(b["frequency_hz"], force, label=name)
+    _bands(ax, result, vertical=True)
+    bands = result.extras.get("operating_bands", [])
+    for check in (c for c in result.checks if c["kind"] == "bearing_force"):
+        if check["name"].endswith("over operating") and bands:
+            for j, band in enumerate(bands):
+                ax.hlines(check["required"], band["min_hz"], band["max_hz"], color="tab:red",
+                          lw=2, label=f"cap: {check['name']}" if j == 0 else None)
+        else:
+            ax.axhline(check["required"], color="tab:red", ls="--", lw=1,
+                       label=f"cap: {check['name']}")
+    ax.set_xlabel("speed = excitation frequency (Hz)")
+    ax.set_ylabel("bearing force amplitude (N)")
+    ax.set_title(f"Bearing forces: {result.name}")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    return figure
+
+
+def history_figure(optimization: dict) -> Figure:
+    """Ipopt's iteration history of the best design: objective and constraint violation."""
+    figure, top, bottom = _two_panels((7.0, 5.0))
+    history = optimization["history"]
+    it = np.arange(len(history))
+    name = optimization["objective"]["name"]
+    top.plot(it, [h["objective"] for h in history], ".-", label=name)
+    bottom.semilogy(it, [max(h["violation"], 1e-16) for h in history], ".-", color="tab:red",
+                    label="largest constraint violation")
+    return _finish_two_panels(figure, top, bottom, "objective", "constraint violation",
+                              "Ipopt iteration (all rounds of the best search)",
+                              f"Optimisation history: {optimization['name']}")

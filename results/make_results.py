@@ -57,6 +57,27 @@ def design_case(out: Path) -> None:
         out / f"{problem.name}_response.png", dpi=110)
     print(f"problems/aero_hp_rotor_design.toml: {problem.name}/ and 2 figures",
           file=sys.stderr)
+    rendered_report(directory, out / f"{problem.name}_report.html")
+
+
+def rendered_report(source: Path, html: Path) -> None:
+    """`optirotor report` of ``source``, and Chromium's print of it to PDF (as a reader's
+    browser renders it) when Chromium is installed."""
+    import shutil
+    import subprocess
+
+    from optirotor.reporting.html import write_report
+
+    write_report(source, html)
+    browser = shutil.which("chromium") or shutil.which("chromium-browser")
+    if browser is None:
+        print(f"{html.name}: written; Chromium not installed, PDF not rendered", file=sys.stderr)
+        return
+    subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu",
+                    "--no-pdf-header-footer", f"--print-to-pdf={html.with_suffix('.pdf')}",
+                    html.resolve().as_uri()], check=True, capture_output=True, timeout=300)
+    print(f"{html.name} and its Chromium rendering {html.with_suffix('.pdf').name}",
+          file=sys.stderr)
 
 
 def support_mass_case(out: Path) -> None:

@@ -75,7 +75,8 @@ def analyze(problem: Problem) -> AnalysisResult:
         "model": {"element": problem.element, "nodes_z_m": model.mesh.nodes_z.tolist(),
                   "shaft_length_m": problem.shaft_length,
                   "elements": len(model.mesh.element_lengths),
-                  "supports_condensed": [s.name for s in problem.supports if s.mass == 0.0]},
+                  "supports_condensed": [s.name for s in problem.supports if s.mass == 0.0],
+                  **_geometry(problem)},
         "critical_speeds": [{"speed_hz": c.speed_hz, "speed_rpm": 60.0 * c.speed_hz,
                              "log_dec": c.log_dec, "forward_fraction": c.forward_fraction,
                              "support_resonance": _nearest_resonance(problem, c.speed_hz)}
@@ -178,3 +179,23 @@ def _map(problem: Problem, parameter: str, static_hz: float | None = None) -> di
     result["dynamic_stiffness_curves"] = dynamic_stiffness_curves(problem, static_hz)
     result["dynamic_stiffness_note"] = DYNAMIC_CURVE_NOTE
     return result
+
+
+def _geometry(problem: Problem) -> dict:
+    """Shaft segments, disks, bearings and supports, for drawing the rotor (reports)."""
+    segments, start = [], 0.0
+    for seg in problem.shaft:
+        segments.append({"start_m": start, "length_m": seg.length,
+                         "outer_diameter_m": seg.outer_diameter,
+                         "inner_diameter_m": seg.inner_diameter})
+        start += seg.length
+    return {"segments": segments,
+            "disks": [{"name": d.name, "position_m": d.position, "mass_kg": d.mass,
+                       "diameter_m": math.sqrt(8.0 * d.Ip / d.mass) if d.Ip > 0 else None}
+                      for d in problem.disks],
+            "bearings": [{"name": b.name, "position_m": b.position, "support": b.support}
+                         for b in problem.bearings],
+            "supports": [{"name": s.name, "mass_kg": s.mass,
+                          "kind": "table" if s.tabulated else "realised table"
+                          if s.structure is not None else "mass-spring"}
+                         for s in problem.supports]}

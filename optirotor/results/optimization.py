@@ -55,6 +55,7 @@ def _write(path: Path, text: str) -> None:
     try:
         with os.fdopen(handle, "w") as file:
             file.write(text)
+        os.chmod(temporary, 0o644)  # mkstemp's 0600 is for the temporary only
         os.replace(temporary, path)
     except BaseException:
         Path(temporary).unlink(missing_ok=True)

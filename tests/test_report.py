@@ -1,0 +1,70 @@
+"""`optirotor report`: one self-contained HTML file, seen as a person sees it (Chromium)."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+import optirotor
+from optirotor.optimize.driver import optimize
+from optirotor.reporting.html import write_report
+from optirotor.results.optimization import save
+
+ROOT = Path(__file__).resolve().parent.parent
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+PROBE = """<script>window.addEventListener('load', () => { const im = [...document.images];
+document.title = 'images=' + im.length + ' broken=' +
+im.filter(i => !(i.complete && i.naturalWidth > 0)).length; });</script></body>"""
+
+
+@pytest.fixture(scope="module")
+def reports(tmp_path_factory):
+    """A report of an analysis result and one of an optimisation directory."""
+    out = tmp_path_factory.mktemp("reports")
+    result = out / "two_disk.json"
+    optirotor.analyze(optirotor.load_problem(ROOT / "problems" / "two_disk_rotor.toml")
+                      ).save(result)
+    design = out / "design"
+    save(optimize(optirotor.load_problem(ROOT / "problems" / "jeffcott_design.toml")), design)
+    return {"analysis": write_report(result, out / "analysis.html"),
+            "optimisation": write_report(design, out / "optimisation.html", figures="svg")}
+
+
+def test_report_is_self_contained_with_every_section(reports):
+    text = reports["analysis"].read_text()
+    for heading in ("Summary", "Margins", "Model", "Campbell diagram", "Critical speed maps",
+                    "Mode shapes", "Unbalance response", "Bearing forces"):
+        assert f"<h2>{heading}</h2>" in text
+    sources = re.findall(r"<img[^>]* src='([^']*)'", text)
+    result = optirotor.AnalysisResult.load(reports["analysis"].with_name("two_disk.json"))
+    maps = sum(k in result.extras for k in ("critical_speed_map", "support_critical_speed_map"))
+    # model, Campbell, the maps, mode shapes, response and phase, bearing forces
+    assert len(sources) == 5 + maps
+    assert all(s.startswith("data:image/png;base64,") for s in sources)
+    assert "http://" not in text and "https://" not in text  # opens without a network
+    design = reports["optimisation"].read_text()
+    for heading in ("Optimisation", "Before and after", "Optimisation history"):
+        assert f"<h2>{heading}</h2>" in design
+    beside = list(reports["optimisation"].parent.glob("optimisation_*.svg"))
+    assert len(beside) == len(re.findall(r"<img", design))
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="headless Chromium not installed (Debian package "
+                    "'chromium'): the rendered-report check needs a browser")
+@pytest.mark.parametrize("kind", ["analysis", "optimisation"])
+def test_report_renders_in_chromium_with_no_broken_image(reports, kind, tmp_path):
+    # the page as Chromium loads it: a probe script counts the images and those that did
+    # not decode (complete with a natural width) and writes both into the title
+    page = tmp_path / "probe.html"
+    page.write_text(reports[kind].read_text().replace("</body>", PROBE))
+    done = subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu",
+                           "--virtual-time-budget=20000", "--dump-dom", page.as_uri()],
+                          capture_output=True, text=True, timeout=120)
+    title = re.search(r"<title>(.*?)</title>", done.stdout)
+    assert title, done.stderr[-2000:]
+    images = len(re.findall(r"<img", reports[kind].read_text()))
+    assert title.group(1) == f"images={images} broken=0"

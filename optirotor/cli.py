@@ -102,8 +102,9 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     from optirotor.results.optimization import save, to_dict
 
     problem = optirotor.load_problem(args.problem)
+    # progress lines on a terminal only (a CI log or a pipe gets the final table)
     out = optimize(problem, starts=args.starts, seed=args.seed,
-                   report=None if args.quiet else _progress)
+                   report=_progress if sys.stdout.isatty() and not args.quiet else None)
     toml_path, json_path = save(out, args.out)
     data = to_dict(out)
     print(f"\n{data['name']}: {data['status'].upper()} (Ipopt: {data['ipopt_status']}, "
@@ -167,7 +168,8 @@ def build_parser() -> argparse.ArgumentParser:
     opt.add_argument("--starts", type=int, default=1, help="number of starts (default 1: the "
                      "file's design; more are drawn with --seed)")
     opt.add_argument("--seed", type=int, default=1, help="seed of the extra starts")
-    opt.add_argument("--quiet", action="store_true", help="no progress lines")
+    opt.add_argument("--quiet", action="store_true",
+                     help="no progress lines (they appear only on a terminal anyway)")
     opt.set_defaults(run=cmd_optimize)
     report = sub.add_parser(
         "report", help="one self-contained HTML report (figures embedded)",

@@ -28,7 +28,12 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     """Run every analysis of a problem, print a summary, write the result JSON."""
     import optirotor
 
-    result = optirotor.analyze(optirotor.load_problem(args.problem))
+    def stage(name: str) -> None:  # progress on a terminal only
+        print(f"  {name} ...", file=sys.stderr, flush=True)
+
+    live = sys.stderr.isatty() and not args.quiet
+    result = optirotor.analyze(optirotor.load_problem(args.problem),
+                               progress=stage if live else None)
     if args.json:
         result.save(args.json)
     if not args.quiet:

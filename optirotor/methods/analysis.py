@@ -30,9 +30,11 @@ DYNAMIC_CURVE_NOTE = (
     "when every support has the same K_D (otherwise an estimate); Re K_D <= 0 is not on the map")
 
 
-def analyze(problem: Problem) -> AnalysisResult:
+def analyze(problem: Problem, progress=None) -> AnalysisResult:
     """Natural frequencies, Campbell diagram, critical speeds, unbalance response, bearing
     forces, margin checks and the undamped critical speed map of a problem.
+
+    ``progress``: called with the name of each stage as it starts (e.g. a terminal line).
 
     Examples
     --------
@@ -41,9 +43,11 @@ def analyze(problem: Problem) -> AnalysisResult:
     >>> [round(f, 2) for f in result.critical_speeds_hz]
     [29.08]
     """
+    step = progress or (lambda stage: None)
     model = assemble(problem)
     settings = problem.analysis
     extras: dict = {}
+    step("modes at rest and Campbell diagram")
     if model.tabulated:
         rest, warnings = modes_own_kd(model, 0.0, settings.modes, damped=False)
         diagram, more = campbell_own_kd(model, settings.campbell_speeds_hz, settings.modes)
@@ -53,10 +57,12 @@ def analyze(problem: Problem) -> AnalysisResult:
         rest = modal_analysis(model, 0.0, damped=False, modes=settings.modes)
         diagram = campbell(model, settings.campbell_speeds_hz, settings.modes)
         warnings = []
+    step("critical speeds")
     found, more = critical_speeds(model, settings.speed_range_hz, settings.speed_step_hz)
     warnings += more
     criticals = [c.speed_hz for c in found]
     grid = speed_grid(settings.speed_range_hz, settings.speed_step_hz)
+    step(f"unbalance response, {len(grid)} speeds")
     sweep = unbalance_sweep(model, grid)
     amplitude, phase = {}, {}
     points = [(d.name, d.position) for d in problem.disks]
@@ -90,6 +96,7 @@ def analyze(problem: Problem) -> AnalysisResult:
     if realised:
         extras["realisations"] = realised
     static_hz = table_range_hz(model)[0] if model.tabulated else None
+    step("critical speed maps")
     extras["critical_speed_map"] = _map(problem, "bearing", static_hz)
     if problem.supports and all(s.structure is None for s in problem.supports):
         extras["support_critical_speed_map"] = _map(problem, "support", static_hz)

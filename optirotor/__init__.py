@@ -32,7 +32,7 @@ from optirotor.spec.loader import load_problem  # noqa: E402
 from optirotor.spec.problem import Problem  # noqa: E402
 
 __all__ = ["AnalysisResult", "NumericalError", "OptirotorError", "Problem", "ProblemError",
-           "RotorModel", "analyze", "assemble", "check", "load_problem"]
+           "RotorModel", "analyze", "assemble", "check", "explore", "load_problem", "optimize"]
 __version__ = "0.1.0"
 
 if _LIMIT_LOADED_BLAS:  # after the imports above loaded scipy's BLAS too
@@ -44,3 +44,13 @@ if _LIMIT_LOADED_BLAS:  # after the imports above loaded scipy's BLAS too
 def check(problem: Problem) -> list[dict]:
     """The margin checks of a problem, as `optirotor check` runs them."""
     return analyze(problem).checks
+
+
+def explore(problem: Problem, **options):
+    """As `optirotor explore` (see :func:`optirotor.exploration.run.explore`)."""
+    from optirotor.exploration.run import explore as run
+
+    return run(problem, **options)
+
+
+from optirotor import optimize  # noqa: E402  (the package is callable: optirotor.optimize(problem))

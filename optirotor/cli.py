@@ -1,4 +1,4 @@
-"""Command line: `optirotor analyze | check | optimize | report`.
+"""Command line: `optirotor analyze | check | optimize | explore | report`.
 
 Thin: parse, call the library, print, exit.
 
@@ -126,6 +126,33 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     return EXIT_OK if out["feasible"] else EXIT_CHECK_FAILED
 
 
+def cmd_explore(args: argparse.Namespace) -> int:
+    """Evaluate a sample of designs into a resumable SQLite store."""
+    import optirotor
+
+    live = sys.stderr.isatty() and not args.quiet
+
+    def progress(done: int, total: int, rate: float) -> None:
+        left = (total - done) / rate if rate > 0 else float("nan")
+        print(f"\r  {done}/{total} designs, {rate:.2f}/s, about {left:.0f} s left  ",
+              end="" if done < total else "\n", file=sys.stderr, flush=True)
+
+    store = optirotor.explore(optirotor.load_problem(args.problem), method=args.method,
+                              samples=args.samples, seed=args.seed, store=args.store,
+                              workers=args.workers, scheduler=args.scheduler,
+                              spread=args.spread, progress=progress if live else None)
+    rows = store.rows()
+    failed = sum(r["status"] == "failed" for r in rows)
+    passing = sum(r["status"] == "done" and r["passed"] for r in rows)
+    print(f"{args.store}: {len(rows)} designs ({passing} pass every check, "
+          f"{len(rows) - failed - passing} fail one, {failed} could not be analysed)")
+    if args.csv:
+        store.export_csv(args.csv)
+        print(f"CSV written to {args.csv}")
+    store.close()
+    return EXIT_OK
+
+
 def cmd_report(args: argparse.Namespace) -> int:
     """A self-contained HTML report of a result, an optimisation directory or a problem."""
     from optirotor.reporting.html import write_report
@@ -176,6 +203,29 @@ def build_parser() -> argparse.ArgumentParser:
     opt.add_argument("--quiet", action="store_true",
                      help="no progress lines (they appear only on a terminal anyway)")
     opt.set_defaults(run=cmd_optimize)
+    explore = sub.add_parser(
+        "explore", help="evaluate a sample of designs into a resumable SQLite store",
+        description="Analyse and check every design point of a grid, Latin hypercube, Sobol "
+                    "or Monte Carlo sample over the [optimize] variables; each finished point "
+                    "is committed to the store, and the same command resumes a stopped run.",
+        epilog="example: optirotor explore problems/jeffcott_design.toml --samples 64 "
+               "--method sobol --seed 1 --store designs.sqlite")
+    explore.add_argument("problem", help="TOML problem file with [[optimize.variable]]s")
+    explore.add_argument("--samples", type=int, default=16, help="points (grid: nearest full "
+                         "grid)")
+    explore.add_argument("--method", default="lhs", choices=("grid", "lhs", "sobol",
+                                                             "montecarlo"))
+    explore.add_argument("--seed", type=int, default=1)
+    explore.add_argument("--spread", type=float, default=0.2,
+                         help="montecarlo: relative scatter around the file's design")
+    explore.add_argument("--store", default="exploration.sqlite", metavar="FILE.sqlite")
+    explore.add_argument("--workers", type=int, help="local processes (default all cores; 1: "
+                         "serial)")
+    explore.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                         help="a Dask scheduler ('local' starts a LocalCluster)")
+    explore.add_argument("--csv", metavar="FILE", help="also export the store as CSV")
+    explore.add_argument("--quiet", action="store_true", help="no progress line")
+    explore.set_defaults(run=cmd_explore)
     report = sub.add_parser(
         "report", help="one self-contained HTML report (figures embedded)",
         description="Write an HTML report from saved results: a result JSON (optirotor "

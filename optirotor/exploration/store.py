@@ -1,0 +1,81 @@
+"""The exploration store: SQLite (WAL), one row per design point, committed as it arrives.
+
+Table ``designs`` (CONTRACT): ``id`` (the point's index in the sample), one REAL column per
+design target (named by the target), ``status`` (done | failed), ``reason`` (why it failed),
+``passed``, ``min_margin`` (smallest separation margin), ``peak_force_n`` (largest bearing
+force), ``critical_speeds_hz`` and ``checks`` (JSON). Table ``exploration`` holds what the
+points are (problem digest, method, samples, seed, spread): a store answers one exploration,
+so running the same command again resumes it, and a different one is refused.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+from pathlib import Path
+
+from optirotor.spec.errors import ProblemError
+
+RESULT_COLUMNS = (("status", "TEXT"), ("reason", "TEXT"), ("passed", "INTEGER"),
+                  ("min_margin", "REAL"), ("peak_force_n", "REAL"),
+                  ("critical_speeds_hz", "TEXT"), ("checks", "TEXT"))
+
+
+def _quote(name: str) -> str:
+    return '"' + name.replace('"', '""') + '"'
+
+
+class Store:
+    """One exploration's SQLite file."""
+
+    def __init__(self, path: str | Path, key: dict, targets: list[str]) -> None:
+        self.path, self.targets = Path(path), targets
+        self.db = sqlite3.connect(self.path, timeout=60)
+        self.db.execute("PRAGMA journal_mode=WAL")
+        self.db.execute("PRAGMA synchronous=NORMAL")
+        self.db.execute("CREATE TABLE IF NOT EXISTS exploration (key TEXT NOT NULL)")
+        stored = self.db.execute("SELECT key FROM exploration").fetchone()
+        text = json.dumps(key, sort_keys=True)
+        if stored is None:
+            self.db.execute("INSERT INTO exploration VALUES (?)", (text,))
+        elif stored[0] != text:
+            raise ProblemError(f"the store holds another exploration ({stored[0]}); use a new "
+                               "--store file for this one", str(self.path))
+        columns = ", ".join([f"{_quote(t)} REAL" for t in targets]
+                            + [f"{n} {kind}" for n, kind in RESULT_COLUMNS])
+        self.db.execute(f"CREATE TABLE IF NOT EXISTS designs (id INTEGER PRIMARY KEY, {columns})")
+        self.db.commit()
+
+    def finished(self) -> set[int]:
+        """Ids of the points already stored (done or failed)."""
+        return {row[0] for row in self.db.execute("SELECT id FROM designs")}
+
+    def add(self, index: int, values, record: dict) -> None:
+        """Commit one finished point (a point is never stored twice: id is the key)."""
+        names = ["id"] + [_quote(t) for t in self.targets] + [n for n, _ in RESULT_COLUMNS]
+        row = [index] + [float(v) for v in values] + [
+            record["status"], record.get("reason"), record.get("passed"),
+            record.get("min_margin"), record.get("peak_force_n"),
+            json.dumps(record.get("critical_speeds_hz")), json.dumps(record.get("checks"))]
+        self.db.execute(f"INSERT OR IGNORE INTO designs ({', '.join(names)}) VALUES "
+                        f"({', '.join('?' * len(row))})", row)
+        self.db.commit()
+
+    def rows(self) -> list[dict]:
+        """Every stored point, by id."""
+        cursor = self.db.execute("SELECT * FROM designs ORDER BY id")
+        names = [c[0] for c in cursor.description]
+        return [dict(zip(names, row, strict=True)) for row in cursor]
+
+    def export_csv(self, path: str | Path) -> None:
+        """The designs table as CSV (JSON columns as text)."""
+        import csv
+
+        rows = self.rows()
+        with open(path, "w", newline="", encoding="utf-8") as handle:
+            writer = csv.DictWriter(handle, fieldnames=list(rows[0]) if rows else ["id"])
+            writer.writeheader()
+            writer.writerows(rows)
+
+    def close(self) -> None:
+        self.db.close()

@@ -1,0 +1,114 @@
+"""Design-space exploration (optirotor.exploration): samples, store, backends, resume."""
+
+from __future__ import annotations
+
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import optirotor
+from optirotor.exploration.samples import design_points
+
+ROOT = Path(__file__).resolve().parent.parent
+DESIGN = ROOT / "problems" / "jeffcott_design.toml"
+
+
+def rows(store) -> list[dict]:
+    return store.rows()
+
+
+def test_lhs_and_sobol_cover_the_scaled_box_and_repeat_with_the_seed():
+    problem = optirotor.load_problem(DESIGN)
+    for method in ("lhs", "sobol"):
+        a, b = (design_points(problem, method, 16, seed=3) for _ in range(2))
+        np.testing.assert_array_equal(a, b)  # the same seed, the same points, to the bit
+        z = np.log(a[:, 0] / 0.1) / np.log(100.0 / 0.1)  # log-scaled mass in [0.1, 100]
+        # Latin hypercube: one point in each of the 16 strata of z
+        if method == "lhs":
+            assert sorted(np.floor(z * 16).astype(int)) == list(range(16))
+        assert z.min() >= 0.0 and z.max() <= 1.0
+    scatter = design_points(problem, "montecarlo", 200, seed=1, spread=0.2)
+    assert np.all(np.abs(scatter[:, 0] / 8.0 - 1.0) <= 0.2)  # +-20 % around the file's 8 kg
+
+
+def test_pool_and_serial_give_identical_stores(tmp_path):
+    problem = optirotor.load_problem(DESIGN)
+    serial = optirotor.explore(problem, method="lhs", samples=6, store=tmp_path / "s.sqlite",
+                               workers=1)
+    pool = optirotor.explore(problem, method="lhs", samples=6, store=tmp_path / "p.sqlite",
+                             workers=2)
+    assert rows(serial) == rows(pool) and len(rows(pool)) == 6  # to the bit: same floats
+
+
+def test_dask_local_cluster_gives_the_same_store(tmp_path):
+    pytest.importorskip("dask.distributed", reason="the dask extra is not installed "
+                        "(pip install 'optirotor[dask]')")
+    problem = optirotor.load_problem(DESIGN)
+    serial = optirotor.explore(problem, method="sobol", samples=4, store=tmp_path / "s.sqlite",
+                               workers=1)
+    dask = optirotor.explore(problem, method="sobol", samples=4, store=tmp_path / "d.sqlite",
+                             scheduler="local")
+    assert rows(serial) == rows(dask)
+
+
+def test_a_point_that_cannot_be_analysed_is_stored_as_failed(tmp_path):
+    # massless supports whose bearing and support stiffness can both be 0 at a grid corner:
+    # the support dof has no stiffness at all, the analysis refuses it, the run goes on
+    text = (ROOT / "problems" / "jeffcott_support_massless.toml").read_text() + (
+        '\n[optimize]\nobjective = "min_support_mass"\n'
+        '[[optimize.variable]]\ntarget = "bearing.B1.k"\nlower = 0.0\nupper = 5.0e6\n'
+        '[[optimize.variable]]\ntarget = "support.S1.k"\nlower = 0.0\nupper = 8.0e5\n')
+    path = tmp_path / "corner.toml"
+    path.write_text(text)
+    store = optirotor.explore(optirotor.load_problem(path), method="grid", samples=4,
+                              store=tmp_path / "g.sqlite", workers=1)
+    stored = rows(store)
+    assert len(stored) == 4
+    failed = [r for r in stored if r["status"] == "failed"]
+    assert len(failed) == 1 and failed[0]["bearing.B1.k"] == failed[0]["support.S1.k"] == 0.0
+    assert "zero total stiffness" in failed[0]["reason"]
+    assert all(r["status"] == "done" for r in stored if r is not failed[0])
+
+
+def test_killed_run_resumes_without_loss_or_duplicates(tmp_path):
+    # a subprocess exploration killed with SIGKILL after a few points, then the same command
+    # again: every point exactly once, equal to an uninterrupted run's
+    store = tmp_path / "killed.sqlite"
+    command = [sys.executable, "-m", "optirotor.cli", "explore", str(DESIGN), "--samples", "12",
+               "--method", "lhs", "--seed", "5", "--workers", "1", "--store", str(store)]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    count = 0
+    while time.time() < deadline and process.poll() is None:
+        time.sleep(0.2)
+        try:
+            with sqlite3.connect(store, timeout=5) as db:
+                count = db.execute("SELECT COUNT(*) FROM designs").fetchone()[0]
+        except sqlite3.OperationalError:
+            continue
+        if count >= 3:
+            break
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    assert 3 <= count < 12, "the run must be killed mid-way"
+    assert subprocess.run(command, capture_output=True).returncode == 0
+    resumed = optirotor.explore(optirotor.load_problem(DESIGN), method="lhs", samples=12,
+                                seed=5, store=store, workers=1)
+    whole = optirotor.explore(optirotor.load_problem(DESIGN), method="lhs", samples=12, seed=5,
+                              store=tmp_path / "whole.sqlite", workers=1)
+    assert [r["id"] for r in rows(resumed)] == list(range(12))
+    assert rows(resumed) == rows(whole)
+
+
+def test_a_store_of_another_exploration_is_refused(tmp_path):
+    problem = optirotor.load_problem(DESIGN)
+    optirotor.explore(problem, method="lhs", samples=2, store=tmp_path / "x.sqlite", workers=1)
+    with pytest.raises(optirotor.ProblemError, match="holds another exploration"):
+        optirotor.explore(problem, method="lhs", samples=3, store=tmp_path / "x.sqlite",
+                          workers=1)

@@ -107,3 +107,61 @@ def test_the_route_matches_the_full_scan_on_the_two_mass_table(tmp_path):
     # two independent routes to the same roots, each refined to 1e-10 of the range
     np.testing.assert_allclose([c.speed_hz for c in fast], [c.speed_hz for c in scan],
                                rtol=1e-8)
+
+
+@pytest.mark.parametrize("case", ["literature", "support_with_mass", "static_support"])
+def test_batched_reduced_roots_are_those_of_the_reduced_state_space(literature, tmp_path, case):
+    # the batch assembles the first-order form once and adds K_D per speed: against
+    # StateSpace built from scratch at each speed (massless table dofs as first-order
+    # states; a tabulated support with mass, k and c added: massive dofs; a second,
+    # massless and undamped support: condensed statically), the same roots up to the
+    # eigen-solver's rounding (~1e-16 of the largest root, below 1e-10 of these)
+    from test_tabulated_supports import problem_pair
+
+    if case == "literature":
+        model, speeds = literature, [0.0, 1.0, 160.0, 327.5, 334.7, 500.0]
+    elif case == "support_with_mass":
+        _, tabulated = problem_pair(tmp_path, extra="\nmass = 5.0\nk = 1.0e7\nc = 200.0")
+        model, speeds = optirotor.assemble(tabulated), [1.0, 35.0, 250.0, 500.0]
+    else:
+        problem_pair(tmp_path)
+        path = tmp_path / "tabulated.toml"
+        text = path.read_text().replace('name = "B1"\nposition = 0.0\nk = 1.0e7\nc = 500.0',
+                                        'name = "B1"\nposition = 0.0\nk = 1.0e7\nc = 0.0\n'
+                                        'support = "S0"')
+        path.write_text(text + '\n[[support]]\nname = "S0"\nmass = 0.0\nk = 5.0e7\nc = 0.0\n')
+        model, speeds = optirotor.assemble(optirotor.load_problem(path)), [1.0, 35.0, 500.0]
+        assert len(model.massless) == 4
+    reduced = ReducedModel(model, (speeds[0], speeds[-1]), 2000.0)
+    reduced.evaluate(np.array(speeds))
+    for speed in speeds:
+        roots = reduced.state(speed).roots(TWO_PI * speed)
+        expected = reduced._forward(roots.eigenvalues, roots.vectors)
+        values, vectors, fraction = reduced.roots(speed)
+        np.testing.assert_allclose(values, expected[0], rtol=1e-10)
+        np.testing.assert_allclose(fraction, expected[2], atol=1e-9)
+    assert reduced.evaluations == len(speeds)  # each speed once, asked twice
+
+
+def test_a_count_jump_at_a_zero_of_re_kd_gets_brents_verdict(literature):
+    # at the two zeros of Re K_D of S1 the forward-mode count jumps (a slow mode enters far
+    # below 1X); the shortcut recognises them there, and Brent's method on the same
+    # intervals converges to the same zeros (to its tolerance) and finds no crossing
+    from scipy.optimize import brentq
+
+    from optirotor.methods.critical import JUMP_STEP, ROOT_TOLERANCE, _resolve, count_changes
+    from optirotor.methods.tabulated_critical import _jump_at_zero, kd_grid, stiffness_zeros
+
+    reduced = ReducedModel(literature, (0.0, 500.0), 2000.0)
+    grid = kd_grid(literature, (0.0, 500.0), 1.0)
+    zeros = stiffness_zeros(literature, (0.0, 500.0))
+    jumps = [i for i in count_changes(reduced, (0.0, 500.0), 1.0, grid)
+             if i[2] != i[3] and _jump_at_zero(reduced, *i, zeros)]
+    assert len(jumps) == len(zeros) == 2
+    for (a, b, na, nb), zero in zip(jumps, zeros, strict=True):
+        k = min(na, nb)
+        root = brentq(lambda s, k=k: reduced(s)[0][k] - s, a, b, xtol=ROOT_TOLERANCE * 500.0)
+        assert abs(root - zero) < JUMP_STEP * zero
+        found, warnings = [], []
+        _resolve(reduced, a, b, na, nb, found, warnings, 500.0)
+        assert found == [] and warnings == []

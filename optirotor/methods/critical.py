@@ -27,6 +27,8 @@ ROOT_TOLERANCE = 1e-10
 """Relative tolerance of the refined critical speed."""
 JUMP_TOLERANCE = 1e-6
 """|h| above this fraction of W at a converged root means h jumped: not a crossing."""
+JUMP_STEP = 1e-7
+"""At a jump of h, the forward modes are compared this fraction of W below and above it."""
 
 
 @dataclass(frozen=True)
@@ -232,33 +234,44 @@ def scan_crossings(modes, range_hz: tuple[float, float], step_hz: float,
                    grid: np.ndarray | None = None) -> tuple[list[CriticalSpeed], list[str]]:
     """Every W in ``range_hz`` at which one of the frequencies ``modes(W)[0]`` equals W.
 
-    ``modes(W)`` returns (ascending frequencies Hz, log decrements, forward fractions). The
-    count of frequencies below W is taken on a grid of at most :data:`SCAN_INTERVALS`
-    intervals (``step_hz`` if that is coarser). An interval whose count does not change can
-    still hide two crossings if the frequency nearest W dips across it and back; a parabola
-    through that frequency's distance to W at three neighbouring grid points flags such an
-    interval, which is then bisected. Every change of count is refined by Brent's method.
-    An explicit ascending ``grid`` spanning the range (e.g. denser near support resonances)
-    replaces the default one.
+    ``modes(W)`` returns (ascending frequencies Hz, log decrements, forward fractions).
+    Every interval of :func:`count_changes` is refined by Brent's method.
+    """
+    found: list[CriticalSpeed] = []
+    warnings: list[str] = []
+    for a, b, na, nb in count_changes(modes, range_hz, step_hz, grid):
+        _resolve(modes, a, b, na, nb, found, warnings, range_hz[1])
+    found.sort(key=lambda c: c.speed_hz)
+    return found, warnings
+
+
+def count_changes(modes, range_hz: tuple[float, float], step_hz: float,
+                  grid: np.ndarray | None = None) -> list[tuple[float, float, int, int]]:
+    """(a, b, count at a, count at b) of every interval in which the count of frequencies
+    ``modes(W)[0]`` below W changes, or may hide two crossings.
+
+    The count is taken on a grid of at most :data:`SCAN_INTERVALS` intervals (``step_hz``
+    if that is coarser). An interval whose count does not change can still hide two
+    crossings if the frequency nearest W dips across it and back; a parabola through that
+    frequency's distance to W at three neighbouring grid points flags such an interval,
+    which is then bisected (both halves are listed). An explicit ascending ``grid``
+    spanning the range (e.g. denser near support resonances) replaces the default one.
     """
     lo, hi = range_hz
     if grid is None:
         grid = speed_grid(range_hz, max(step_hz, (hi - lo) / SCAN_INTERVALS))
     forward = [modes(s)[0] for s in grid]
     counts = [int(np.sum(f < s)) for f, s in zip(forward, grid, strict=True)]
-    found: list[CriticalSpeed] = []
-    warnings: list[str] = []
+    intervals = []
     for i, (a, b, na, nb) in enumerate(zip(grid[:-1], grid[1:], counts[:-1], counts[1:],
                                              strict=True)):
         if na == nb and _may_hide_crossings(grid, forward, counts, i):
             mid = 0.5 * (a + b)
             nm = int(np.sum(modes(mid)[0] < mid))
-            _resolve(modes, a, mid, na, nm, found, warnings, hi)
-            _resolve(modes, mid, b, nm, nb, found, warnings, hi)
+            intervals += [(a, mid, na, nm), (mid, b, nm, nb)]
         elif na != nb:
-            _resolve(modes, a, b, na, nb, found, warnings, hi)
-    found.sort(key=lambda c: c.speed_hz)
-    return found, warnings
+            intervals.append((a, b, na, nb))
+    return intervals
 
 
 def _degenerate(modes, speed: float, k: int, count: int) -> bool:
@@ -278,7 +291,7 @@ def _mode_enters_far_below(modes, root: float) -> bool:
     evaluated at W applied to a slow motion. It is not a mode of the rotor near W and must
     not be counted, reported as a critical, or warned about.
     """
-    step = 1e-7 * max(root, 1.0)
+    step = JUMP_STEP * max(root, 1.0)
     below, above = modes(root - step)[0], modes(root + step)[0]
     if len(below) == len(above):
         return False
@@ -300,16 +313,31 @@ def _may_hide_crossings(grid: np.ndarray, forward: list[np.ndarray], counts: lis
             points = list(window)
             if any(len(forward[j]) <= k or k < 0 for j in points):
                 continue
-            speeds = grid[points]
-            gaps = np.array([forward[j][k] - grid[j] for j in points])
-            a, b, c = np.polyfit(speeds, gaps, 2)
-            if a == 0.0:
-                continue
-            vertex = -b / (2 * a)
-            if grid[i] < vertex < grid[i + 1] and np.sign(np.polyval([a, b, c], vertex)) \
+            speeds = [float(grid[j]) for j in points]
+            gaps = [float(forward[j][k] - grid[j]) for j in points]
+            vertex, extremum = _parabola_vertex(speeds, gaps)
+            if grid[i] < vertex < grid[i + 1] and np.sign(extremum) \
                     != np.sign(gaps[points.index(i)]):
                 return True
     return False
+
+
+def _parabola_vertex(x: list[float], y: list[float]) -> tuple[float, float]:
+    """Vertex (x, y) of the parabola through three points with ascending x (the interpolating
+    quadratic written about the middle point); (nan, nan) when it is a straight line.
+
+    Examples
+    --------
+    >>> _parabola_vertex([0.0, 1.0, 3.0], [4.0, 1.0, 1.0])  # (x - 2)^2
+    (2.0, 0.0)
+    """
+    h0, h1 = x[1] - x[0], x[2] - x[1]
+    d0, d1 = (y[1] - y[0]) / h0, (y[2] - y[1]) / h1
+    curvature = (d1 - d0) / (h0 + h1)
+    if curvature == 0.0:
+        return math.nan, math.nan
+    slope = (d0 * h1 + d1 * h0) / (h0 + h1)  # at the middle point
+    return x[1] - slope / (2 * curvature), y[1] - slope**2 / (4 * curvature)
 
 
 def _resolve(modes, a: float, b: float, na: int, nb: int,
@@ -343,7 +371,7 @@ def _resolve(modes, a: float, b: float, na: int, nb: int,
                         "sign change of the frequency-speed difference")
         return
     frequencies, log_dec, fraction = modes(root)
-    residual = h(root)
+    residual = (frequencies[k] if len(frequencies) > k else -np.inf) - root  # h(root)
     if not abs(residual) <= JUMP_TOLERANCE * max(root, 1.0):
         if _mode_enters_far_below(modes, root):
             return  # not a crossing and nothing near 1X changed: see the function

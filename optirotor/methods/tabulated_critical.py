@@ -10,8 +10,12 @@ full model:
    rotor's modes with S clamped, up to :data:`CUTOFF_FACTOR` times the top of the range,
    and by the static shapes for unit displacements of S (Craig-Bampton constraint modes):
    q = T p, T = [[V, 0], [0, I]].
-2. The scan (:func:`scan_crossings`) on the reduced model brackets and estimates every
-   crossing, with the same count bookkeeping, curvature guard and resonance handling.
+2. The scan (:func:`~optirotor.methods.critical.count_changes` and Brent's method, as in
+   :func:`~optirotor.methods.critical.scan_crossings`) on the reduced model brackets and
+   estimates every crossing, with the same count bookkeeping, curvature guard and
+   resonance handling. Its grid is evaluated in one batch of small eigen-solves, every
+   speed once. A count that jumps at a zero of Re K_D (a slow mode entering far below 1X)
+   is recognised there directly instead of by bisecting to it.
 3. Each estimate is refined on the full model: Newton on the quadratic eigenproblem
    Z(lambda, W) x = 0 for fixed W (inner), and on Im lambda(W) = W (outer) with the exact
    slope d lambda / dW = -y^H (dZ/dW) x / y^H (dZ/dlambda) x, dZ/dW including dK_D/dW.
@@ -26,10 +30,11 @@ import math
 
 import numpy as np
 import scipy.linalg
+from scipy.optimize import brentq
 
 from optirotor.methods.modal import shaft_rows
-from optirotor.methods.statespace import StateSpace
-from optirotor.methods.whirl import forward_fraction, separate_degenerate
+from optirotor.methods.statespace import OVERDAMPED_TOLERANCE, StateSpace, condense_static
+from optirotor.methods.whirl import DEGENERATE_TOLERANCE, forward_fraction, separate_degenerate
 from optirotor.model.assembly import RotorModel
 
 TWO_PI = 2.0 * math.pi
@@ -55,6 +60,8 @@ class ReducedModel:
 
     ``cutoff_hz``: rotor modes (S clamped) below it span the rotor part of the basis. The
     tables are checked once for ``range_hz`` (the scan then evaluates them unchecked).
+    Roots are kept per speed (the scan asks for some speeds more than once), and
+    :meth:`evaluate` computes many speeds in one batch of eigen-solves.
     """
 
     def __init__(self, model: RotorModel, range_hz: tuple[float, float],
@@ -84,7 +91,10 @@ class ReducedModel:
             table(np.asarray(range_hz, dtype=float))  # outside its range: the table refuses
         self.x_rows, self.y_rows = shaft_rows(model)
         self.T_shaft = T[np.r_[self.x_rows, self.y_rows]]
+        self.template = _StateTemplate(self.M, self.K, self.C, self.G,
+                                       [row for row, _ in self.tables])
         self.evaluations = 0
+        self._roots: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def state(self, speed_hz: float) -> StateSpace:
         """The reduced state space with K_D at ``speed_hz`` on the support rows."""
@@ -97,25 +107,150 @@ class ReducedModel:
                 C[row, row] += value.imag / w
         return StateSpace.of_matrices(self.M, K, C, self.G)
 
-    def roots(self, speed_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Forward damped roots (rad/s) at ``speed_hz``, ascending, with their reduced
-        displacement vectors and forward fractions."""
-        self.evaluations += 1
-        roots = self.state(speed_hz).roots(TWO_PI * speed_hz)
+    def evaluate(self, speeds_hz: np.ndarray) -> None:
+        """Compute the forward roots (see :meth:`roots`) at every speed not computed yet:
+        the state matrices and their eigen-solves as one batch."""
+        speeds = np.array([s for s in dict.fromkeys(map(float, speeds_hz))
+                           if s not in self._roots])
+        if not len(speeds):
+            return
+        self.evaluations += len(speeds)
+        unique = {id(table): table for _, table in self.tables}
+        value = {key: np.atleast_1d(table.unchecked(speeds)) for key, table in unique.items()}
+        kd = np.column_stack([value[id(table)] for _, table in self.tables])
+        fast = self.template.applies(TWO_PI * speeds, kd)
+        if fast.any():
+            S = self.template.matrices(TWO_PI * speeds[fast], kd[fast])
+            eigenvalues, vectors = np.linalg.eig(S)
+            for speed, lam, z in zip(speeds[fast], eigenvalues, vectors, strict=True):
+                keep = lam.imag > OVERDAMPED_TOLERANCE * np.abs(lam)
+                lam, z = lam[keep], z[:, keep]
+                order = np.argsort(lam.imag)
+                self._roots[float(speed)] = self._forward(lam[order],
+                                                          self.template.displacements(z[:, order]))
+        for speed in speeds[~fast]:  # at rest, or a table without damping there
+            roots = self.state(speed).roots(TWO_PI * speed)
+            self._roots[float(speed)] = self._forward(roots.eigenvalues, roots.vectors)
+
+    def _forward(self, eigenvalues: np.ndarray, vectors: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The forward ones of roots ascending by Im with their reduced displacements."""
         nx = len(self.x_rows)
-        stacked = separate_degenerate(roots.eigenvalues,
-                                      np.vstack([self.T_shaft @ roots.vectors, roots.vectors]),
-                                      np.arange(nx), nx + np.arange(nx))
+        stacked = np.vstack([self.T_shaft @ vectors, vectors])
+        if _has_cluster(eigenvalues):
+            stacked = separate_degenerate(eigenvalues, stacked, np.arange(nx), nx + np.arange(nx))
         x, y, vectors = stacked[:nx], stacked[nx:2 * nx], stacked[2 * nx:]
         fraction = forward_fraction(x, y)
         forward = fraction > 0.5
-        return roots.eigenvalues[forward], vectors[:, forward], fraction[forward]
+        return eigenvalues[forward], vectors[:, forward], fraction[forward]
+
+    def roots(self, speed_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Forward damped roots (rad/s) at ``speed_hz``, ascending, with their reduced
+        displacement vectors and forward fractions (shared: do not modify them)."""
+        speed = float(speed_hz)
+        if speed not in self._roots:
+            self.evaluate(np.array([speed]))
+        return self._roots[speed]
 
     def __call__(self, speed_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(damped frequencies Hz, log decrements, forward fractions) of forward modes: the
         interface :func:`~optirotor.methods.critical.scan_crossings` scans."""
         values, _, fraction = self.roots(speed_hz)
         return values.imag / TWO_PI, -TWO_PI * values.real / values.imag, fraction
+
+
+class _StateTemplate:
+    """The first-order form B z' = (A0 + W A1) z that
+    :class:`~optirotor.methods.statespace.StateSpace` builds from the reduced matrices (same
+    state, same layout), assembled once: with K_D(W) only the diagonal entries of the table
+    rows change (Re K_D in K, Im K_D / w in C), so each speed adds those and solves for
+    B^-1 (A0 + W A1), many speeds in one batch. It holds wherever every massless table row
+    is damped (w > 0 and Im K_D / w does not cancel its damping): which massless dofs are
+    first-order states and which are condensed is then the same at every speed.
+    """
+
+    def __init__(self, M: np.ndarray, K: np.ndarray, C: np.ndarray, G: np.ndarray,
+                 rows: list[int]) -> None:
+        n = M.shape[0]
+        massless = np.diag(M) == 0.0
+        off = C - np.diag(np.diag(C))
+        off_diagonal = off.any(axis=0) | off.any(axis=1)
+        damped = off_diagonal | (np.diag(C) != 0.0)
+        damped[rows] = True  # K_D adds Im K_D / w there
+        static = np.flatnonzero(massless & ~damped)
+        first = np.flatnonzero(massless & damped)
+        massive = np.flatnonzero(~massless)
+        kept = np.r_[massive, first]
+        K_red, self.recovery = condense_static(K, static.tolist(), kept.tolist())
+        nm, n1 = len(massive), len(first)
+        m_, f_ = slice(0, nm), slice(nm, nm + n1)
+        v, q1 = slice(nm, 2 * nm), slice(2 * nm, 2 * nm + n1)
+        Ck = C[np.ix_(kept, kept)]
+        B, A0, A1 = (np.zeros((2 * nm + n1,) * 2) for _ in range(3))
+        B[m_, m_] = np.eye(nm)
+        B[v, v] = M[np.ix_(massive, massive)]
+        B[v, q1] = Ck[m_, f_]
+        B[q1, q1] = Ck[f_, f_]
+        A0[m_, v] = np.eye(nm)
+        A0[v, m_] = -K_red[m_, m_]
+        A0[v, v] = -Ck[m_, m_]
+        A0[v, q1] = -K_red[m_, f_]
+        A0[q1, m_] = -K_red[f_, m_]
+        A0[q1, v] = -Ck[f_, m_]
+        A0[q1, q1] = -K_red[f_, f_]
+        A1[v, v] = -G[np.ix_(massive, massive)]
+        self.B, self.A0, self.A1 = B, A0, A1
+        position = {int(dof): p for p, dof in enumerate(kept)}
+        # per table row: the entry of A0 that takes -Re K_D, and of A0 (massive row: -Im/w)
+        # or B (first-order row: +Im/w) that takes the damping
+        self.stiffness_entries, self.damping_entries = [], []
+        for row in rows:
+            p = position[row]
+            if p < nm:
+                self.stiffness_entries.append((nm + p, p))
+                self.damping_entries.append((nm + p, nm + p, False))
+            else:
+                self.stiffness_entries.append((nm + p, nm + p))
+                self.damping_entries.append((nm + p, nm + p, True))
+        self.n, self.kept, self.static = n, kept, static
+        self.displacement_rows = np.r_[np.arange(nm), 2 * nm + np.arange(n1)]
+        self.needs_damping = massless[rows] & ~off_diagonal[rows]
+        self.base_damping = np.diag(C)[rows]
+
+    def applies(self, w: np.ndarray, kd: np.ndarray) -> np.ndarray:
+        """Per speed (w rad/s, K_D per table row): True where this layout is the state's."""
+        moving = w > 0.0
+        damping = self.base_damping + kd.imag / np.where(moving, w, 1.0)[:, None]
+        return moving & np.all((damping != 0.0) | ~self.needs_damping, axis=1)
+
+    def matrices(self, w: np.ndarray, kd: np.ndarray) -> np.ndarray:
+        """State matrices B^-1 (A0 + W A1) at speeds w (rad/s) with K_D per table row."""
+        A = self.A0 + w[:, None, None] * self.A1
+        B = np.repeat(self.B[None], len(w), axis=0)
+        for (i, j), (k, m, first), value in zip(self.stiffness_entries, self.damping_entries,
+                                                kd.T, strict=True):
+            A[:, i, j] -= value.real
+            if first:
+                B[:, k, m] += value.imag / w
+            else:
+                A[:, k, m] -= value.imag / w
+        return np.linalg.solve(B, A)
+
+    def displacements(self, state_vectors: np.ndarray) -> np.ndarray:
+        """Displacements on every reduced dof of state eigenvectors (columns)."""
+        q_kept = state_vectors[self.displacement_rows]
+        full = np.zeros((self.n, state_vectors.shape[1]), dtype=complex)
+        full[self.kept] = q_kept
+        if len(self.static):
+            full[self.static] = self.recovery @ q_kept
+        return full
+
+
+def _has_cluster(eigenvalues: np.ndarray) -> bool:
+    """True when two neighbouring roots (sorted by Im) are one cluster in the sense of
+    :func:`~optirotor.methods.whirl.clusters` (the only roots separate_degenerate rotates)."""
+    scale = np.maximum(np.abs(eigenvalues[:-1]), 1.0)
+    return bool(np.any(np.abs(np.diff(eigenvalues)) < DEGENERATE_TOLERANCE * scale))
 
 
 def kd_grid(model: RotorModel, range_hz: tuple[float, float], step_hz: float) -> np.ndarray:
@@ -148,26 +283,36 @@ def kd_grid(model: RotorModel, range_hz: tuple[float, float], step_hz: float) ->
     return np.array(points)
 
 
-def _support_derivatives(model: RotorModel, speed_hz: float) -> tuple[np.ndarray, np.ndarray]:
-    """d K / d omega and d C / d omega of the model at ``speed_hz`` (K_D's Re and Im / w)."""
-    n = model.dofs.size
-    dK, dC = np.zeros((n, n)), np.zeros((n, n))
-    w = TWO_PI * speed_hz
-    for dofs, tables in model.tabulated:
-        for dof, table in zip(dofs, tables, strict=True):
-            value, slope = complex(table(speed_hz)), complex(table(speed_hz, 1)) / TWO_PI
-            dK[dof, dof] += slope.real
-            dC[dof, dof] += slope.imag / w - value.imag / w**2
-    return dK, dC
+def _support_terms(model: RotorModel, speed_hz: float
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The dofs of the tabulated supports, K_D there at ``speed_hz`` and d K_D / d omega
+    (each table evaluated once, with its range check)."""
+    dofs, values, slopes = [], [], []
+    known: dict[int, tuple[complex, complex]] = {}
+    for support_dofs, tables in model.tabulated:
+        for dof, table in zip(support_dofs, tables, strict=True):
+            if id(table) not in known:
+                known[id(table)] = (complex(table(speed_hz)),
+                                    complex(table(speed_hz, 1)) / TWO_PI)
+            dofs.append(dof)
+            values.append(known[id(table)][0])
+            slopes.append(known[id(table)][1])
+    return np.array(dofs, dtype=int), np.array(values), np.array(slopes)
 
 
 def _eigenpair(model: RotorModel, speed_hz: float, value: complex, vector: np.ndarray
                ) -> tuple[complex, np.ndarray, complex]:
     """Newton on Z(lambda) x = 0, c^H x = 1 at fixed speed from (value, vector); returns
-    lambda, x and d lambda / d omega (exact: left vector from the same bordered matrix)."""
-    full = model.at_frequency(speed_hz)
+    lambda, x and d lambda / d omega (exact: left vector from the same bordered matrix).
+    The model is taken with K_D at ``speed_hz`` (Re K_D in K, Im K_D / w in C, as
+    :meth:`~optirotor.model.assembly.RotorModel.at_frequency`)."""
+    dofs, kd, dkd = _support_terms(model, speed_hz)
     w = TWO_PI * speed_hz
-    M, D, K = full.M, full.C + w * full.G, full.K
+    K, C = model.K.copy(), model.C.copy()
+    K[dofs, dofs] += kd.real
+    if w > 0.0:
+        C[dofs, dofs] += kd.imag / w
+    M, D = model.M, C + w * model.G
     n = len(vector)
     c = vector / np.vdot(vector, vector)
     x, lam = vector / np.vdot(c, vector), complex(value)
@@ -187,15 +332,20 @@ def _eigenpair(model: RotorModel, speed_hz: float, value: complex, vector: np.nd
     J[:n, :n], J[:n, n] = Z, (2 * lam * M + D) @ x
     left = scipy.linalg.lu_solve(scipy.linalg.lu_factor(J, check_finite=False),
                                  np.r_[np.zeros(n), 1.0], trans=2)[:n]
-    dK, dC = _support_derivatives(model, speed_hz)
-    dZ = lam * (full.G + dC) + dK
-    return lam, x, -(left.conj() @ dZ @ x)
+    if w == 0.0:
+        raise ZeroDivisionError("K_D's damping enters as Im K_D / w: no slope at rest")
+    # dZ/domega = lambda (G + dC) + dK, dK and dC diagonal on the support dofs
+    dZx = lam * (model.G @ x)
+    dZx[dofs] += (lam * (dkd.imag / w - kd.imag / w**2) + dkd.real) * x[dofs]
+    return lam, x, -(left.conj() @ dZx)
 
 
 def refine(model: RotorModel, speed_hz: float, value: complex, vector: np.ndarray
            ) -> tuple[float, complex, np.ndarray]:
     """The full model's critical speed (Hz) next to a reduced estimate, with its root and
-    displacement vector: Newton on Im lambda(W) - W with the exact slope."""
+    displacement vector: Newton on Im lambda(W) - W with the exact slope. The last step is
+    below :data:`NEWTON_TOLERANCE`: the root moves with it to first order (its error, of
+    the order of the step squared, is below rounding), the vector is the one before it."""
     w = TWO_PI * speed_hz
     for _ in range(NEWTON_ITERATIONS):
         value, vector, slope = _eigenpair(model, w / TWO_PI, value, vector)
@@ -205,8 +355,7 @@ def refine(model: RotorModel, speed_hz: float, value: complex, vector: np.ndarra
         step = -(value.imag - w) / derivative
         w += step
         if abs(step) <= NEWTON_TOLERANCE * w:
-            value, vector, _ = _eigenpair(model, w / TWO_PI, value, vector)
-            return w / TWO_PI, value, vector
+            return w / TWO_PI, value + slope * step, vector
     raise ArithmeticError("critical-speed Newton did not converge")
 
 
@@ -236,13 +385,15 @@ def _estimates(model: RotorModel, range_hz: tuple[float, float], step_hz: float)
     root next to a support resonance can have |lambda| ten times 1X) is scanned again, in a
     window around it, with a basis whose cutoff covers that root.
     """
-    from optirotor.methods.critical import scan_crossings
-
     lo, hi = range_hz
     reduced = ReducedModel(model, range_hz, CUTOFF_FACTOR * hi)
+    if not _ends_agree(model, reduced, lo, hi):
+        return None
     grid = kd_grid(model, range_hz, step_hz)
-    found, warnings = scan_crossings(reduced, range_hz, step_hz, grid)
-    if warnings or not _ends_agree(model, reduced, lo, hi):
+    zeros = stiffness_zeros(model, range_hz)
+    reduced.evaluate(grid)
+    found, warnings = _scan(reduced, range_hz, step_hz, grid, zeros)
+    if warnings:
         return None
     windows, wide = [], 0.0  # speeds whose root is too large for the basis
     for critical in found:
@@ -258,12 +409,88 @@ def _estimates(model: RotorModel, range_hz: tuple[float, float], step_hz: float)
     if windows:
         wider = ReducedModel(model, range_hz, wide)
         for a, b in _merged(windows):
-            inside = grid[(grid > a) & (grid < b)]
-            local, warnings = scan_crossings(wider, (a, b), step_hz, np.r_[a, inside, b])
+            local_grid = np.r_[a, grid[(grid > a) & (grid < b)], b]
+            wider.evaluate(local_grid)
+            local, warnings = _scan(wider, (a, b), step_hz, local_grid, zeros)
             if warnings:
                 return None
             estimates += [(c.speed_hz, wider) for c in local]
     return sorted(estimates, key=lambda e: e[0])
+
+
+def _scan(reduced: ReducedModel, range_hz: tuple[float, float], step_hz: float,
+          grid: np.ndarray, zeros: np.ndarray) -> tuple[list, list[str]]:
+    """:func:`~optirotor.methods.critical.scan_crossings` of the reduced model, except that
+    a change of count that a zero of Re K_D explains (:func:`_jump_at_zero`) is not handed
+    to Brent's method: on a jump of h that is bisection, ~20 evaluations to find the zero
+    that the spline gives for free, to the same verdict."""
+    from optirotor.methods.critical import _resolve, count_changes
+
+    found: list = []
+    warnings: list[str] = []
+    for a, b, na, nb in count_changes(reduced, range_hz, step_hz, grid):
+        if na != nb and not _jump_at_zero(reduced, a, b, na, nb, zeros):
+            _resolve(reduced, a, b, na, nb, found, warnings, range_hz[1])
+    found.sort(key=lambda c: c.speed_hz)
+    return found, warnings
+
+
+def stiffness_zeros(model: RotorModel, range_hz: tuple[float, float]) -> np.ndarray:
+    """Speeds in ``range_hz`` where Re K_D of a table is zero, ascending.
+
+    There the model at W gains or loses a near-zero-frequency mode (the rotor on a support
+    of vanishing stiffness), so the count of forward modes below 1X jumps without a
+    crossing (:func:`~optirotor.methods.critical._mode_enters_far_below`). Sign changes on
+    the finest spacing of :func:`kd_grid` (1e-4 of the range), refined by Brent's method
+    on the spline.
+
+    Examples
+    --------
+    >>> import optirotor
+    >>> model = optirotor.assemble(optirotor.load_problem("problems/aero_hp_rotor.toml"))
+    >>> np.round(stiffness_zeros(model, (0.0, 500.0)), 6).tolist()  # both at S1 (325 Hz)
+    [327.678647, 333.532208]
+    """
+    lo, hi = range_hz
+    fine = np.linspace(lo, hi, 10_001)
+    zeros = []
+    for table in {id(t): t for _, pair in model.tabulated for t in pair}.values():
+        stiffness = table.unchecked(fine).real
+        zeros += fine[stiffness == 0.0].tolist()
+        for i in np.flatnonzero(np.sign(stiffness[:-1]) * np.sign(stiffness[1:]) < 0):
+            zeros.append(brentq(lambda f, t=table: float(t.unchecked(f).real), fine[i],
+                                fine[i + 1], xtol=1e-12 * max(hi, 1.0)))
+    return np.sort(np.array(zeros, dtype=float))
+
+
+def _jump_at_zero(reduced: ReducedModel, a: float, b: float, na: int, nb: int,
+                  zeros: np.ndarray) -> bool:
+    """True when the count's change from ``na`` at ``a`` to ``nb`` at ``b`` is a jump at a
+    zero z of Re K_D and nothing else: the forward-mode list changes length there, the
+    count is ``na`` just below z and ``nb`` just above (by the step across which
+    :func:`~optirotor.methods.critical._mode_enters_far_below` looks, whose verdict it
+    takes), and h = f_k - W keeps its sign from a to z and from z to b. Brent's method
+    would converge to z (its only sign change) and reach the same verdict there."""
+    from optirotor.methods.critical import JUMP_STEP, _mode_enters_far_below
+
+    if abs(nb - na) != 1 or len(reduced(a)[0]) == len(reduced(b)[0]):
+        return False
+    k = min(na, nb)
+
+    def count(speed: float) -> int:
+        return int(np.sum(reduced(speed)[0] < speed))
+
+    def side(speed: float) -> float:  # sign of h = f_k - W
+        frequencies = reduced(speed)[0]
+        return float(np.sign((frequencies[k] if len(frequencies) > k else -np.inf) - speed))
+
+    for z in zeros[(zeros > a) & (zeros < b)]:
+        below, above = z - JUMP_STEP * max(z, 1.0), z + JUMP_STEP * max(z, 1.0)
+        if a < below and above < b and (count(below), count(above)) == (na, nb) \
+                and side(a) == side(below) != side(above) == side(b) \
+                and _mode_enters_far_below(reduced, z):
+            return True
+    return False
 
 
 def _merged(windows: list[tuple[float, float]]) -> list[tuple[float, float]]:

@@ -165,3 +165,24 @@ def test_a_count_jump_at_a_zero_of_re_kd_gets_brents_verdict(literature):
         found, warnings = [], []
         _resolve(reduced, a, b, na, nb, found, warnings, 500.0)
         assert found == [] and warnings == []
+
+
+def test_own_kd_modes_by_the_reduced_route_are_the_full_scans(literature):
+    # the Campbell diagram's roots with each K_D at its own frequency: the reduced route
+    # (scan of the reduction, Brent on the full model in a bracket) against the scan of the
+    # full model, at a speed inside the support-resonance region; both refine to 1e-10 of
+    # the 600 Hz table range, and the reported damped frequency is Im lambda at the root
+    from optirotor.methods.tabulated import (
+        _ModesWithOwnKD,
+        _reduced_roots,
+        table_range_hz,
+    )
+
+    full = _ModesWithOwnKD(literature, 300.0, True)
+    lo, hi = table_range_hz(literature)
+    span = (max(lo, 1e-6), hi)
+    fast, _ = _reduced_roots(literature, full, span, 1.0, 10)
+    reference, _ = scan_crossings(full, span, 1.0)
+    np.testing.assert_allclose([c.speed_hz for c in fast],
+                               [c.speed_hz for c in reference[:len(fast)]], rtol=0, atol=1e-6)
+    assert len(fast) == min(10, len(reference))

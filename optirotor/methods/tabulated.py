@@ -46,16 +46,83 @@ def table_range_hz(model: RotorModel) -> tuple[float, float]:
 
 def modes_own_kd(model: RotorModel, speed_hz: float, modes: int, damped: bool = True,
                  step_hz: float = 1.0) -> tuple[ModalResult, list[str]]:
-    """The lowest ``modes`` roots at ``speed_hz`` with each K_D at its root's frequency."""
+    """The lowest ``modes`` roots at ``speed_hz`` with each K_D at its root's frequency.
+
+    The roots are found by the reduced route (:func:`_reduced_roots`) when it can vouch for
+    them, else by the scan of the full model; either way each is a root of the full model to
+    the scan's 1e-10.
+    """
     scanner = _ModesWithOwnKD(model, speed_hz, damped)
     lo, hi = table_range_hz(model)
-    roots, warnings = scan_crossings(scanner, (max(lo, 1e-6), hi), step_hz)
+    span = (max(lo, 1e-6), hi)
+    fast = _reduced_roots(model, scanner, span, step_hz, modes)
+    roots, warnings = fast if fast is not None else scan_crossings(scanner, span, step_hz)
     picked = []
     for root in roots[:modes]:
         f = root.speed_hz
         at = modes_at(scanner.state(f), model, speed_hz)
         picked.append((at, int(np.argmin(np.abs(np.array(at.damped_hz) - f)))))
     return _combine(picked, model, speed_hz), warnings
+
+
+class _ReducedOwnKD:
+    """f -> frequencies of the Ritz-reduced model with K_D(f), at the fixed spin speed
+    (the reduction of :class:`~optirotor.methods.tabulated_critical.ReducedModel`)."""
+
+    def __init__(self, reduced, speed_hz: float, damped: bool) -> None:
+        self.reduced, self.speed_hz, self.damped = reduced, speed_hz, damped
+
+    def __call__(self, frequency_hz: float):
+        r = self.reduced
+        K = r.K.copy()
+        C = r.C.copy() if self.damped else np.zeros_like(r.C)
+        w = TWO_PI * frequency_hz
+        for row, table in r.tables:
+            value = complex(table.unchecked(frequency_hz))
+            K[row, row] += value.real
+            if self.damped and w > 0.0:
+                C[row, row] += value.imag / w
+        values = StateSpace.of_matrices(r.M, K, C, r.G).eigenvalues(TWO_PI * self.speed_hz)
+        return values.imag / TWO_PI, -TWO_PI * values.real / values.imag, \
+            np.full(len(values), np.nan)
+
+
+def _reduced_roots(model: RotorModel, full: _ModesWithOwnKD, span: tuple[float, float],
+                   step_hz: float, modes: int):
+    """The lowest ``modes`` own-K_D roots: a scan of the Ritz reduction, each root then
+    found on the full model by Brent in a bracket around its estimate whose full-model
+    count changes exactly as the reduced one does; None when any of that fails (the caller
+    scans the full model). The reduced and full counts must also agree at both ends."""
+    from optirotor.methods.critical import _resolve
+    from optirotor.methods.tabulated_critical import CUTOFF_FACTOR, ReducedModel
+
+    lo, hi = span
+    try:
+        reduced = _ReducedOwnKD(ReducedModel(model, span, CUTOFF_FACTOR * hi), full.speed_hz,
+                                full.damped)
+        estimates, warnings = scan_crossings(reduced, span, step_hz)
+    except (np.linalg.LinAlgError, ValueError):
+        return None
+    count = lambda scan, f: int(np.sum(scan(f)[0] < f))  # noqa: E731
+    if warnings or any(count(full, f) != count(reduced, f) for f in span):
+        return None
+    speeds = [e.speed_hz for e in estimates]
+    found, more = [], []
+    groups = [s for i, s in enumerate(speeds) if not i or s - speeds[i - 1] > 1e-9 * hi]
+    for center in groups[:modes]:
+        multiplicity = sum(abs(s - center) <= 1e-9 * hi for s in speeds)
+        for delta in (1e-4, 1e-3, 1e-2):
+            a, b = max(lo, center * (1 - delta)), min(hi, center * (1 + delta))
+            others = [s for s in speeds if a < s < b and abs(s - center) > 1e-9 * hi]
+            na, nb = count(full, a), count(full, b)
+            if not others and abs(nb - na) == multiplicity:
+                break
+        else:
+            return None
+        _resolve(full, a, b, na, nb, found, more, hi)
+    if more or len(found) < min(modes, len(speeds)):
+        return None
+    return sorted(found, key=lambda c: c.speed_hz), []
 
 
 def _combine(picked: list[tuple[ModalResult, int]], model: RotorModel,

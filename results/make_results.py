@@ -37,6 +37,7 @@ def main() -> int:
     literature_case(out)
     support_mass_case(out)
     design_case(out)
+    exploration_case(out)
     return 0
 
 
@@ -58,6 +59,38 @@ def design_case(out: Path) -> None:
     print(f"problems/aero_hp_rotor_design.toml: {problem.name}/ and 2 figures",
           file=sys.stderr)
     rendered_report(directory, out / f"{problem.name}_report.html")
+
+
+EXPLORATIONS = {"exploration": {"method": "sobol", "samples": 64, "seed": 1},
+                "montecarlo": {"method": "montecarlo", "samples": 64, "seed": 1, "spread": 0.2}}
+"""The runs of exploration_case: a Sobol sample over the bounds, a +-20 % Monte Carlo scatter
+around the problem file's design."""
+
+
+def exploration_case(out: Path) -> None:
+    """`optirotor explore` of problems/jeffcott_explore.toml (two support variables) into
+    results/jeffcott_explore_{exploration,montecarlo}.sqlite (and CSV exports), then the
+    exploration figures drawn from the stores as saved."""
+    problem = optirotor.load_problem(ROOT / "problems" / "jeffcott_explore.toml")
+    for run, options in EXPLORATIONS.items():
+        store = out / f"{problem.name}_{run}.sqlite"
+        for stale in (store, Path(f"{store}-wal"), Path(f"{store}-shm")):
+            stale.unlink(missing_ok=True)  # regenerate: a store would otherwise resume
+        explored = optirotor.explore(problem, store=store, workers=2, **options)
+        explored.export_csv(store.with_suffix(".csv"))
+        explored.close()
+    rows = plotting.exploration_rows(out / f"{problem.name}_exploration.sqlite")
+    figures = {"feasibility": plotting.feasibility_figure(rows, problem),
+               "critical_speeds": plotting.exploration_critical_speeds_figure(rows, problem),
+               "scatter_matrix": plotting.scatter_matrix_figure(rows, problem),
+               "pareto": plotting.pareto_figure(rows, problem),
+               "montecarlo_margins": plotting.margin_distribution_figure(
+                   plotting.exploration_rows(out / f"{problem.name}_montecarlo.sqlite"),
+                   problem, "±20 % around S1 = 17 kg, 8e5 N/m")}
+    for kind, figure in figures.items():
+        figure.savefig(out / f"{problem.name}_{kind}.png", dpi=110)
+    print(f"problems/jeffcott_explore.toml: 2 stores and {len(figures)} figures",
+          file=sys.stderr)
 
 
 def rendered_report(source: Path, html: Path) -> None:

@@ -1,0 +1,101 @@
+"""Figures of a design-space exploration, drawn from the store's rows (optirotor.plotting)."""
+
+from __future__ import annotations
+
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import optirotor
+from optirotor import plotting
+
+ROOT = Path(__file__).resolve().parent.parent
+EXPLORE = ROOT / "problems" / "jeffcott_explore.toml"
+MASS, STIFFNESS = "support.S1.mass", "support.S1.k"
+
+
+def row(index: int, mass: float, force: float | None, passed: int | None,
+        status: str = "done", margin: float | None = 0.2) -> dict:
+    """A store row as Store.rows() gives it (critical speeds and checks as JSON text)."""
+    checks = None if status != "done" else [
+        {"name": "run: critical", "kind": "separation_margin", "passed": bool(passed),
+         "value": margin, "required": 0.1}]
+    return {"id": index, MASS: mass, STIFFNESS: 8.0e5, "status": status,
+            "reason": None if status == "done" else "NumericalError: singular",
+            "passed": passed, "min_margin": margin if status == "done" else None,
+            "peak_force_n": force, "critical_speeds_hz": json.dumps(
+                [27.0, 40.0] if status == "done" else None), "checks": json.dumps(checks)}
+
+
+def test_pareto_front_is_exactly_the_non_dominated_passing_designs():
+    problem = optirotor.load_problem(EXPLORE)
+    rows = [row(0, 2.0, 300.0, 1),   # lightest: on the front
+            row(1, 5.0, 100.0, 1),   # on the front
+            row(2, 5.0, 120.0, 1),   # dominated by 1 (same mass, more force)
+            row(3, 9.0, 50.0, 1),    # on the front
+            row(4, 9.0, 50.0, 1),    # equal to 3: neither dominates the other
+            row(5, 12.0, 60.0, 1),   # dominated by 3
+            row(6, 1.0, 10.0, 0),    # would dominate every one, but fails a check
+            row(7, 0.5, None, None, status="failed"),
+            row(8, 20.0, 49.0, 1)]   # heaviest, least force: on the front
+    assert plotting.pareto_designs(rows, problem) == [0, 1, 3, 4, 8]
+    # the total support mass of a row is its own S1 mass (the problem's only support)
+    np.testing.assert_array_equal(plotting.total_support_mass_kg(rows[:2], problem), [2.0, 5.0])
+
+
+def test_pareto_front_matches_a_pairwise_comparison():
+    points = np.round(np.random.default_rng(4).random((200, 2)), 1)  # rounding makes ties
+    dominated = [any(np.all(q <= p) and np.any(q < p) for q in points) for p in points]
+    np.testing.assert_array_equal(plotting.pareto_front(points), ~np.array(dominated))
+
+
+def test_violation_probability_is_the_fraction_of_analysed_points_failing():
+    rows = [row(i, 10.0, 100.0, int(i % 4 != 0)) for i in range(40)]  # 10 of 40 fail
+    rows += [row(40, 10.0, None, None, status="failed")]  # not analysed: not counted
+    p, standard_error, n = plotting.violation_probability(rows)
+    assert (p, n) == (10 / 40, 40)
+    assert standard_error == pytest.approx(np.sqrt(0.25 * 0.75 / 40), rel=1e-15)
+    figure = plotting.margin_distribution_figure(rows, optirotor.load_problem(EXPLORE))
+    assert "P(violation) = 0.250 ± 0.068" in figure.axes[0].texts[0].get_text()
+
+
+@pytest.fixture(scope="module")
+def tiny_store(tmp_path_factory) -> Path:
+    """A store of three points analysed by `optirotor.explore` and a fourth, added through the
+    store it returns, that could not be analysed."""
+    path = tmp_path_factory.mktemp("explore") / "tiny.sqlite"
+    problem = optirotor.load_problem(EXPLORE)
+    store = optirotor.explore(problem, method="lhs", samples=3, seed=2, store=path, workers=1)
+    store.add(3, [3.0, 3.0e6], {"status": "failed", "reason": "NumericalError: singular"})
+    store.close()
+    return path
+
+
+def test_figures_build_from_a_tiny_store(tiny_store):
+    problem = optirotor.load_problem(EXPLORE)
+    rows = plotting.exploration_rows(tiny_store)
+    assert [r["id"] for r in rows] == [0, 1, 2, 3] and rows[3]["status"] == "failed"
+    figures = {"feasibility": plotting.feasibility_figure(rows, problem),
+               "critical speeds": plotting.exploration_critical_speeds_figure(rows, problem),
+               "scatter matrix": plotting.scatter_matrix_figure(rows, problem),
+               "pareto": plotting.pareto_figure(rows, problem),
+               "margins": plotting.margin_distribution_figure(rows, problem)}
+    for figure in figures.values():
+        figure.savefig(io.BytesIO(), format="png", dpi=40)
+    feasibility = figures["feasibility"].axes[0]
+    assert feasibility.get_xscale() == feasibility.get_yscale() == "log"  # stiffness-like
+    assert any("could not be analysed (1)" in t.get_text()
+               for t in feasibility.get_legend().get_texts())
+    assert len(figures["critical speeds"].axes) == 2  # a panel per design variable
+    assert len(figures["scatter matrix"].axes) == 9 + 1  # 3 x 3 and the colour bar
+
+
+def test_a_missing_store_and_a_one_variable_map_are_refused(tmp_path):
+    with pytest.raises(optirotor.ProblemError, match="no exploration store there"):
+        plotting.exploration_rows(tmp_path / "missing.sqlite")
+    one = optirotor.load_problem(ROOT / "problems" / "jeffcott_design.toml")
+    with pytest.raises(ValueError, match="needs two different design variables"):
+        plotting.feasibility_figure([], one)

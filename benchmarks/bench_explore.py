@@ -295,10 +295,11 @@ def scaling_note(results: dict, samples: int) -> list[str]:
         "time beyond its analysis",
         "  (overhead (b)): per-run fixed costs (the client connects, scatters the problem,",
         "  closes) spread over the designs, and per-task scheduling. The client process (here",
-        f"  with the scheduler) spent {client_s * 1e3:.1f} ms CPU per design, one SQLite commit "
-        f"~{results['commit_s'] * 1e3:.1f} ms of it; so",
-        f"  one client keeps up with ~{1.0 / client_s:.0f} designs/s, and at {inside:.2f} s "
-        "per design throughput should grow",
+        f"  with the scheduler) spent {client_s * 1e3:.1f} ms CPU per design, those fixed costs "
+        "included, one SQLite",
+        f"  commit ~{results['commit_s'] * 1e3:.1f} ms of it; so one client keeps up with at "
+        f"least ~{1.0 / client_s:.0f} designs/s, and at {inside:.2f} s",
+        "  per design throughput should grow",
         f"  about linearly with the workers up to ~{inside / client_s:.0f} of them (tasks are "
         "independent); beyond",
         "  that the client, the scheduler (distributed.dask.org: \"each task suffers about 1ms",

@@ -1,25 +1,32 @@
 """Optimisation benchmark (issue 4): optirotor's Ipopt with exact derivatives against scipy's
 SLSQP with finite differences over the same analysis, in one run.
 
-    python benchmarks/bench_optimize.py [--out results/benchmark_optimize.txt]
+    python benchmarks/bench_optimize.py [--out results/benchmark_optimize.txt] [--only NAME]
 
 Both methods solve the same NLP (:func:`optirotor.optimize.nlp.transcribe`): the same scaled
-variables z in [0, 1], start (``start_point``, the file's design), band split (``split``),
-constraints g(x) <= 0 (``constraints``) and objective (``objective``). SLSQP
-(``scipy.optimize.minimize(method="SLSQP")``, bounds [0, 1], maxiter 200 as Ipopt's max_iter)
-gets the values only: constraint -g(x) >= 0 without a Jacobian, so scipy differences it
-(2-point, absolute step 1.49e-8 in z), and the objective without a gradient. It runs at
-ftol 1e-10 (Ipopt's tol) and at scipy's default 1e-6. A model evaluation is one dense
-eigen-solve (``Statement.evaluations``; the counter and the one-point cache are reset before
-every run, so a repeated point costs nothing for either method); where the NLP carries a
-problem's force limits as rows, each new point also costs one force sweep (counted apart).
+variables z in [0, 1], start (``start_point``, the file's design), band split, constraints
+g(x) <= 0 (``constraints``) and objective (``objective``). The split is the one of the best
+design of :func:`optirotor.optimize.driver.optimize` (the driver searches every split of
+``split_candidates`` from the file's design; when that gives one split, it is that one and
+the driver is not run here). SLSQP (``scipy.optimize.minimize(method="SLSQP")``, bounds
+[0, 1], maxiter 200 as Ipopt's max_iter) gets the values only: constraint -g(x) >= 0 without
+a Jacobian, so scipy differences it (2-point, absolute step 1.49e-8 in z), and the objective
+without a gradient. Its model computes values only (:class:`ValuesOnly`: the same matrices and
+eigen-solve, bit for bit, without the exact derivatives, which a finite-difference user would
+not pay for). It runs at ftol 1e-10 (Ipopt's tol) and at scipy's default 1e-6. A model
+evaluation is one dense eigen-solve (``Statement.evaluations``; the counter and the one-point
+cache are reset before every run, so a repeated point costs nothing for either method);
+where the NLP carries a problem's force limits as rows, each new point also costs one force
+sweep (counted apart).
 
 Problems: problems/jeffcott_design.toml (1 variable; undamped optimum in closed form) and
 problems/two_disk_rotor.toml with a 350-450 Hz band and four variables (support S1's
 stiffness and mass, both bearings' stiffness), the variant written to a temporary file: once
 with B2's stiffness bounded at 8e6 N/m (the optimum is a vertex of two active constraints and
 two active bounds) and once up to 5e7 N/m ("valley": the optimum lies in a nearly flat
-valley of the two bearing stiffnesses).
+valley of the two bearing stiffnesses); and benchmarks/multi_support_design.toml (25
+variables: a line shaft on five bearings, each in its own pedestal with mass; every
+pedestal's k, c and mass and every bearing's k and c; two bands; see its header).
 
 Two measurements per method:
 
@@ -39,6 +46,7 @@ read ratios, not absolute times.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import datetime
 import math
 import os
@@ -63,7 +71,7 @@ from optirotor.optimize.nlp import (
     initial_margins,
     objective,
     solve,
-    split,
+    split_candidates,
     start_point,
     transcribe,
 )
@@ -71,9 +79,12 @@ from optirotor.optimize.nlp import (
 ROOT = Path(__file__).resolve().parent.parent
 JEFFCOTT = ROOT / "problems" / "jeffcott_design.toml"
 TWO_DISK = ROOT / "problems" / "two_disk_rotor.toml"
+MULTI_SUPPORT = ROOT / "benchmarks" / "multi_support_design.toml"
 REPEATS = 3
 CHEAP_S = 2.0
 """A run shorter than this is repeated REPEATS times (best time kept)."""
+EVALUATION_REPEATS = 10
+"""One model evaluation is timed best of this many."""
 EQUAL_RTOL = 1e-6
 TARGET_RATIO = 10.0
 MAX_ITERATIONS = 200
@@ -144,18 +155,72 @@ def slsqp_solver(ftol: float):
 METHODS = {"optirotor (Ipopt, exact)": solve,
            "SLSQP + FD, ftol 1e-10": slsqp_solver(1e-10),
            "SLSQP + FD, ftol 1e-6": slsqp_solver(1e-6)}
-"""The first is the reference of the ratios."""
+"""The first is the reference of the ratios; the others evaluate values only
+(:class:`ValuesOnly`)."""
+REFERENCE = next(iter(METHODS))
 
 
-def run_nlp(statement: Statement, solver) -> dict:
-    start = start_point(statement)
-    splits = split(statement, start)
-    solution = solver(statement, start, splits, initial_margins(statement))
+class ValuesOnly:
+    """A design model with the same matrices and no derivatives, for finite differences.
+
+    ``derivatives`` answers for one variable, all zero, so an evaluation's exact-derivative
+    sums (:func:`~optirotor.optimize.sensitivity.forward_criticals`, the force sweep's
+    du / dv) shrink to one column, while the values (eigen-solve, sweep) are the model's,
+    bit for bit (:func:`check_same_values`). ``Statement`` broadcasts the zero column to
+    every variable; SLSQP never reads it."""
+
+    def __init__(self, model) -> None:
+        self.model = model
+        size = model.base.M.shape[0]
+        self.zero = np.zeros((1, size, size))
+
+    def __getattr__(self, name: str):
+        return getattr(self.model, name)
+
+    def derivatives(self, values: np.ndarray) -> tuple[np.ndarray, ...]:
+        return (self.zero,) * 4
+
+
+def values_only(statement: Statement) -> Statement:
+    """The statement on :class:`ValuesOnly` (own counter and cache)."""
+    return dataclasses.replace(statement, model=ValuesOnly(statement.model), evaluations=0,
+                               cache={}, callbacks=[])
+
+
+def check_same_values(statement: Statement, fd: Statement) -> None:
+    """Raise unless both statements give the same criticals and forces at the start."""
+    z = start_point(statement)
+    same = np.array_equal(statement.criticals(z)[0], fd.criticals(z)[0])
+    if force_limits(statement):
+        same &= all(np.array_equal(a, b) for (a, _), (b, _) in
+                    zip(statement.force_amplitudes(z), fd.force_amplitudes(z), strict=True))
+    if not same:
+        raise RuntimeError("the values-only model does not reproduce the model's values")
+    statement.evaluations, statement.cache, fd.evaluations, fd.cache = 0, {}, 0, {}
+
+
+def driver_split(problem: optirotor.Problem, statement: Statement) -> tuple[list[int], dict]:
+    """The split of the best design of driver.optimize(problem) (one start, the file's
+    design), and what the driver did; not run when ``split_candidates`` gives one split."""
+    candidates = split_candidates(statement, start_point(statement))
+    statement.evaluations, statement.cache = 0, {}
+    if len(candidates) == 1:
+        return candidates[0], {"candidates": candidates, "ran": False}
+    begin = time.perf_counter()
+    out = driver.optimize(problem)
+    seconds = time.perf_counter() - begin
+    runs = [(r["splits"], r["objective"], r["verified"]) for r in out["runs"]]
+    return list(out["best"]["splits"]), {"candidates": candidates, "ran": True,
+                                         "seconds": seconds, "runs": runs}
+
+
+def run_nlp(statement: Statement, solver, splits: list[int]) -> dict:
+    solution = solver(statement, start_point(statement), splits, initial_margins(statement))
     return {"z": solution.x[:len(statement.targets)], "iterations": solution.iterations,
             "status": solution.status, "analyses": 0, "analysis_seconds": 0.0}
 
 
-def run_search(statement: Statement, solver) -> dict:
+def run_search(statement: Statement, solver, splits: list[int]) -> dict:
     """driver.search with ``solver`` in place of Ipopt; counts and times its verification
     analyses."""
     analyses = []
@@ -168,10 +233,12 @@ def run_search(statement: Statement, solver) -> dict:
 
     with mock.patch.object(driver, "solve", solver), mock.patch.object(driver, "analyze",
                                                                        counted):
-        out = driver.search(statement, start_point(statement))
+        out = driver.search(statement, start_point(statement), splits=splits)
     z = np.array([s.z(v) for s, v in zip(statement.scalings, out["values"], strict=True)])
     return {"z": z, "iterations": out["iterations"], "status": out["ipopt_status"],
-            "analyses": len(analyses), "analysis_seconds": sum(analyses)}
+            "analyses": len(analyses), "analysis_seconds": sum(analyses),
+            "damped": out["damped_criticals"], "nlp_feasible": out["nlp_feasible"],
+            "violation": max(out["constraints"], default=0.0)}
 
 
 def counting_force_sweeps(sweeps: list[int]):
@@ -188,14 +255,15 @@ def counting_force_sweeps(sweeps: list[int]):
     return mock.patch.object(forces, "bearing_force_amplitudes", counted)
 
 
-def measure(statement: Statement, run, solver) -> dict:
+def measure(statement: Statement, run, solver, splits: list[int]) -> dict:
     """Best wall time (REPEATS runs when cheap), model evaluations and the outcome."""
     runs = []  # (seconds, outcome)
     while len(runs) < (REPEATS if not runs or runs[0][0] < CHEAP_S else 1):
         statement.evaluations, statement.cache, sweeps = 0, {}, [0]
+        statement.damped = False  # a search may have left the damped criticals on
         with counting_force_sweeps(sweeps) if force_limits(statement) else nullcontext():
             begin = time.perf_counter()
-            outcome = run(statement, solver)
+            outcome = run(statement, solver, splits)
             seconds = time.perf_counter() - begin
         outcome.update(evaluations=statement.evaluations, force_sweeps=sweeps[0])
         runs.append((seconds, outcome))
@@ -220,11 +288,13 @@ def verify(statement: Statement, z: np.ndarray) -> dict:
 
 
 def model_evaluation_seconds(statement: Statement) -> float:
-    """Best of REPEATS: the model at one point (the start): the dense eigen-solve with its
-    derivatives, and the force-limit sweeps with theirs when the NLP has force limits."""
+    """Best of EVALUATION_REPEATS: the model at one point (the start): the dense eigen-solve
+    (with its derivatives unless ``statement`` is values-only), and the force-limit sweeps
+    when the NLP has force limits."""
     z = start_point(statement)
+    statement.damped = False  # the NLP's first model (a search may have left the damped one)
     times = []
-    for _ in range(REPEATS):
+    for _ in range(EVALUATION_REPEATS):
         statement.cache = {}
         begin = time.perf_counter()
         statement.criticals(z)
@@ -235,21 +305,35 @@ def model_evaluation_seconds(statement: Statement) -> float:
     return min(times)
 
 
+def live_variables(statement: Statement) -> int:
+    """How many variables move the NLP's (undamped) criticals at the start."""
+    statement.damped = False
+    _, slopes = statement.criticals(start_point(statement))
+    statement.evaluations, statement.cache = 0, {}
+    return int(np.sum(np.any(slopes != 0.0, axis=0)))
+
+
 def benchmark(name: str, problem: optirotor.Problem) -> dict:
     statement = transcribe(problem)
+    fd = values_only(statement)
+    check_same_values(statement, fd)
+    splits, split_info = driver_split(problem, statement)
+    print(f"  {name}: split {splits}", file=sys.stderr, flush=True)
     rows = {}
     for label, solver in METHODS.items():
         for kind, run in (("nlp", run_nlp), ("search", run_search)):
-            outcome = measure(statement, run, solver)
+            outcome = measure(statement if label == REFERENCE else fd, run, solver, splits)
             outcome.update(verify(statement, outcome["z"]))
             rows[label, kind] = outcome
             print(f"  {name}: {label}, {kind}: {outcome['evaluations']} evaluations, "
                   f"{outcome['seconds']:.3f} s", file=sys.stderr, flush=True)
     begin = time.perf_counter()
     optirotor.analyze(problem)
-    return {"name": name, "statement": statement, "rows": rows,
-            "analysis_s": time.perf_counter() - begin,
-            "evaluation_s": model_evaluation_seconds(statement)}
+    return {"name": name, "statement": statement, "rows": rows, "splits": splits,
+            "split_info": split_info, "analysis_s": time.perf_counter() - begin,
+            "evaluation_s": model_evaluation_seconds(statement),
+            "values_only_s": model_evaluation_seconds(fd),
+            "live": live_variables(statement)}
 
 
 def lighter_or_equal(ours: dict, theirs: dict) -> bool:
@@ -273,24 +357,42 @@ def table(results: list[dict]) -> list[str]:
     for bench in results:
         for (label, kind), row in bench["rows"].items():
             flag = "*" if row["evaluations_differ"] else ""
+            damped = " (damped NLP)" if row.get("damped") else ""
             lines.append(f"{bench['name']:<16}{label:<26}{kind:<8}{row['evaluations']:>5}{flag:1}"
                          f"{row['force_sweeps']:>7}{row['iterations']:>6}{row['analyses']:>9}"
                          f"{row['analysis_seconds']:>6.2f}{row['seconds']:>9.3f}"
                          f"{row['runs']:>5}{row['objective']:>16.10f}{row['mass_kg']:>11.5f}  "
                          f"{'ok' if converged(row) else 'FAILED':<8}"
-                         f"{'pass' if row['passed'] else 'FAIL'}")
+                         f"{'pass' if row['passed'] else 'FAIL'}{damped}")
     return lines
 
 
-def ratios(results: list[dict]) -> tuple[list[str], bool]:
+def splits_lines(results: list[dict]) -> list[str]:
+    """Which split every run of a problem used, and why."""
+    lines = []
+    for bench in results:
+        info = bench["split_info"]
+        if not info["ran"]:
+            lines.append(f"  {bench['name']}: split_candidates gives only {info['candidates'][0]}"
+                         ": the driver searches that split alone")
+            continue
+        runs = "; ".join(f"{s}: objective {f:.10f}, {'verified' if v else 'NOT verified'}"
+                         for s, f, v in info["runs"])
+        lines.append(f"  {bench['name']}: driver.optimize searched {len(info['runs'])} splits "
+                     f"({info['seconds']:.1f} s; {runs}); its best design's split "
+                     f"{bench['splits']} is used")
+    return lines
+
+
+def ratios(results: list[dict]) -> tuple[list[str], dict]:
     """Per problem and SLSQP setting: evaluation and time ratios and the optima compared
-    (NLP alone: the NLP objectives; search: verified designs)."""
-    ours_label = next(iter(METHODS))
-    lines, met = [], True
+    (NLP alone: the NLP objectives; search: verified designs); and whether the target is met
+    per (problem, setting)."""
+    lines, met = [], {}
     for bench in results:
         for label in list(METHODS)[1:]:
             for kind in ("nlp", "search"):
-                ours, theirs = bench["rows"][ours_label, kind], bench["rows"][label, kind]
+                ours, theirs = bench["rows"][REFERENCE, kind], bench["rows"][label, kind]
                 evals = theirs["evaluations"] / ours["evaluations"]
                 wall = theirs["seconds"] / ours["seconds"]
                 relative = ours["objective"] / theirs["objective"] - 1.0
@@ -302,7 +404,7 @@ def ratios(results: list[dict]) -> tuple[list[str], bool]:
                     continue
                 ok = evals >= TARGET_RATIO and wall >= TARGET_RATIO and \
                     equal_or_better(ours, theirs)
-                met &= ok
+                met[bench["name"], label] = ok
                 checks = f"checks ours {'pass' if ours['passed'] else 'FAIL'}, theirs " \
                          f"{'pass' if theirs['passed'] else 'FAIL'}"
                 verdict = ("" if equal_or_better(ours, theirs) else "NOT ") + "equal or better"
@@ -311,75 +413,140 @@ def ratios(results: list[dict]) -> tuple[list[str], bool]:
     return lines, met
 
 
+def verdict(met: dict) -> str:
+    """One line: where the target is met and where not."""
+    names = list(dict.fromkeys(name for name, _ in met))
+    done = [n for n in names if all(ok for (m, _), ok in met.items() if m == n)]
+    some = [n for n in names if n not in done and any(ok for (m, _), ok in met.items()
+                                                      if m == n)]
+    missed = [n for n in names if n not in done and n not in some]
+    if not some and not missed:
+        return "target MET on every problem and SLSQP setting"
+    parts = [f"MET on {', '.join(done)} (both SLSQP settings)"] if done else []
+    parts += [f"met on {n} for " + ", ".join(lbl for (m, lbl), ok in met.items() if m == n and ok)
+              + " only" for n in some]
+    parts += [f"NOT MET on {', '.join(missed)}"] if missed else []
+    return "target " + "; ".join(parts) + ". What sets the ratios:"
+
+
 def explanation(results: list[dict]) -> list[str]:
     """The numbers behind the ratios, per problem."""
-    ours_label, slsqp = next(iter(METHODS)), list(METHODS)[1]
+    slsqp = list(METHODS)[1]
     lines = []
     for bench in results:
-        n = len(bench["statement"].targets)
-        ours, theirs = bench["rows"][ours_label, "nlp"], bench["rows"][slsqp, "nlp"]
-        per_iteration = theirs["evaluations"] / max(theirs["iterations"], 1)
-        # rough: SLSQP's evaluations grow with n + 1, the iteration counts held as measured
-        needed = math.ceil((n + 1) * TARGET_RATIO * ours["evaluations"]
-                           / theirs["evaluations"]) - 1
+        n, pad = len(bench["statement"].targets), " " * len(bench["name"])
+        ours, theirs = bench["rows"][REFERENCE, "nlp"], bench["rows"][slsqp, "nlp"]
+        evals = theirs["evaluations"] / ours["evaluations"]
+        live = "" if bench["live"] == n else \
+            f" ({bench['live']} move the NLP's undamped criticals; the other {n - bench['live']}" \
+            ", damping coefficients, act only through the verification's damped criticals)"
+        lines.append(
+            f"  {bench['name']}: {n} variable(s){live}: a finite-difference Jacobian costs "
+            f"{n + 1} evaluations, an exact one 1. NLP alone: Ipopt {ours['iterations']} "
+            f"iterations, {ours['evaluations']} evaluations; SLSQP (ftol 1e-10) "
+            f"{theirs['iterations']} iterations, {theirs['evaluations']} evaluations "
+            f"({theirs['evaluations'] / max(theirs['iterations'], 1):.1f} per iteration): "
+            f"{evals:.1f}x = {theirs['iterations'] / max(ours['iterations'], 1):.2f}x the "
+            f"iterations x {theirs['evaluations'] * ours['iterations'] / max(theirs['iterations'], 1) / ours['evaluations']:.1f}x"  # noqa: E501
+            " the evaluations per iteration.")
+        # rough: SLSQP's evaluations and time grow with n + 1, the iteration counts held
+        wall = theirs["seconds"] / ours["seconds"]
+        needed = [f"{math.ceil((n + 1) * TARGET_RATIO / r) - 1} variables for the {what}"
+                  for what, r in (("evaluations", evals), ("wall time", wall))
+                  if r < TARGET_RATIO]
+        if needed:
+            lines.append(f"  {pad}  At these iteration counts 10x would need about "
+                         + " and ".join(needed) + " (NLP alone).")
         overhead = ours["seconds"] / ours["evaluations"] / bench["evaluation_s"]
         lines.append(
-            f"  {bench['name']}: {n} variable(s): a finite-difference Jacobian costs {n + 1} "
-            f"evaluations, an exact one 1. NLP alone: Ipopt {ours['iterations']} iterations, "
-            f"{ours['evaluations']} evaluations; SLSQP (ftol 1e-10) {theirs['iterations']} "
-            f"iterations, {theirs['evaluations']} evaluations ({per_iteration:.1f} per "
-            f"iteration). At these iteration counts 10x would need about {needed} variables.")
+            f"  {pad}  one model evaluation {1e3 * bench['evaluation_s']:.1f} ms with the exact "
+            f"derivatives (Ipopt), {1e3 * bench['values_only_s']:.1f} ms values only (SLSQP): "
+            f"the wall-time ratio is about the evaluation ratio x "
+            f"{bench['values_only_s'] / bench['evaluation_s']:.2f} (Ipopt's NLP time is "
+            f"{overhead:.2f} x its evaluations' cost); one optirotor.analyze of the file's "
+            f"design {bench['analysis_s']:.2f} s.")
+        ours, theirs = bench["rows"][REFERENCE, "search"], bench["rows"][slsqp, "search"]
         lines.append(
-            f"  {' ' * len(bench['name'])}  one model evaluation "
-            f"{1e3 * bench['evaluation_s']:.1f} ms (Ipopt's NLP time is {overhead:.2f} x its "
-            f"evaluations' cost); one optirotor.analyze of the file's design "
-            f"{bench['analysis_s']:.2f} s.")
-        ours, theirs = bench["rows"][ours_label, "search"], bench["rows"][slsqp, "search"]
-        lines.append(
-            f"  {' ' * len(bench['name'])}  search: the verification analyses took "
-            f"{ours['analysis_seconds']:.2f} of {ours['seconds']:.2f} s (Ipopt) and "
-            f"{theirs['analysis_seconds']:.2f} of {theirs['seconds']:.2f} s (SLSQP): the same "
-            "analysis per round for both, its cost varying with the design.")
+            f"  {pad}  search: the verification analyses took "
+            f"{ours['analysis_seconds']:.2f} of {ours['seconds']:.2f} s (Ipopt, "
+            f"{ours['analyses']}) and {theirs['analysis_seconds']:.2f} of "
+            f"{theirs['seconds']:.2f} s (SLSQP, {theirs['analyses']}): the same analysis per "
+            "round for both, its cost varying with the design.")
+        for label in METHODS:
+            row = bench["rows"][label, "search"]
+            if not row["passed"] and not row["nlp_feasible"]:
+                lines.append(f"  {pad}  {label}: its search ends unverified: the last NLP "
+                             f"leaves max g = {row['violation']:.1e} > 1e-8, and the driver "
+                             "tightens margins only after an NLP-feasible solve.")
+            if row.get("damped"):
+                lines.append(f"  {pad}  {label}: its search switched to the damped NLP "
+                             "(an evaluation is then a critical-speed search, several "
+                             "eigen-solves, counted as one).")
     return lines
 
 
+def problems_line(names: list[str]) -> str:
+    described = {
+        "jeffcott": "jeffcott = problems/jeffcott_design.toml",
+        "two_disk": "two_disk = problems/two_disk_rotor.toml with the 350-450 Hz band (10 %), "
+                    "B2 k = 8e6 N/m and variables " + ", ".join(
+                        f"{t} [{lo:g}, {hi:g}]" for t, (lo, hi) in
+                        two_disk_bounds(8.0e6).items())
+                    + " (its B2 force limit becomes NLP rows)",
+        "two_disk_valley": "two_disk_valley = the same with B2 k up to 5e7 N/m: the optimum "
+                           "lies in a flat valley of the B1/B2 stiffnesses",
+        "multi_support": "multi_support = benchmarks/multi_support_design.toml: a 3.2 m line "
+                         "shaft with four 80 kg impellers on five bearings, each in its own "
+                         "pedestal with mass; 25 variables (every pedestal's k, c, mass, every "
+                         "bearing's k, c; all isotropic), bands 20-25 and 90-110 Hz at 15 %, "
+                         "min_support_mass from five 400 kg pedestals; no force limit"}
+    return "problems: " + "; ".join(described[n] for n in names)
+
+
 def report(results: list[dict]) -> str:
-    jeffcott = next(b for b in results if b["name"] == "jeffcott")
-    nlp_mass = jeffcott["rows"][next(iter(METHODS)), "nlp"]["mass_kg"]
     lines = [
         "benchmark: Ipopt + exact derivatives (optirotor) against scipy SLSQP + finite "
         "differences on the same NLP (optirotor.optimize.nlp: variables, start, split, "
-        "constraints, objective); one BLAS thread",
-        "run 'nlp': split + one solve from the file's design; run 'search': driver.search = "
-        "NLP + optirotor.analyze verification + margin tightening, SLSQP in Ipopt's place",
+        "constraints, objective); one BLAS thread; SLSQP's model evaluates values only (the "
+        "same eigen-solves and sweeps, bit for bit, without the exact derivatives)",
+        "run 'nlp': one solve from the file's design, margins as declared; run 'search': "
+        "driver.search = NLP + optirotor.analyze verification + margin tightening, SLSQP in "
+        "Ipopt's place; both on one split per problem (below)",
         "evals: dense eigen-solves (Statement.evaluations, counter and cache reset per run); "
-        "sweeps: force-limit sweeps of the NLP's force rows; analyses: optirotor.analyze calls "
-        "in the search (not in evals), 'in s' the wall time they took; * after evals: the "
-        "counts differed between repeats",
+        "sweeps: force-limit sweeps of the NLP's force rows (one per new point, on top of its "
+        "eigen-solve); analyses: optirotor.analyze calls in the search (not in evals), 'in s' "
+        "the wall time they took; * after evals: the counts differed between repeats",
         f"wall s: best of {REPEATS} when one run < {CHEAP_S:g} s, else one run ('runs'); "
         "objective: the NLP's (support mass / reference mass); solver: converged or not in its "
         "last solve; checks: optirotor.analyze of the final design (an 'nlp' design sits on "
         "the undamped margin and misses the damped one by O(zeta^2): FAIL is expected there)",
-        "problems: jeffcott = problems/jeffcott_design.toml; two_disk = "
-        "problems/two_disk_rotor.toml with the 350-450 Hz band (10 %), B2 k = 8e6 N/m and "
-        "variables " + ", ".join(f"{t} [{lo:g}, {hi:g}]" for t, (lo, hi) in
-                                  two_disk_bounds(8.0e6).items())
-        + " (its B2 force limit becomes NLP rows); two_disk_valley = the same with B2 k up to "
-        "5e7 N/m: the optimum lies in a flat valley of the B1/B2 stiffnesses", ""]
+        problems_line([b["name"] for b in results]),
+        "split (criticals below each band) of every run: the one of the best design of "
+        "driver.optimize(problem) from the file's design:"]
+    lines += splits_lines(results) + [""]
     lines += table(results)
-    lines += ["", f"jeffcott NLP (undamped criticals) optimum {nlp_mass:.5f} kg, closed form "
-              f"{jeffcott_closed_form_mass():.5f} kg; the file is damped, so the verified "
-              "design is a little heavier",
-              "", f"ratios SLSQP / optirotor; target >= {TARGET_RATIO:g}x fewer evaluations and "
+    if any(b["name"] == "jeffcott" for b in results):
+        jeffcott = next(b for b in results if b["name"] == "jeffcott")
+        nlp_mass = jeffcott["rows"][REFERENCE, "nlp"]["mass_kg"]
+        lines += ["", f"jeffcott NLP (undamped criticals) optimum {nlp_mass:.5f} kg, closed "
+                  f"form {jeffcott_closed_form_mass():.5f} kg; the file is damped, so the "
+                  "verified design is a little heavier"]
+    lines += ["", f"ratios SLSQP / optirotor; target >= {TARGET_RATIO:g}x fewer evaluations and "
               f">= {TARGET_RATIO:g}x less wall time at an equal or better verified optimum "
               f"(objective within {EQUAL_RTOL:g} relative or lower, checks passing), judged on "
               "'search':"]
     ratio_lines, met = ratios(results)
     lines += ratio_lines
-    lines += ["", "target MET on every problem and SLSQP setting" if met else
-              "TARGET NOT MET. What sets the ratios:"]
+    lines += ["", verdict(met)]
     lines += explanation(results)
     return "\n".join(lines)
+
+
+PROBLEMS = {"jeffcott": lambda: optirotor.load_problem(JEFFCOTT),
+            "two_disk": lambda: two_disk_variant(b2_upper=8.0e6),
+            "two_disk_valley": lambda: two_disk_variant(b2_upper=5.0e7),
+            "multi_support": lambda: optirotor.load_problem(MULTI_SUPPORT)}
+"""The problems, in the order of the output (loaded when run)."""
 
 
 def commit() -> str:
@@ -398,14 +565,14 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default=str(ROOT / "results" / "benchmark_optimize.txt"),
                         help="also write the output here ('' for none)")
+    parser.add_argument("--only", action="append", choices=list(PROBLEMS),
+                        help="run only this problem (repeatable; implies --out '')")
     args = parser.parse_args()
-    problems = {"jeffcott": optirotor.load_problem(JEFFCOTT),
-                "two_disk": two_disk_variant(b2_upper=8.0e6),
-                "two_disk_valley": two_disk_variant(b2_upper=5.0e7)}
-    results = [benchmark(name, problem) for name, problem in problems.items()]
+    names = args.only or list(PROBLEMS)
+    results = [benchmark(name, PROBLEMS[name]()) for name in names]
     text = report(results)
     print(text)
-    if args.out:
+    if args.out and not args.only:
         header = (f"# regenerate: python benchmarks/bench_optimize.py\n# (run on "
                   f"{datetime.date.today()}{commit()}, {os.cpu_count()}-core shared machine: "
                   "read the ratios, not the absolute times)\n")

@@ -167,14 +167,19 @@ def _dynamic_stiffness_curves(ax, curves: dict, map_stiffness: np.ndarray) -> No
     ax.set_ylim(ylim)
 
 
-def mode_shapes_figure(result: AnalysisResult, count: int = 6) -> Figure:
-    """Zero-speed undamped mode shapes (x and y displacement, real parts) along the shaft."""
+def mode_shapes_figure(result: AnalysisResult, count: int = 6,
+                       max_hz: float | None = None) -> Figure:
+    """Zero-speed undamped mode shapes (x and y displacement, real parts) along the shaft:
+    the lowest ``count``, or with ``max_hz`` those up to that frequency (the modes in the
+    speed range)."""
     from optirotor.results.modal import ModalResult
 
     modes = ModalResult.from_dict(result.extras["zero_speed_modes"])
     figure, ax = _figure()
     z = np.array(modes.nodes_z)
-    for k in range(0, min(count * 2, len(modes.natural_hz)), 2):  # one of each whirl pair
+    last = min(count * 2, len(modes.natural_hz)) if max_hz is None else \
+        max(2, sum(f <= max_hz for f in modes.natural_hz))
+    for k in range(0, last, 2):  # one of each whirl pair
         shape = (modes.shape_x[k]
                  if np.abs(modes.shape_x[k]).max() >= np.abs(modes.shape_y[k]).max()
                  else modes.shape_y[k])

@@ -82,7 +82,9 @@ def _figures(source: Source) -> list[tuple[str, str, object]]:
             out.append(("Critical speed maps", f"Undamped critical speed map over {what} "
                         "stiffness, the actual stiffness marked",
                         plotting.critical_speed_map_figure(r, key)))
-    out.append(("Mode shapes", "Mode shapes at rest", plotting.mode_shapes_figure(r)))
+    top = r.unbalance_response["frequency_hz"][-1]
+    out.append(("Mode shapes", f"Mode shapes at rest of the modes up to {top:g} Hz (the "
+                "speed range)", plotting.mode_shapes_figure(r, max_hz=top)))
     out.append(("Unbalance response", "Amplitude and phase at disks and journals",
                 plotting.response_phase_figure(r)))
     out.append(("Bearing forces", "Bearing force amplitudes against their caps",

@@ -209,7 +209,8 @@ def driver_split(problem: optirotor.Problem, statement: Statement) -> tuple[list
     begin = time.perf_counter()
     out = driver.optimize(problem)
     seconds = time.perf_counter() - begin
-    runs = [(r["splits"], r["objective"], r["verified"]) for r in out["runs"]]
+    runs = [(r["splits"], r["ipopt_status"], r["objective"], r["verified"])
+            for r in out["runs"]]
     return list(out["best"]["splits"]), {"candidates": candidates, "ran": True,
                                          "seconds": seconds, "runs": runs}
 
@@ -376,8 +377,9 @@ def splits_lines(results: list[dict]) -> list[str]:
             lines.append(f"  {bench['name']}: split_candidates gives only {info['candidates'][0]}"
                          ": the driver searches that split alone")
             continue
-        runs = "; ".join(f"{s}: objective {f:.10f}, {'verified' if v else 'NOT verified'}"
-                         for s, f, v in info["runs"])
+        runs = "; ".join(f"{s}: {status}, objective {f:.10f}, "
+                         f"{'verified' if v else 'NOT verified'}"
+                         for s, status, f, v in info["runs"])
         lines.append(f"  {bench['name']}: driver.optimize searched {len(info['runs'])} splits "
                      f"({info['seconds']:.1f} s; {runs}); its best design's split "
                      f"{bench['splits']} is used")

@@ -344,3 +344,15 @@ def test_force_limit_objective_without_a_limit_is_refused(tmp_path):
     path = variant(tmp_path, {'objective = "min_support_mass"': 'objective = "min_peak_force"'})
     with pytest.raises(ProblemError, match="min_peak_force needs a \\[\\[force_limit\\]\\]"):
         transcribe(optirotor.load_problem(path))
+
+
+def test_a_critical_lost_by_the_damped_search_is_a_violated_row(tmp_path):
+    # the damped route finds criticals only up to its search top; with a split that asks
+    # for more criticals below the band than exist, the missing row is violated (not an
+    # IndexError inside the CasADi callback, as a benchmark found)
+    statement = transcribe(optirotor.load_problem(variant(tmp_path, UNDAMPED)))
+    statement.damped = True
+    z = start_point(statement)
+    speeds, _ = statement.criticals(z)
+    g, J = constraints(statement, z, [len(speeds) + 1], [(0.1, 0.1)])
+    assert g[0] > 0 and not J[0].any()

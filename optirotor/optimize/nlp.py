@@ -250,9 +250,13 @@ def constraints(statement: Statement, x: np.ndarray, splits: list[int],
         t, dt = 0.0, [0.0]  # the extra variable is the force bound, not a margin
     for (_, lo, hi, _), n, (below, above) in zip(statement.bands, splits, margins,
                                                  strict=True):
-        if n >= 1:  # the n-th critical below the band
+        if n >= 1 and n - 1 < len(speeds):  # the n-th critical below the band
             rows.append(speeds[n - 1] / lo - 1.0 + t + below)
             jac.append(np.r_[dz[n - 1] / lo, dt])
+        elif n >= 1:  # the damped search (finite range) lost it: it left above the range,
+            # past the band, so the row is violated (taken at the top of the search)
+            rows.append(statement.search_top_hz() / lo - 1.0 + t + below)
+            jac.append(np.zeros(len(x)))
         if n < len(speeds):  # the next one above it
             rows.append(1.0 + t + above - speeds[n] / hi)
             jac.append(np.r_[-dz[n] / hi, dt])

@@ -181,7 +181,8 @@ def store_commit_s(rows: list[dict], folder: Path) -> float:
 
 def measure(samples: int, rounds: int) -> dict:
     """Every backend ``rounds`` times (the order rotated each round); per backend the round
-    with the least wall time and the worst/best wall-time ratio."""
+    with the least wall time, the serial analysis time of that round and the worst/best
+    wall-time ratio."""
     from dask.distributed import Client, LocalCluster
 
     problem = optirotor.load_problem(PROBLEM)
@@ -204,12 +205,14 @@ def measure(samples: int, rounds: int) -> dict:
         keys = list(backends)
         for r in range(rounds):
             for key in keys[r % len(keys):] + keys[:r % len(keys)]:
-                runs[key].append(backends[key]())
+                runs[key].append({**backends[key](), "round": r})
         casadi = any(client.run(_casadi_imported).values())
         commit_s = store_commit_s(runs["serial"][0]["rows"], folder)
     results = {key: {**min(found, key=lambda m: m["wall_s"]),
                      "spread": max(m["wall_s"] for m in found) /
                      min(m["wall_s"] for m in found)} for key, found in runs.items()}
+    for key in LABELS:  # (a) compares a run with the serial analysis of its own round
+        results[key]["analysis_s"] = runs["analysis"][results[key]["round"]]["wall_s"] / samples
     results["same_rows"] = all(m["rows"] == runs["serial"][0]["rows"]
                                for key in LABELS for m in runs[key])
     results.update(casadi_on_workers=casadi, commit_s=commit_s, rounds=rounds)
@@ -225,8 +228,8 @@ def table(results: dict, samples: int) -> list[str]:
              f"(seed 1), {os.cpu_count()} cores; every backend in each of {results['rounds']} "
              "rounds of one run (order rotated), the fastest round shown; one BLAS thread",
              f"analysis time of one design, serially in this process without a store: "
-             f"{serial_analysis:.4f} s (other jobs held {100 * results['analysis']['others']:.0f}"
-             " % of the machine meanwhile)",
+             f"{serial_analysis:.4f} s, fastest round (other jobs held "
+             f"{100 * results['analysis']['others']:.0f} % of the machine meanwhile)",
              f"{'backend':<34}{'wall s':>7}{'designs/s':>10}{'speed-up':>9}"
              f"{'(a) overhead/design':>21}{'analysis in run':>16}{'(b) overhead/design':>21}"
              f"{'free cores':>11}{'others':>7}{'worst/best':>11}"]
@@ -234,14 +237,15 @@ def table(results: dict, samples: int) -> list[str]:
     for key, (label, workers) in LABELS.items():
         r = results[key]
         per_design = r["wall_s"] * workers / samples
-        a = per_design - serial_analysis
+        own_round = r["analysis_s"]
+        a = per_design - own_round
         speedup = serial["wall_s"] / r["wall_s"]
         inside = r["analysis_in_run_s"]
         b = per_design - inside if inside else None
         free = workers * inside / per_design / efficiency_serial if inside else None
         lines.append(
             f"{label:<34}{r['wall_s']:>7.2f}{samples / r['wall_s']:>10.2f}{speedup:>8.2f}x"
-            f"{a * 1e3:>10.1f} ms {100 * a / serial_analysis:>6.1f}%"
+            f"{a * 1e3:>10.1f} ms {100 * a / own_round:>6.1f}%"
             + (f"{inside:>14.4f} s{b * 1e3:>10.1f} ms {100 * b / inside:>6.1f}%"
                f"{free:>10.2f}x" if inside else f"{'not logged':>16}{'-':>21}{'-':>11}")
             + f"{100 * r['others']:>6.0f}%{r['spread']:>11.2f}")
@@ -249,17 +253,17 @@ def table(results: dict, samples: int) -> list[str]:
             verdicts.append(
                 f"  {label}: speed-up {speedup:.2f}x ({'met' if speedup >= 1.8 else 'NOT met'}"
                 + (f"; {free:.2f}x on free cores" if inside else "")
-                + f"), overhead (a) {100 * a / serial_analysis:.1f} %"
-                + (f", (b) {100 * b / inside:.1f} % ({'met' if b <= 0.1 * inside else 'NOT met'}"
-                   " by (b))" if inside else
-                   f" ({'met' if a <= 0.1 * serial_analysis else 'NOT met'} by (a))"))
+                + f"), overhead (a) {100 * a / own_round:.1f} % "
+                f"({'met' if a <= 0.1 * own_round else 'NOT met'})"
+                + (f", (b) {100 * b / inside:.1f} % ({'met' if b <= 0.1 * inside else 'NOT met'})"
+                   if inside else ""))
     return lines + [
         "((a) overhead/design = wall x workers / designs - the serial analysis time per "
-        "design; (b) the same minus the mean analysis time of the designs measured inside "
-        "this run's workers; free cores: workers x the run's efficiency / the serial "
-        "backend's (efficiency = analysis in run / (wall x workers / designs)); others: share "
-        "of the machine's cores other jobs used during the run; worst/best: wall-time spread "
-        "over the rounds)",
+        "design measured in the same round; (b) the same minus the mean analysis time of the "
+        "designs measured inside this run's workers; free cores: workers x the run's "
+        "efficiency / the serial backend's (efficiency = analysis in run / (wall x workers / "
+        "designs)); others: share of the machine's cores other jobs used during the run; "
+        "worst/best: wall-time spread over the rounds)",
         f"stores of every run identical row for row (same seed): {results['same_rows']}",
         "targets: speed-up >= 1.8x on 2 cores; overhead per design <= 10 % of one design's "
         "analysis time:", *verdicts,
@@ -296,15 +300,14 @@ def scaling_note(results: dict, samples: int) -> list[str]:
         "  (overhead (b)): per-run fixed costs (the client connects, scatters the problem,",
         "  closes) spread over the designs, and per-task scheduling. The client process (here",
         f"  with the scheduler) spent {client_s * 1e3:.1f} ms CPU per design, those fixed costs "
-        "included, one SQLite",
-        f"  commit ~{results['commit_s'] * 1e3:.1f} ms of it; so one client keeps up with at "
-        f"least ~{1.0 / client_s:.0f} designs/s, and at {inside:.2f} s",
-        "  per design throughput should grow",
-        f"  about linearly with the workers up to ~{inside / client_s:.0f} of them (tasks are "
-        "independent); beyond",
-        "  that the client, the scheduler (distributed.dask.org: \"each task suffers about 1ms",
-        "  of overhead\") and the single store writer limit it; a heavier design moves the",
-        "  limit up in proportion.",
+        "included,",
+        f"  one SQLite commit ~{results['commit_s'] * 1e3:.1f} ms of it: one client keeps up "
+        f"with at least ~{1.0 / client_s:.0f} designs/s. At",
+        f"  {inside:.2f} s per design, throughput should grow about linearly with the workers "
+        f"up to ~{inside / client_s:.0f}",
+        "  of them (the tasks are independent); beyond that the client, the scheduler",
+        "  (distributed.dask.org: \"each task suffers about 1ms of overhead\") and the single",
+        "  store writer limit it; a heavier design moves that limit up in proportion.",
         f"- starting a LocalCluster (scheduler=\"local\") cost ~{startup_s:.1f} s here "
         "(worker processes",
         "  start and import optirotor): amortised only over many designs; a long-running",

@@ -267,16 +267,36 @@ def response_comparison_figure(static: AnalysisResult, dynamic: AnalysisResult,
         title or f"Unbalance response, static vs dynamic supports: {dynamic.name}", 2)
 
 
-def _bands(ax, result: AnalysisResult, vertical: bool = False) -> None:
-    """Shade each operating band (and its margin, lighter) of a result."""
-    for i, band in enumerate(result.extras.get("operating_bands", [])):
-        lo, hi = band["min_hz"], band["max_hz"]
-        margin = band["margin"] if isinstance(band["margin"], float) else 0.0
-        span = ax.axvspan if vertical else ax.axhspan
+def _shade(ax, bands: list[tuple[str, float, float, float | str]],
+           vertical: bool = False) -> None:
+    """Shade each (name, min_hz, max_hz, margin) band and, lighter, its margin ("api684":
+    none drawn, the margin depends on the critical)."""
+    span = ax.axvspan if vertical else ax.axhspan
+    for i, (name, lo, hi, margin) in enumerate(bands):
+        margin = margin if isinstance(margin, float) else 0.0
         span(lo * (1 - margin), hi * (1 + margin), color="tab:orange", alpha=0.12, lw=0,
              label="band with margin" if i == 0 else None)
         span(lo, hi, color="tab:orange", alpha=0.3, lw=0,
-             label=f"operating band {band['name']}" if i == 0 else None)
+             label=f"operating band {name}" if i == 0 else None)
+
+
+def _bands(ax, result: AnalysisResult, vertical: bool = False) -> None:
+    """Shade each operating band (and its margin, lighter) of a result."""
+    _shade(ax, [(b["name"], b["min_hz"], b["max_hz"], b["margin"])
+                for b in result.extras.get("operating_bands", [])], vertical)
+
+
+def _force_caps(ax, result: AnalysisResult) -> None:
+    """Each bearing force cap of a result: over the operating bands, or the whole sweep."""
+    bands = result.extras.get("operating_bands", [])
+    for i, check in enumerate(c for c in result.checks if c["kind"] == "bearing_force"):
+        label = f"cap: {check['name']}" if i < 4 else None
+        if check["name"].endswith("over operating") and bands:  # the cap holds in the bands
+            for j, band in enumerate(bands):
+                ax.hlines(check["required"], band["min_hz"], band["max_hz"], color="tab:red",
+                          lw=2, label=label if j == 0 else None)
+        else:
+            ax.axhline(check["required"], color="tab:red", ls="--", lw=1, label=label)
 
 
 def design_campbell_figure(before: AnalysisResult, after: AnalysisResult) -> Figure:
@@ -320,15 +340,7 @@ def design_response_figure(before: AnalysisResult, after: AnalysisResult) -> Fig
     top, bottom = figure.axes[:2]
     for ax in (top, bottom):
         _bands(ax, after, vertical=True)
-    bands = after.extras.get("operating_bands", [])
-    for i, check in enumerate(c for c in after.checks if c["kind"] == "bearing_force"):
-        label = f"cap: {check['name']}" if i < 4 else None
-        if check["name"].endswith("over operating") and bands:  # the cap holds in the bands
-            for j, band in enumerate(bands):
-                bottom.hlines(check["required"], band["min_hz"], band["max_hz"], color="tab:red",
-                              lw=2, label=label if j == 0 else None)
-        else:
-            bottom.axhline(check["required"], color="tab:red", ls="--", lw=1, label=label)
+    _force_caps(bottom, after)
     bottom.legend(fontsize=7, ncol=2)
     return figure
 
@@ -405,15 +417,7 @@ def bearing_forces_figure(result: AnalysisResult) -> Figure:
     for name, force in b["amplitude_n"].items():
         ax.semilogy(b["frequency_hz"], force, label=name)
     _bands(ax, result, vertical=True)
-    bands = result.extras.get("operating_bands", [])
-    for check in (c for c in result.checks if c["kind"] == "bearing_force"):
-        if check["name"].endswith("over operating") and bands:
-            for j, band in enumerate(bands):
-                ax.hlines(check["required"], band["min_hz"], band["max_hz"], color="tab:red",
-                          lw=2, label=f"cap: {check['name']}" if j == 0 else None)
-        else:
-            ax.axhline(check["required"], color="tab:red", ls="--", lw=1,
-                       label=f"cap: {check['name']}")
+    _force_caps(ax, result)
     ax.set_xlabel("speed = excitation frequency (Hz)")
     ax.set_ylabel("bearing force amplitude (N)")
     ax.set_title(f"Bearing forces: {result.name}")
@@ -562,16 +566,6 @@ def feasibility_figure(rows: list[dict], problem: Problem, x: str | None = None,
     return figure
 
 
-def _shade_bands(ax, bands) -> None:
-    """Shade each operating band (spec OperatingBand) and, lighter, its margin, across y."""
-    for i, band in enumerate(bands):
-        margin = band.margin if isinstance(band.margin, float) else 0.0
-        ax.axhspan(band.min_hz * (1 - margin), band.max_hz * (1 + margin), color="tab:orange",
-                   alpha=0.12, lw=0, label="band with margin" if i == 0 else None)
-        ax.axhspan(band.min_hz, band.max_hz, color="tab:orange", alpha=0.3, lw=0,
-                   label=f"operating band {band.name}" if i == 0 else None)
-
-
 def exploration_critical_speeds_figure(rows: list[dict], problem: Problem) -> Figure:
     """Critical speeds of every analysed design against each design variable (one panel per
     variable; colour: first, second, ... critical; filled: the design passes every check,
@@ -587,7 +581,7 @@ def exploration_critical_speeds_figure(rows: list[dict], problem: Problem) -> Fi
     speeds = [json.loads(r["critical_speeds_hz"]) or [] for r in done]
     colors = [f"C{i}" for i in range(10)]
     for ax, target in zip(axes, targets, strict=True):
-        _shade_bands(ax, problem.operating_bands)
+        _shade(ax, [(b.name, b.min_hz, b.max_hz, b.margin) for b in problem.operating_bands])
         for order in range(max((len(s) for s in speeds), default=0)):
             for passed in (True, False):
                 points = [(r[target], s[order]) for r, s in zip(done, speeds, strict=True)

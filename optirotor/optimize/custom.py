@@ -14,73 +14,25 @@ exact derivatives through a Callback). The constraints are those of the problem 
 
 from __future__ import annotations
 
-import casadi
 import numpy as np
 
 PADDING_HZ = 1e9
 """Value of a critical that does not exist at the current design (zero derivative)."""
 
 
-class _Criticals(casadi.Callback):
+def _criticals(statement, count: int):
     """z -> the lowest ``count`` undamped forward criticals (Hz), with their Jacobian."""
+    from optirotor.optimize.nlp import VectorCallback
 
-    def __init__(self, statement, count: int) -> None:
-        casadi.Callback.__init__(self)
-        self.statement, self.count = statement, count
-        self.size = len(statement.targets)
-        self.construct("criticals", {})
+    size = len(statement.targets)
 
-    def _evaluate(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        speeds, dz = self.statement.criticals(z)
-        speeds, dz = speeds[:self.count], dz[:self.count]
-        pad = self.count - len(speeds)
-        return (np.r_[speeds, np.full(pad, PADDING_HZ)],
-                np.vstack([dz, np.zeros((pad, self.size))]))
+    def evaluate(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        speeds, dz = statement.criticals(z)
+        speeds, dz = speeds[:count], dz[:count]
+        pad = count - len(speeds)
+        return np.r_[speeds, np.full(pad, PADDING_HZ)], np.vstack([dz, np.zeros((pad, size))])
 
-    def get_n_in(self):
-        return 1
-
-    def get_n_out(self):
-        return 1
-
-    def get_sparsity_in(self, i):
-        return casadi.Sparsity.dense(self.size, 1)
-
-    def get_sparsity_out(self, i):
-        return casadi.Sparsity.dense(self.count, 1)
-
-    def eval(self, arg):
-        return [self._evaluate(np.array(arg[0]).ravel())[0]]
-
-    def has_jacobian(self):
-        return True
-
-    def get_jacobian(self, name, inames, onames, opts):
-        self._jacobian = _CriticalsJacobian(name, self, opts)
-        return self._jacobian
-
-
-class _CriticalsJacobian(casadi.Callback):
-    def __init__(self, name: str, outer: _Criticals, opts: dict) -> None:
-        casadi.Callback.__init__(self)
-        self.outer = outer
-        self.construct(name, opts)
-
-    def get_n_in(self):
-        return 2
-
-    def get_n_out(self):
-        return 1
-
-    def get_sparsity_in(self, i):
-        return casadi.Sparsity.dense(self.outer.size, 1) if i == 0 else \
-            casadi.Sparsity.dense(self.outer.count, 1)
-
-    def get_sparsity_out(self, i):
-        return casadi.Sparsity.dense(self.outer.count, self.outer.size)
-
-    def eval(self, arg):
-        return [self.outer._evaluate(np.array(arg[0]).ravel())[1]]
+    return VectorCallback("criticals", evaluate, size, count)
 
 
 class Quantities:
@@ -95,7 +47,7 @@ class Quantities:
         nz = len(statement.targets)
         self._values = {t: statement.scalings[j].value(x[j])
                         for j, t in enumerate(statement.targets)}
-        self._criticals = _Criticals(statement, self.COUNT)
+        self._criticals = _criticals(statement, self.COUNT)
         statement.callbacks.append(self._criticals)  # CasADi needs it alive while solving
         self._speeds = self._criticals(x[:nz])
 

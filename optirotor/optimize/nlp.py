@@ -303,26 +303,15 @@ def objective(statement: Statement) -> Callable:
     return f
 
 
-class _Constraints(casadi.Callback):
-    """g(x) as a CasADi function with its exact Jacobian (both from one eigen-solve)."""
+class VectorCallback(casadi.Callback):
+    """x (size) -> a vector (count) as a CasADi function whose Jacobian is exact:
+    ``evaluate(x)`` returns (value, Jacobian) from one model evaluation (the Statement's
+    cache makes the second call for the same x free)."""
 
-    def __init__(self, statement: Statement, splits: list[int],
-                 margins: list[tuple[float, float]], size: int) -> None:
+    def __init__(self, name: str, evaluate: Callable, size: int, count: int) -> None:
         casadi.Callback.__init__(self)
-        self.statement, self.splits, self.margins, self.size = statement, splits, margins, size
-        self.count = self._count()
-        self.construct("constraints", {})
-
-    def _count(self) -> int:
-        forces = sum(len(speeds) for _, speeds, _ in self.statement.forces)
-        forces *= 2 if self.statement.objective == "min_peak_force" else 1
-        # the "above" row may vanish (no critical above): padded
-        return sum((n >= 1) + 1 for n in self.splits) + forces + self.statement.stability_rows
-
-    def _evaluate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        g, J = constraints(self.statement, x, self.splits, self.margins)
-        pad = self.count - len(g)
-        return np.r_[g, -np.ones(pad)], np.vstack([J, np.zeros((pad, self.size))])
+        self.evaluate, self.size, self.count = evaluate, size, count
+        self.construct(name, {})
 
     def get_n_in(self):
         return 1
@@ -337,7 +326,7 @@ class _Constraints(casadi.Callback):
         return casadi.Sparsity.dense(self.count, 1)
 
     def eval(self, arg):
-        return [self._evaluate(np.array(arg[0]).ravel())[0]]
+        return [self.evaluate(np.array(arg[0]).ravel())[0]]
 
     def has_jacobian(self):
         return True
@@ -348,7 +337,7 @@ class _Constraints(casadi.Callback):
 
 
 class _Jacobian(casadi.Callback):
-    def __init__(self, name: str, outer: _Constraints, opts: dict) -> None:
+    def __init__(self, name: str, outer: VectorCallback, opts: dict) -> None:
         casadi.Callback.__init__(self)
         self.outer = outer
         self.construct(name, opts)
@@ -367,7 +356,23 @@ class _Jacobian(casadi.Callback):
         return casadi.Sparsity.dense(self.outer.count, self.outer.size)
 
     def eval(self, arg):
-        return [self.outer._evaluate(np.array(arg[0]).ravel())[1]]
+        return [self.outer.evaluate(np.array(arg[0]).ravel())[1]]
+
+
+def constraint_callback(statement: Statement, splits: list[int],
+                        margins: list[tuple[float, float]], size: int) -> VectorCallback:
+    """g(x) with its exact Jacobian, padded to a fixed row count (the "above" row of a band
+    vanishes when no critical lies above it: a satisfied -1 row takes its place)."""
+    forces = sum(len(speeds) for _, speeds, _ in statement.forces)
+    forces *= 2 if statement.objective == "min_peak_force" else 1
+    count = sum((n >= 1) + 1 for n in splits) + forces + statement.stability_rows
+
+    def evaluate(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        g, J = constraints(statement, x, splits, margins)
+        pad = count - len(g)
+        return np.r_[g, -np.ones(pad)], np.vstack([J, np.zeros((pad, size))])
+
+    return VectorCallback("constraints", evaluate, size, count)
 
 
 class _Progress(casadi.Callback):
@@ -439,7 +444,7 @@ def solve(statement: Statement, start: np.ndarray, splits: list[int],
     size = nz + statement.margin_variable
     if statement.min_log_dec is not None:  # the modes in range at the start: fixed rows
         statement.stability_rows = len(statement.log_decrements(start)[0])
-    g = _Constraints(statement, splits, margins, size)
+    g = constraint_callback(statement, splits, margins, size)
     x = casadi.MX.sym("x", size)
     progress = _Progress(size, g.count, report)
     solver = casadi.nlpsol("design", "ipopt", {"x": x, "f": objective(statement)(x),

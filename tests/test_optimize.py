@@ -320,6 +320,26 @@ def test_damped_critical_derivatives_by_the_implicit_function_theorem():
         np.testing.assert_allclose(slope[:, j], central, rtol=1e-4, atol=1e-9 / h)
 
 
+def test_quadratic_forms_on_the_touched_entries_equal_the_dense_sums():
+    # x_k^H D_v x_k summed over the entries some D_v touches, against the dense sum over
+    # every entry, for the 25 variables of benchmarks/multi_support_design.toml and random
+    # complex x: the same products added in another order, so they agree to rounding, a
+    # few eps times the sum of the terms' sizes |x|^H |D_v| |x| (measured 1.6 eps; 1e-14
+    # is 45 eps)
+    from optirotor.optimize.sensitivity import quadratic_forms
+
+    model = transcribe(optirotor.load_problem(ROOT / "benchmarks" /
+                                              "multi_support_design.toml")).model
+    rng = np.random.default_rng(4)
+    n = model.base.M.shape[0]
+    x = rng.standard_normal((n, 6)) + 1j * rng.standard_normal((n, 6))
+    dM, dK, _, dG = model.derivatives(np.zeros(len(model.targets)))
+    for D in (dM, dK, dG):
+        dense = np.einsum("ik,vij,jk->kv", x.conj(), D, x)
+        size = np.einsum("ik,vij,jk->kv", np.abs(x), np.abs(D), np.abs(x))
+        assert np.all(np.abs(quadratic_forms(x, D) - dense) <= 1e-14 * size)
+
+
 @pytest.mark.parametrize("replace, table, field, message", [
     ({"[optimize]": "[stability]\nmin_log_dec = -0.1\n\n[optimize]"},
      "stability", "min_log_dec", "must be >= 0"),

@@ -26,6 +26,14 @@ REAL_TOLERANCE = 1e-8
 """|Im mu| / |mu| above this is not a real synchronous root."""
 
 
+def quadratic_forms(vectors: np.ndarray, derivatives: np.ndarray) -> np.ndarray:
+    """x_k^H D_v x_k (rows: the columns x_k of ``vectors``, columns: the variables) of
+    (variables, n, n) ``derivatives``, summed over the entries some D_v touches (a support
+    or bearing variable touches a few)."""
+    rows, cols = np.nonzero(np.any(derivatives != 0.0, axis=0))
+    return (vectors[rows].conj() * vectors[cols]).T @ derivatives[:, rows, cols].T
+
+
 def forward_criticals(model, values: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray]:
     """Ascending undamped forward critical speeds (Hz) at the physical ``values`` and their
@@ -53,11 +61,9 @@ def forward_criticals(model, values: np.ndarray
     full = separate_degenerate(1j * mu, full, x_rows, y_rows)
     forward = forward_fraction(full[x_rows], full[y_rows]) > 0.5
     mu, full = mu[forward], full[:, forward]
-    norm = np.einsum("ik,ij,jk->k", full.conj(), B, full).real
-    dB = dM - 1j * dG
-    dmu = (np.einsum("ik,vij,jk->kv", full.conj(), dK, full)
-           - mu[:, None] * np.einsum("ik,vij,jk->kv", full.conj(), dB, full)).real \
-        / norm[:, None]
+    norm = np.sum(full.conj() * (B @ full), axis=0).real
+    dB_forms = quadratic_forms(full, dM) - 1j * quadratic_forms(full, dG)
+    dmu = (quadratic_forms(full, dK) - mu[:, None] * dB_forms).real / norm[:, None]
     speeds = np.sqrt(mu) / TWO_PI
     return speeds, dmu / (2.0 * np.sqrt(mu)[:, None] * TWO_PI)
 

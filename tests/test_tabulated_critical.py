@@ -186,3 +186,16 @@ def test_own_kd_modes_by_the_reduced_route_are_the_full_scans(literature):
     np.testing.assert_allclose([c.speed_hz for c in fast],
                                [c.speed_hz for c in reference[:len(fast)]], rtol=0, atol=1e-6)
     assert len(fast) == min(10, len(reference))
+
+
+def test_a_root_refined_from_the_regula_falsi_estimate_must_lie_in_its_bracket(literature):
+    # the reduced model's first crossing is 160.2246 Hz, the full model's 160.2242 Hz:
+    # a bracket from 160.2244 Hz has the reduced sign change but not the full root, so
+    # the direct refinement must refuse it (the caller then uses Brent's method)
+    from optirotor.methods.tabulated_critical import CUTOFF_FACTOR, ReducedModel, _direct
+
+    reduced = ReducedModel(literature, (0.0, 500.0), CUTOFF_FACTOR * 500.0)
+    inside = _direct(literature, reduced, 160.0, 165.0, 0, 1)
+    assert inside is not None and 160.2240 < inside[0] < 160.2244
+    assert reduced(160.2244)[0][0] > 160.2244 and reduced(160.25)[0][0] < 160.25
+    assert _direct(literature, reduced, 160.2244, 160.25, 0, 1) is None

@@ -10,17 +10,19 @@ full model:
    rotor's modes with S clamped, up to :data:`CUTOFF_FACTOR` times the top of the range,
    and by the static shapes for unit displacements of S (Craig-Bampton constraint modes):
    q = T p, T = [[V, 0], [0, I]].
-2. The scan (:func:`~optirotor.methods.critical.count_changes` and Brent's method, as in
-   :func:`~optirotor.methods.critical.scan_crossings`) on the reduced model brackets and
-   estimates every crossing, with the same count bookkeeping, curvature guard and
-   resonance handling. Its grid is evaluated in one batch of small eigen-solves, every
-   speed once. A count that jumps at a zero of Re K_D (a slow mode entering far below 1X)
-   is recognised there directly instead of by bisecting to it.
-3. Each estimate is refined on the full model: Newton on the quadratic eigenproblem
-   Z(lambda, W) x = 0 for fixed W (inner), and on Im lambda(W) = W (outer) with the exact
-   slope d lambda / dW = -y^H (dZ/dW) x / y^H (dZ/dlambda) x, dZ/dW including dK_D/dW.
+2. The scan (:func:`~optirotor.methods.critical.count_changes`, as in
+   :func:`~optirotor.methods.critical.scan_crossings`) on the reduced model brackets
+   every crossing, with the same count bookkeeping and curvature guard. Its grid is
+   evaluated in one batch of small eigen-solves, every speed once. A count that jumps at
+   a zero of Re K_D (a slow mode entering far below 1X) is recognised there directly
+   instead of by bisecting to it.
+3. Each bracket is refined on the full model: Newton on the quadratic eigenproblem
+   Z(lambda, W) x = 0 and Im lambda = W together (:func:`refine`), dZ/dW including
+   dK_D/dW, from the reduced model's regula falsi estimate in the bracket, or from
+   Brent's root on the reduced model where h is steep or that estimate leaves the bracket.
 4. Verification: at both ends of the range the full and reduced forward frequencies below
-   1X agree (count and values), every refined root lies next to its estimate and is forward.
+   1X agree (count and values); every refined root is forward and lies in its bracket (from
+   the regula falsi estimate) or next to Brent's estimate.
    Any failure returns None and the caller scans the full model.
 """
 
@@ -39,19 +41,32 @@ from optirotor.model.assembly import RotorModel
 
 TWO_PI = 2.0 * math.pi
 CUTOFF_FACTOR = 4.0
-"""Rotor modes (supports clamped) below this times the top speed, or times |lambda| of a
-crossing root when that is larger, span the reduced basis."""
+"""Rotor modes (supports clamped) below this times the top speed span the reduced basis;
+around a crossing root with |lambda| above the top speed a window is rescanned with modes
+up to :data:`WIDE_FACTOR` times |lambda|."""
 AGREEMENT = 1e-3
 """Reduced and full forward frequencies at the range ends must agree to this (relative)."""
 WINDOW = 0.01
 """Half-width (relative) of the window rescanned with a wider basis."""
+WIDE_FACTOR = 2.0
+"""The window's basis spans rotor modes up to this times the largest |lambda| of the
+crossing roots in it. On the literature rotor (|lambda| up to 5.8 kHz at 334-337 Hz) it
+places the estimates within 2e-5 of the refined criticals (4: within 1e-7, on a basis of
+36 dofs instead of 26), 500 times inside :data:`SHIFT_LIMIT`, and finds the same three
+crossings."""
 SHIFT_LIMIT = 1e-2
 """A refined critical further than this (relative) from its reduced estimate is refused."""
 KD_CHANGE = 0.1
 """The scan grid is refined until K_D of every table changes by at most this fraction
 between neighbouring speeds: crossings cluster where K_D dips at a support resonance."""
+DIRECT_SLOPE = 50.0
+"""Above this mean |dh/dW| across a bracket its regula falsi estimate is left to Brent's
+method: next to a support resonance the heavily damped roots have |dh/dW| ~ 1000, and
+their Newton from such an estimate (measured on the literature rotor) left the bracket
+or took 5-6 eigen-solves; elsewhere |dh/dW| is 1.6-36 there."""
 NEWTON_TOLERANCE = 1e-11
-"""Relative step size that ends the inner (lambda) and outer (speed) Newton iterations."""
+"""Relative step that ends the Newton iterations: in W (:func:`refine`), in lambda
+(:func:`_eigenpair`)."""
 NEWTON_ITERATIONS = 30
 
 
@@ -200,6 +215,8 @@ class _StateTemplate:
         A0[q1, q1] = -K_red[f_, f_]
         A1[v, v] = -G[np.ix_(massive, massive)]
         self.B, self.A0, self.A1 = B, A0, A1
+        self.v, self.q1 = v, q1
+        self.M_inverse = np.linalg.inv(M[np.ix_(massive, massive)])
         position = {int(dof): p for p, dof in enumerate(kept)}
         # per table row: the entry of A0 that takes -Re K_D, and of A0 (massive row: -Im/w)
         # or B (first-order row: +Im/w) that takes the damping
@@ -224,17 +241,26 @@ class _StateTemplate:
         return moving & np.all((damping != 0.0) | ~self.needs_damping, axis=1)
 
     def matrices(self, w: np.ndarray, kd: np.ndarray) -> np.ndarray:
-        """State matrices B^-1 (A0 + W A1) at speeds w (rad/s) with K_D per table row."""
+        """State matrices B^-1 (A0 + W A1) at speeds w (rad/s) with K_D per table row.
+
+        B = [[I, 0, 0], [0, M, C_vq], [0, 0, C_qq]] is block upper triangular, and only its
+        C_qq block (the first-order rows) changes with K_D: the q rows are solved with that
+        small block, the v rows with M^-1 (once), the displacement rows are A's own."""
         A = self.A0 + w[:, None, None] * self.A1
-        B = np.repeat(self.B[None], len(w), axis=0)
+        Cqq = np.repeat(self.B[None, self.q1, self.q1], len(w), axis=0)
+        n_m = self.q1.start - self.v.start
         for (i, j), (k, m, first), value in zip(self.stiffness_entries, self.damping_entries,
                                                 kd.T, strict=True):
             A[:, i, j] -= value.real
             if first:
-                B[:, k, m] += value.imag / w
+                Cqq[:, k - 2 * n_m, m - 2 * n_m] += value.imag / w
             else:
                 A[:, k, m] -= value.imag / w
-        return np.linalg.solve(B, A)
+        S = A.copy()
+        if Cqq.shape[1]:
+            S[:, self.q1] = np.linalg.solve(Cqq, A[:, self.q1])
+        S[:, self.v] = self.M_inverse @ (A[:, self.v] - self.B[self.v, self.q1] @ S[:, self.q1])
+        return S
 
     def displacements(self, state_vectors: np.ndarray) -> np.ndarray:
         """Displacements on every reduced dof of state eigenvectors (columns)."""
@@ -343,32 +369,55 @@ def _eigenpair(model: RotorModel, speed_hz: float, value: complex, vector: np.nd
 def refine(model: RotorModel, speed_hz: float, value: complex, vector: np.ndarray
            ) -> tuple[float, complex, np.ndarray]:
     """The full model's critical speed (Hz) next to a reduced estimate, with its root and
-    displacement vector: Newton on Im lambda(W) - W with the exact slope. The last step is
-    below :data:`NEWTON_TOLERANCE`: the root moves with it to first order (its error, of
-    the order of the step squared, is below rounding), the vector is the one before it."""
-    w = TWO_PI * speed_hz
+    displacement vector: Newton on (x, lambda, W) together for Z(lambda, W) x = 0,
+    c^H x = 1 and Im lambda = W. Each step solves the bordered system once for two
+    right-hand sides, the step at fixed W and its change with W (the exact slope, with
+    dK_D/dW), and takes the W step that makes Im lambda = W to first order. It ends when
+    the W step is below :data:`NEWTON_TOLERANCE`: the error is then of the order of that
+    step squared, below rounding."""
+    n = len(vector)
+    c = vector / np.vdot(vector, vector)
+    x, lam, w = vector / np.vdot(c, vector), complex(value), TWO_PI * speed_hz
+    J = np.zeros((n + 1, n + 1), dtype=complex)
+    J[n, :n] = c.conj()
+    rhs = np.zeros((n + 1, 2), dtype=complex)
     for _ in range(NEWTON_ITERATIONS):
-        value, vector, slope = _eigenpair(model, w / TWO_PI, value, vector)
-        derivative = slope.imag - 1.0
-        if derivative == 0.0:
+        if not w > 0.0:
+            raise ArithmeticError("critical-speed Newton left positive speeds")
+        dofs, kd, dkd = _support_terms(model, w / TWO_PI)
+        K, C = model.K.copy(), model.C.copy()
+        K[dofs, dofs] += kd.real
+        C[dofs, dofs] += kd.imag / w
+        D = C + w * model.G
+        Z = lam**2 * model.M + lam * D + K
+        J[:n, :n], J[:n, n] = Z, (2 * lam * model.M + D) @ x
+        rhs[:n, 0], rhs[n, 0] = -(Z @ x), 1.0 - np.vdot(c, x)
+        # dZ/domega x = lambda (G + dC) x + dK x, dK and dC diagonal on the support dofs
+        rhs[:n, 1] = -lam * (model.G @ x)
+        rhs[dofs, 1] -= (lam * (dkd.imag / w - kd.imag / w**2) + dkd.real) * x[dofs]
+        (u, v) = scipy.linalg.lu_solve(scipy.linalg.lu_factor(J, check_finite=False), rhs,
+                                       check_finite=False).T
+        denominator = 1.0 - v[n].imag
+        if denominator == 0.0:
             raise ArithmeticError("critical-speed Newton: zero slope")
-        step = -(value.imag - w) / derivative
-        w += step
+        step = (lam.imag + u[n].imag - w) / denominator
+        x, lam, w = x + u[:n] + v[:n] * step, lam + u[n] + v[n] * step, w + step
         if abs(step) <= NEWTON_TOLERANCE * w:
-            return w / TWO_PI, value + slope * step, vector
+            return w / TWO_PI, lam, x
     raise ArithmeticError("critical-speed Newton did not converge")
 
 
 def _ends_agree(model: RotorModel, reduced: ReducedModel, lo: float, hi: float) -> bool:
     """At both ends of the range the full and reduced models have the same number of
-    forward modes up to 1.5 hi, with the same frequencies from half the speed up (below,
-    a table's negative Re K_D can make a slow mode whose value is ill-conditioned and
-    irrelevant to crossings of 1X: only its presence is compared)."""
-    from optirotor.methods.critical import ForwardModes
-
-    full = ForwardModes(model)
+    underdamped roots (forward and backward) up to 1.5 hi, with the same frequencies from
+    half the speed up (below, a table's negative Re K_D can make a slow mode whose value is
+    ill-conditioned and irrelevant to crossings of 1X: only its presence is compared).
+    Eigenvalues only: the reduced model's forward/backward split of roots that agree is the
+    full model's."""
     for speed in (lo, hi):
-        a, b = full(speed)[0], reduced(speed)[0]
+        w = TWO_PI * speed
+        a = StateSpace(model.at_frequency(speed)).eigenvalues(w).imag / TWO_PI
+        b = reduced.state(speed).eigenvalues(w).imag / TWO_PI
         a, b = a[a <= 1.5 * hi], b[b <= 1.5 * hi]
         if len(a) != len(b):
             return False
@@ -379,11 +428,12 @@ def _ends_agree(model: RotorModel, reduced: ReducedModel, lo: float, hi: float) 
 
 
 def _estimates(model: RotorModel, range_hz: tuple[float, float], step_hz: float):
-    """[(speed Hz, the reduced model that found it)] of every crossing, or None.
+    """[(bracket (a, b, count at a, count at b), the reduced model that found it)] of every
+    change of the forward-mode count in the range, or None.
 
-    A crossing whose root |lambda| is not well inside the basis cutoff (a heavily damped
-    root next to a support resonance can have |lambda| ten times 1X) is scanned again, in a
-    window around it, with a basis whose cutoff covers that root.
+    A bracket whose crossing root has |lambda| not well inside the basis cutoff (a heavily
+    damped root next to a support resonance can have |lambda| ten times 1X) is scanned
+    again, in a window around it, with a basis whose cutoff covers that root.
     """
     lo, hi = range_hz
     reduced = ReducedModel(model, range_hz, CUTOFF_FACTOR * hi)
@@ -392,47 +442,70 @@ def _estimates(model: RotorModel, range_hz: tuple[float, float], step_hz: float)
     grid = kd_grid(model, range_hz, step_hz)
     zeros = stiffness_zeros(model, range_hz)
     reduced.evaluate(grid)
-    found, warnings = _scan(reduced, range_hz, step_hz, grid, zeros)
-    if warnings:
-        return None
-    windows, wide = [], 0.0  # speeds whose root is too large for the basis
-    for critical in found:
-        values, _, _ = reduced.roots(critical.speed_hz)
-        size_hz = abs(values[np.argmin(np.abs(values.imag / TWO_PI - critical.speed_hz))]) \
-            / TWO_PI  # |lambda| of the crossing root
+    brackets = _brackets(reduced, range_hz, step_hz, grid, zeros)
+    windows, wide = [], 0.0  # brackets whose root is too large for the basis
+    for a, b, na, nb in brackets:
+        size_hz = max(_root_size(reduced, a, min(na, nb)), _root_size(reduced, b, min(na, nb)))
         if size_hz > reduced.cutoff_hz / CUTOFF_FACTOR:
-            windows.append((max(lo, critical.speed_hz * (1 - WINDOW)),
-                            min(hi, critical.speed_hz * (1 + WINDOW))))
-            wide = max(wide, CUTOFF_FACTOR * size_hz)
-    estimates = [(c.speed_hz, reduced) for c in found
-                 if not any(a <= c.speed_hz <= b for a, b in windows)]
+            windows.append((max(lo, a * (1 - WINDOW)), min(hi, b * (1 + WINDOW))))
+            wide = max(wide, WIDE_FACTOR * size_hz)
+    windows = _covering(windows, brackets)
+    estimates = [(bracket, reduced) for bracket in brackets
+                 if not any(a <= bracket[0] and bracket[1] <= b for a, b in windows)]
     if windows:
         wider = ReducedModel(model, range_hz, wide)
-        for a, b in _merged(windows):
+        for a, b in windows:
             local_grid = np.r_[a, grid[(grid > a) & (grid < b)], b]
             wider.evaluate(local_grid)
-            local, warnings = _scan(wider, (a, b), step_hz, local_grid, zeros)
-            if warnings:
-                return None
-            estimates += [(c.speed_hz, wider) for c in local]
-    return sorted(estimates, key=lambda e: e[0])
+            estimates += [(bracket, wider)
+                          for bracket in _brackets(wider, (a, b), step_hz, local_grid, zeros)]
+    return sorted(estimates, key=lambda e: e[0][0])
 
 
-def _scan(reduced: ReducedModel, range_hz: tuple[float, float], step_hz: float,
-          grid: np.ndarray, zeros: np.ndarray) -> tuple[list, list[str]]:
-    """:func:`~optirotor.methods.critical.scan_crossings` of the reduced model, except that
-    a change of count that a zero of Re K_D explains (:func:`_jump_at_zero`) is not handed
-    to Brent's method: on a jump of h that is bisection, ~20 evaluations to find the zero
-    that the spline gives for free, to the same verdict."""
-    from optirotor.methods.critical import _resolve, count_changes
+def _root_size(reduced: ReducedModel, speed_hz: float, k: int) -> float:
+    """|lambda| (Hz) of forward root k at ``speed_hz`` (0 when there are fewer)."""
+    values = reduced.roots(speed_hz)[0]
+    return abs(values[k]) / TWO_PI if len(values) > k else 0.0
 
-    found: list = []
-    warnings: list[str] = []
-    for a, b, na, nb in count_changes(reduced, range_hz, step_hz, grid):
-        if na != nb and not _jump_at_zero(reduced, a, b, na, nb, zeros):
-            _resolve(reduced, a, b, na, nb, found, warnings, range_hz[1])
-    found.sort(key=lambda c: c.speed_hz)
-    return found, warnings
+
+def _brackets(reduced: ReducedModel, range_hz: tuple[float, float], step_hz: float,
+              grid: np.ndarray, zeros: np.ndarray) -> list[tuple[float, float, int, int]]:
+    """The intervals of :func:`~optirotor.methods.critical.count_changes` on the reduced
+    model whose count changes, except where a zero of Re K_D explains the change
+    (:func:`_jump_at_zero`): on a jump of h, Brent's method is bisection, ~20 evaluations
+    to find the zero that the spline gives for free, to the same verdict."""
+    from optirotor.methods.critical import count_changes
+
+    return [(a, b, na, nb) for a, b, na, nb in count_changes(reduced, range_hz, step_hz, grid)
+            if na != nb and not _jump_at_zero(reduced, a, b, na, nb, zeros)]
+
+
+def _direct(model: RotorModel, reduced: ReducedModel, a: float, b: float, na: int, nb: int
+            ) -> tuple[float, complex, np.ndarray] | None:
+    """A bracket with one crossing refined on the full model straight from the reduced
+    model's regula falsi estimate (no Brent iterations on the reduced model), or None. It
+    counts only if the full model's critical lies inside [a, b]: then the full model has
+    a crossing where the reduced count changes once, Brent's verdict with fewer solves.
+    Not tried where h = f - W is steep across the bracket (:data:`DIRECT_SLOPE`)."""
+    if abs(nb - na) != 1:
+        return None
+    k = min(na, nb)
+    fa, fb = reduced(a)[0], reduced(b)[0]
+    if len(fa) <= k or len(fb) <= k:
+        return None
+    ha, hb = fa[k] - a, fb[k] - b
+    if not ha * hb < 0.0 or abs(hb - ha) > DIRECT_SLOPE * (b - a):
+        return None
+    estimate = a - ha * (b - a) / (hb - ha)
+    values, vectors, _ = reduced.roots(estimate)
+    if not len(values):
+        return None
+    j = int(np.argmin(np.abs(values.imag / TWO_PI - estimate)))
+    try:
+        speed, value, vector = refine(model, estimate, values[j], reduced.T @ vectors[:, j])
+    except (ArithmeticError, np.linalg.LinAlgError):
+        return None
+    return (speed, value, vector) if a <= speed <= b else None
 
 
 def stiffness_zeros(model: RotorModel, range_hz: tuple[float, float]) -> np.ndarray:
@@ -493,6 +566,25 @@ def _jump_at_zero(reduced: ReducedModel, a: float, b: float, na: int, nb: int,
     return False
 
 
+def _covering(windows: list[tuple[float, float]], brackets: list[tuple]
+              ) -> list[tuple[float, float]]:
+    """The windows merged and widened until every bracket lies inside one or outside all.
+
+    Examples
+    --------
+    >>> _covering([(1.0, 2.0)], [(0.5, 1.2, 0, 1), (1.9, 3.0, 1, 2), (4.0, 5.0, 2, 3)])
+    [(0.5, 3.0)]
+    """
+    joined = _merged(windows)
+    while True:
+        widened = _merged([(min([a] + [p for p, q, *_ in brackets if p < b and q > a]),
+                            max([b] + [q for p, q, *_ in brackets if p < b and q > a]))
+                           for a, b in joined])
+        if widened == joined:
+            return joined
+        joined = widened
+
+
 def _merged(windows: list[tuple[float, float]]) -> list[tuple[float, float]]:
     """Overlapping intervals joined.
 
@@ -523,21 +615,40 @@ def tabulated_critical_speeds(model: RotorModel, range_hz: tuple[float, float],
         return None
     if estimates is None:
         return None
+    from optirotor.methods.critical import _resolve
+
     found: list[CriticalSpeed] = []
-    for i, (estimate, reduced) in enumerate(estimates):
-        if i and abs(estimate - estimates[i - 1][0]) <= 1e-6 * hi:
-            found.append(found[-1])  # a multiple root, listed as often as the scan says
-            continue
-        values, vectors, _ = reduced.roots(estimate)
-        k = int(np.argmin(np.abs(values.imag / TWO_PI - estimate)))
-        try:
-            speed, value, vector = refine(model, estimate, values[k], reduced.T @ vectors[:, k])
-        except (ArithmeticError, np.linalg.LinAlgError):
-            return None
-        x, y = vector[reduced.x_rows], vector[reduced.y_rows]
-        fraction = float(forward_fraction(x[:, None], y[:, None])[0])
-        if abs(speed - estimate) > SHIFT_LIMIT * max(estimate, 0.01 * hi) \
-                or not lo < speed < hi or fraction <= 0.5:
-            return None
-        found.append(CriticalSpeed(speed, -TWO_PI * value.real / value.imag, fraction))
+    for (a, b, na, nb), reduced in estimates:
+        direct = _direct(model, reduced, a, b, na, nb)
+        if direct is not None:
+            refined = [direct]
+        else:  # Brent's method on the reduced model, each root refined as before
+            local: list = []
+            warnings: list[str] = []
+            _resolve(reduced, a, b, na, nb, local, warnings, hi)
+            if warnings:
+                return None
+            local.sort(key=lambda c: c.speed_hz)
+            refined = []
+            for i, critical in enumerate(local):
+                estimate = critical.speed_hz
+                if i and abs(estimate - local[i - 1].speed_hz) <= 1e-6 * hi:
+                    refined.append(refined[-1])  # a multiple root, listed as often as found
+                    continue
+                values, vectors, _ = reduced.roots(estimate)
+                k = int(np.argmin(np.abs(values.imag / TWO_PI - estimate)))
+                try:
+                    speed, value, vector = refine(model, estimate, values[k],
+                                                  reduced.T @ vectors[:, k])
+                except (ArithmeticError, np.linalg.LinAlgError):
+                    return None
+                if abs(speed - estimate) > SHIFT_LIMIT * max(estimate, 0.01 * hi):
+                    return None
+                refined.append((speed, value, vector))
+        for speed, value, vector in refined:
+            x, y = vector[reduced.x_rows], vector[reduced.y_rows]
+            fraction = float(forward_fraction(x[:, None], y[:, None])[0])
+            if not lo < speed < hi or fraction <= 0.5:
+                return None
+            found.append(CriticalSpeed(speed, -TWO_PI * value.real / value.imag, fraction))
     return found, []

@@ -137,12 +137,19 @@ class ReducedModel:
         if fast.any():
             S = self.template.matrices(TWO_PI * speeds[fast], kd[fast])
             eigenvalues, vectors = np.linalg.eig(S)
-            for speed, lam, z in zip(speeds[fast], eigenvalues, vectors, strict=True):
-                keep = lam.imag > OVERDAMPED_TOLERANCE * np.abs(lam)
-                lam, z = lam[keep], z[:, keep]
-                order = np.argsort(lam.imag)
-                self._roots[float(speed)] = self._forward(lam[order],
-                                                          self.template.displacements(z[:, order]))
+            displacements = self.template.displacements(vectors)
+            nx = len(self.x_rows)
+            shaft = self.T_shaft @ displacements
+            fractions = forward_fraction(shaft[:, :nx], shaft[:, nx:])
+            for speed, lam, q, fraction in zip(speeds[fast], eigenvalues, displacements,
+                                               fractions, strict=True):
+                keep = np.flatnonzero(lam.imag > OVERDAMPED_TOLERANCE * np.abs(lam))
+                keep = keep[np.argsort(lam[keep].imag)]
+                if _has_cluster(lam[keep]):  # whirl of a degenerate pair: see _forward
+                    self._roots[float(speed)] = self._forward(lam[keep], q[:, keep])
+                    continue
+                forward = keep[fraction[keep] > 0.5]
+                self._roots[float(speed)] = lam[forward], q[:, forward], fraction[forward]
         for speed in speeds[~fast]:  # at rest, or a table without damping there
             roots = self.state(speed).roots(TWO_PI * speed)
             self._roots[float(speed)] = self._forward(roots.eigenvalues, roots.vectors)
@@ -263,12 +270,13 @@ class _StateTemplate:
         return S
 
     def displacements(self, state_vectors: np.ndarray) -> np.ndarray:
-        """Displacements on every reduced dof of state eigenvectors (columns)."""
-        q_kept = state_vectors[self.displacement_rows]
-        full = np.zeros((self.n, state_vectors.shape[1]), dtype=complex)
-        full[self.kept] = q_kept
+        """Displacements on every reduced dof of state eigenvectors (columns; a leading
+        batch axis allowed)."""
+        q_kept = state_vectors[..., self.displacement_rows, :]
+        full = np.zeros(q_kept.shape[:-2] + (self.n, q_kept.shape[-1]), dtype=complex)
+        full[..., self.kept, :] = q_kept
         if len(self.static):
-            full[self.static] = self.recovery @ q_kept
+            full[..., self.static, :] = self.recovery @ q_kept
         return full
 
 

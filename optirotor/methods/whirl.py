@@ -36,9 +36,10 @@ def major_semi_axis(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def forward_fraction(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """sum r+^2 / sum (r+^2 + r-^2) over nodes (axis 0), per mode (columns)."""
+    """sum r+^2 / sum (r+^2 + r-^2) over nodes (rows), per mode (columns; leading batch
+    axes allowed)."""
     forward, backward = circular_components(x, y)
-    f2, b2 = (forward ** 2).sum(axis=0), (backward ** 2).sum(axis=0)
+    f2, b2 = (forward ** 2).sum(axis=-2), (backward ** 2).sum(axis=-2)
     return f2 / (f2 + b2)
 
 

@@ -199,3 +199,24 @@ def test_a_root_refined_from_the_regula_falsi_estimate_must_lie_in_its_bracket(l
     assert inside is not None and 160.2240 < inside[0] < 160.2244
     assert reduced(160.2244)[0][0] > 160.2244 and reduced(160.25)[0][0] < 160.25
     assert _direct(literature, reduced, 160.2244, 160.25, 0, 1) is None
+
+
+def test_the_batched_reduced_evaluation_equals_one_state_space_per_speed(literature):
+    # the scan's batch (block-solved state matrices, displacements and forward fractions
+    # of all speeds at once) against StateSpace.of_matrices per speed, on the K_D-refined
+    # grid: the same eigenproblems by another route, so the same forward roots to eig's
+    # rounding on these 28x28 matrices (measured 1.5e-10 relative; 1e-8 leaves room for
+    # other LAPACK builds)
+    from optirotor.methods.tabulated_critical import CUTOFF_FACTOR, ReducedModel, kd_grid
+
+    grid = kd_grid(literature, (0.0, 500.0), 1.0)
+    batch = ReducedModel(literature, (0.0, 500.0), CUTOFF_FACTOR * 500.0)
+    batch.evaluate(grid)
+    single = ReducedModel(literature, (0.0, 500.0), CUTOFF_FACTOR * 500.0)
+    for speed in map(float, grid):
+        roots = single.state(speed).roots(2 * np.pi * speed)
+        expected, _, fraction = single._forward(roots.eigenvalues, roots.vectors)
+        got, _, got_fraction = batch.roots(speed)
+        assert len(got) == len(expected)
+        np.testing.assert_allclose(got, expected, rtol=1e-8)
+        np.testing.assert_allclose(got_fraction, fraction, atol=1e-8)

@@ -72,6 +72,10 @@ def optirotor_times() -> dict[str, float]:
     }
 
 
+TABLE_ROUNDS = 7
+"""Rounds of the tabulated-support comparison (each call once per round)."""
+
+
 def tabulated_times() -> dict[str, float]:
     """Critical speeds and the sweep of the literature rotor: static supports, the two
     tabulated supports directly (K_D at W, scan), and the tables' modal realisation."""
@@ -87,18 +91,27 @@ def tabulated_times() -> dict[str, float]:
         problems["realised"] = optirotor.load_problem(realised)
     finally:
         realised.unlink()
-    times = {}
+    calls = {}
     for kind, problem in problems.items():
         settings = problem.analysis
         grid = speed_grid(settings.speed_range_hz, settings.speed_step_hz)
         model = optirotor.assemble(problem)
-        times[f"{kind}_critical_s"] = best_time(lambda m=model, s=settings: critical_speeds(
-            m, s.speed_range_hz, s.speed_step_hz))
-        times[f"{kind}_sweep_s"] = best_time(lambda m=model, g=grid: unbalance_sweep(m, g))
-        if kind == "table":  # the direct route: a full eigen-solve per scan evaluation
+        calls[f"{kind}_critical_s"] = lambda m=model, s=settings: critical_speeds(
+            m, s.speed_range_hz, s.speed_step_hz)
+        calls[f"{kind}_sweep_s"] = lambda m=model, g=grid: unbalance_sweep(m, g)
+    # the kinds take turns, round after round, so a burst of other load on the shared
+    # machine hits all of them alike; the fastest round of each is kept
+    times = dict.fromkeys(calls, float("inf"))
+    for _ in range(TABLE_ROUNDS):
+        for key, call in calls.items():
             start = time.perf_counter()
-            scan_critical_speeds(model, settings.speed_range_hz, settings.speed_step_hz)
-            times["table_full_scan_critical_s"] = time.perf_counter() - start
+            call()
+            times[key] = min(times[key], time.perf_counter() - start)
+    model = optirotor.assemble(problems["table"])  # the direct route: full eigen-solves
+    settings = problems["table"].analysis
+    start = time.perf_counter()
+    scan_critical_speeds(model, settings.speed_range_hz, settings.speed_step_hz)
+    times["table_full_scan_critical_s"] = time.perf_counter() - start
     return times
 
 
@@ -148,7 +161,7 @@ def main() -> int:
     tab = tabulated_times()
     lines.append("")
     lines.append("literature rotor, two tabulated supports against static supports "
-                 "(target <= 1.5x):")
+                 f"(fastest of {TABLE_ROUNDS} interleaved rounds):")
     for key, label in (("critical", "critical speeds"), ("sweep", "500-point sweep + forces")):
         static = tab[f"static_{key}_s"]
         lines.append(f"  {label:<26} static {static:.4f} s | table (K_D at W) "
@@ -158,6 +171,11 @@ def main() -> int:
     both = {k: tab[f"{k}_critical_s"] + tab[f"{k}_sweep_s"] for k in ("static", "table")}
     lines.append(f"  {'both together':<26} static {both['static']:.4f} s | table (K_D at W) "
                  f"{both['table']:.4f} s = {both['table'] / both['static']:.2f}x")
+    alone = tab["table_critical_s"] / tab["static_critical_s"]
+    together = both["table"] / both["static"]
+    lines.append(f"  target <= 1.5x: critical speeds alone {alone:.2f}x "
+                 f"({'met' if alone <= 1.5 else 'NOT met'}); critical speeds and sweep together "
+                 f"{together:.2f}x ({'met' if together <= 1.5 else 'NOT met'})")
     lines.append(f"  table critical speeds by the reduced route (scan of a Ritz reduction, "
                  f"every root refined on the full model) against the direct full-model scan "
                  f"(one run): {tab['table_full_scan_critical_s']:.4f} / "

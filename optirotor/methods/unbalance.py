@@ -45,8 +45,12 @@ def unbalance_forces(model: RotorModel, omega: np.ndarray) -> np.ndarray:
 
 
 def dynamic_stiffness_matrices(model: RotorModel, omega: np.ndarray,
-                               out: np.ndarray | None = None) -> np.ndarray:
-    """K - W^2 M + i W (C + W G) for every W in ``omega``, shape (speeds, dofs, dofs)."""
+                               out: np.ndarray | None = None,
+                               support_values: list[tuple[int, np.ndarray]] | None = None
+                               ) -> np.ndarray:
+    """K - W^2 M + i W (C + W G) for every W in ``omega``, shape (speeds, dofs, dofs), with
+    every tabulated support's K_D at each speed (``support_values``: (dof, K_D at omega)
+    pairs already evaluated, see :func:`_support_values`)."""
     if out is None:
         out = np.empty((len(omega),) + model.K.shape, dtype=complex)
     w = omega[:, None, None]
@@ -54,11 +58,24 @@ def dynamic_stiffness_matrices(model: RotorModel, omega: np.ndarray,
     out.real += model.K
     np.multiply(w, model.C, out=out.imag)
     out.imag += w ** 2 * model.G
-    frequency_hz = omega / TWO_PI
-    for dofs, tables in model.tabulated:  # exact K_D(f) at every speed
-        for dof, table in zip(dofs, tables, strict=True):
-            out[:, dof, dof] += table(frequency_hz)
+    for dof, values in support_values if support_values is not None \
+            else _support_values(model, omega):  # exact K_D(f) at every speed
+        out[:, dof, dof] += values
     return out
+
+
+def _support_values(model: RotorModel, omega: np.ndarray) -> list[tuple[int, np.ndarray]]:
+    """(dof, K_D at every W of ``omega``) of every tabulated support dof, each table
+    evaluated once (with its range check)."""
+    frequency_hz = omega / TWO_PI
+    known: dict[int, np.ndarray] = {}
+    pairs = []
+    for dofs, tables in model.tabulated:
+        for dof, table in zip(dofs, tables, strict=True):
+            if id(table) not in known:
+                known[id(table)] = table(frequency_hz)
+            pairs.append((dof, known[id(table)]))
+    return pairs
 
 
 def unbalance_sweep(model: RotorModel, frequency_hz: np.ndarray) -> Sweep:
@@ -69,9 +86,11 @@ def unbalance_sweep(model: RotorModel, frequency_hz: np.ndarray) -> Sweep:
     forces = unbalance_forces(model, omega)
     displacement = np.empty((len(omega), n), dtype=complex)
     buffer = np.empty((BATCH, n, n), dtype=complex)
+    tables = _support_values(model, omega)
     for start in range(0, len(omega), BATCH):
         chunk = omega[start:start + BATCH]
-        Z = dynamic_stiffness_matrices(model, chunk, buffer[:len(chunk)])
+        Z = dynamic_stiffness_matrices(model, chunk, buffer[:len(chunk)],
+                                       [(dof, v[start:start + BATCH]) for dof, v in tables])
         displacement[start:start + BATCH] = np.linalg.solve(
             Z, forces[start:start + BATCH, :, None])[:, :, 0]
     return Sweep(frequency_hz, displacement, bearing_forces(model, omega, displacement))

@@ -32,8 +32,9 @@ Two measurements per method:
 
 - the NLP alone: ``split`` and one solve from the file's design, margins as declared;
 - the verified search: :func:`optirotor.optimize.driver.search` (NLP, verification of the
-  design by :func:`optirotor.analyze`, margin tightening for the damped shift, resumed
-  solve), with SLSQP put in the same loop in place of Ipopt for the SLSQP rows.
+  design by :func:`optirotor.analyze` with ``scope="checks"``, margin tightening for the
+  damped shift, resumed solve), with SLSQP put in the same loop in place of Ipopt for the
+  SLSQP rows.
 
 The targets are judged on the verified search (only its designs are meant to pass the
 analysis). Every final design is analysed once more here (``optirotor.analyze`` of
@@ -226,9 +227,9 @@ def run_search(statement: Statement, solver, splits: list[int]) -> dict:
     analyses."""
     analyses = []
 
-    def counted(problem):
+    def counted(problem, **options):  # the verification's scope="checks" passed on
         begin = time.perf_counter()
-        result = optirotor.analyze(problem)
+        result = optirotor.analyze(problem, **options)
         analyses.append(time.perf_counter() - begin)
         return result
 
@@ -512,8 +513,8 @@ def report(results: list[dict]) -> str:
         "constraints, objective); one BLAS thread; SLSQP's model evaluates values only (the "
         "same eigen-solves and sweeps, bit for bit, without the exact derivatives)",
         "run 'nlp': one solve from the file's design, margins as declared; run 'search': "
-        "driver.search = NLP + optirotor.analyze verification + margin tightening, SLSQP in "
-        "Ipopt's place; both on one split per problem (below)",
+        "driver.search = NLP + optirotor.analyze(scope='checks') verification + margin "
+        "tightening, SLSQP in Ipopt's place; both on one split per problem (below)",
         "evals: dense eigen-solves (Statement.evaluations, counter and cache reset per run); "
         "sweeps: force-limit sweeps of the NLP's force rows (one per new point, on top of its "
         "eigen-solve); analyses: optirotor.analyze calls in the search (not in evals), 'in s' "

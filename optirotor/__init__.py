@@ -42,8 +42,9 @@ if _LIMIT_LOADED_BLAS:  # after the imports above loaded scipy's BLAS too
 
 
 def check(problem: Problem) -> list[dict]:
-    """The margin checks of a problem, as `optirotor check` runs them."""
-    return analyze(problem).checks
+    """The margin checks of a problem, as `optirotor check` runs them (checks-only analysis:
+    no maps, no Campbell diagram)."""
+    return analyze(problem, scope="checks").checks
 
 
 def explore(problem: Problem, **options):

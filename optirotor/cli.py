@@ -44,13 +44,14 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
 
 def _check_one(path: str, json_file: str | None) -> tuple[int, dict]:
-    """Analyse one problem file: (exit code, JUnit outcome); the error is printed."""
+    """Analyse one problem file: (exit code, JUnit outcome); the error is printed. Only the
+    checks are computed unless ``json_file`` asks for the full result file."""
     import optirotor
     from optirotor.reporting.checks import check_table
 
     try:
         problem = optirotor.load_problem(path)
-        result = optirotor.analyze(problem)
+        result = optirotor.analyze(problem, scope="full" if json_file else "checks")
     except ProblemError as exc:
         print(f"{path}: INVALID\n  error: {exc}")
         return EXIT_INVALID, {"file": path, "name": None, "checks": None, "error": str(exc)}

@@ -30,11 +30,23 @@ DYNAMIC_CURVE_NOTE = (
     "when every support has the same K_D (otherwise an estimate); Re K_D <= 0 is not on the map")
 
 
-def analyze(problem: Problem, progress=None) -> AnalysisResult:
+SCOPES = ("full", "checks")
+"""What :func:`analyze` computes: everything, or only what the checks need."""
+
+
+def analyze(problem: Problem, progress=None, scope: str = "full") -> AnalysisResult:
     """Natural frequencies, Campbell diagram, critical speeds, unbalance response, bearing
     forces, margin checks and the undamped critical speed map of a problem.
 
     ``progress``: called with the name of each stage as it starts (e.g. a terminal line).
+
+    ``scope="checks"``: only what the checks and ``passed`` need (critical speeds, the
+    unbalance sweep and bearing forces, the log-decrement check), bit for bit as the full
+    analysis computes them, for callers that judge many designs (the optimiser's
+    verification, `optirotor check`). The modes at rest, the Campbell diagrams, the static
+    K_D comparison of tabulated supports and the critical speed maps are skipped: the result
+    holds None for ``natural_frequencies_hz`` and ``campbell``, names what was skipped in
+    ``extras["skipped"]``, says ``scope == "checks"``, and cannot be saved as a result file.
 
     Examples
     --------
@@ -42,36 +54,30 @@ def analyze(problem: Problem, progress=None) -> AnalysisResult:
     >>> result = analyze(optirotor.load_problem("problems/jeffcott.toml"))
     >>> [round(f, 2) for f in result.critical_speeds_hz]
     [29.08]
+    >>> quick = analyze(optirotor.load_problem("problems/jeffcott.toml"), scope="checks")
+    >>> quick.critical_speeds_hz == result.critical_speeds_hz, quick.campbell
+    (True, None)
     """
+    if scope not in SCOPES:
+        raise ValueError(f"analyze: scope {scope!r} is not one of {', '.join(SCOPES)}")
     step = progress or (lambda stage: None)
     model = assemble(problem)
     settings = problem.analysis
+    full = scope == "full"
     extras: dict = {}
-    step("modes at rest and Campbell diagram")
-    if model.tabulated:
-        rest, warnings = modes_own_kd(model, 0.0, settings.modes, damped=False)
-        diagram, more = campbell_own_kd(model, settings.campbell_speeds_hz, settings.modes)
-        warnings += more
-        extras.update(_static_comparison(model, settings))
-    else:
-        rest = modal_analysis(model, 0.0, damped=False, modes=settings.modes)
-        diagram = campbell(model, settings.campbell_speeds_hz, settings.modes)
-        warnings = []
+    rest = diagram = None
+    warnings: list[str] = []
+    if full:
+        step("modes at rest and Campbell diagram")
+        rest, diagram, warnings, comparison = _modes(model)
+        extras.update(comparison)
     step("critical speeds")
     found, more = critical_speeds(model, settings.speed_range_hz, settings.speed_step_hz)
     warnings += more
     criticals = [c.speed_hz for c in found]
     grid = speed_grid(settings.speed_range_hz, settings.speed_step_hz)
     step(f"unbalance response, {len(grid)} speeds")
-    sweep = unbalance_sweep(model, grid)
-    amplitude, phase = {}, {}
-    points = [(d.name, d.position) for d in problem.disks]
-    points += [(b.name, b.position) for b in problem.bearings]
-    for name, z in points:
-        x, y = sweep.displacement[:, model.dofs.translation(model.mesh.node_at(z))].T
-        amplitude[name] = major_semi_axis(x, y)
-        phase[name] = np.degrees(np.angle(x))
-    forces = {name: major_semi_axis(f[:, 0], f[:, 1]) for name, f in sweep.bearing_force.items()}
+    amplitude, phase, forces = _response(problem, model, grid)
     checks = margin_checks(problem, criticals, grid, amplitude, forces)
     stability = log_decrement_check(problem, model)
     if stability is not None:
@@ -90,19 +96,20 @@ def analyze(problem: Problem, progress=None) -> AnalysisResult:
         "warnings": list(dict.fromkeys(warnings)),  # x and y of a support warn alike
         "operating_bands": [{"name": b.name, "min_hz": b.min_hz, "max_hz": b.max_hz,
                              "margin": b.margin} for b in problem.operating_bands],
-        "zero_speed_modes": rest.to_dict(),
     })
+    if full:
+        extras["zero_speed_modes"] = rest.to_dict()
     realised = {s.name: s.realisation for s in problem.supports if s.realisation}
     if realised:
         extras["realisations"] = realised
-    static_hz = table_range_hz(model)[0] if model.tabulated else None
-    step("critical speed maps")
-    extras["critical_speed_map"] = _map(problem, "bearing", static_hz)
-    if problem.supports and all(s.structure is None for s in problem.supports):
-        extras["support_critical_speed_map"] = _map(problem, "support", static_hz)
+    if full:
+        step("critical speed maps")
+        extras.update(_maps(problem, model))
+    else:
+        extras["skipped"] = _skipped(problem, model)
     return AnalysisResult(
         name=problem.name, dof=model.lateral_dof_count,
-        natural_frequencies_hz=rest.natural_hz, campbell=diagram,
+        natural_frequencies_hz=rest.natural_hz if full else None, campbell=diagram,
         critical_speeds_hz=criticals,
         unbalance_response={"frequency_hz": grid.tolist(),
                             "amplitude_m": {k: v.tolist() for k, v in amplitude.items()},
@@ -111,7 +118,59 @@ def analyze(problem: Problem, progress=None) -> AnalysisResult:
                         "amplitude_n": {k: v.tolist() for k, v in forces.items()},
                         "peak_n": {k: float(forces[k][i]) for k, i in peak_index.items()},
                         "peak_frequency_hz": {k: float(grid[i]) for k, i in peak_index.items()}},
-        checks=checks, passed=all(c["passed"] for c in checks), extras=extras)
+        checks=checks, passed=all(c["passed"] for c in checks), extras=extras, scope=scope)
+
+
+def _modes(model) -> tuple:
+    """Modes at rest, the Campbell diagram, their warnings, and (tabulated supports) the
+    static K_D comparison: what only the full analysis computes before the maps."""
+    settings = model.problem.analysis
+    if not model.tabulated:
+        return (modal_analysis(model, 0.0, damped=False, modes=settings.modes),
+                campbell(model, settings.campbell_speeds_hz, settings.modes), [], {})
+    rest, warnings = modes_own_kd(model, 0.0, settings.modes, damped=False)
+    diagram, more = campbell_own_kd(model, settings.campbell_speeds_hz, settings.modes)
+    return rest, diagram, warnings + more, _static_comparison(model, settings)
+
+
+def _response(problem: Problem, model, grid: np.ndarray) -> tuple[dict, dict, dict]:
+    """Unbalance response amplitude (m) and x phase (deg) of every disk and bearing journal,
+    and the bearing force amplitudes (N), on ``grid``."""
+    sweep = unbalance_sweep(model, grid)
+    amplitude, phase = {}, {}
+    points = [(d.name, d.position) for d in problem.disks]
+    points += [(b.name, b.position) for b in problem.bearings]
+    for name, z in points:
+        x, y = sweep.displacement[:, model.dofs.translation(model.mesh.node_at(z))].T
+        amplitude[name] = major_semi_axis(x, y)
+        phase[name] = np.degrees(np.angle(x))
+    forces = {name: major_semi_axis(f[:, 0], f[:, 1]) for name, f in sweep.bearing_force.items()}
+    return amplitude, phase, forces
+
+
+def _has_support_map(problem: Problem) -> bool:
+    return bool(problem.supports) and all(s.structure is None for s in problem.supports)
+
+
+def _maps(problem: Problem, model) -> dict:
+    """The bearing critical speed map, and the support map where the supports allow one."""
+    static_hz = table_range_hz(model)[0] if model.tabulated else None
+    maps = {"critical_speed_map": _map(problem, "bearing", static_hz)}
+    if _has_support_map(problem):
+        maps["support_critical_speed_map"] = _map(problem, "support", static_hz)
+    return maps
+
+
+def _skipped(problem: Problem, model) -> list[str]:
+    """The result fields a full analysis of ``problem`` has and a checks-only one lacks."""
+    skipped = ["natural_frequencies_hz", "campbell", "zero_speed_modes"]
+    if model.tabulated:
+        skipped += ["campbell_running_speed_kd", "campbell_static_kd",
+                    "critical_speeds_static_kd_hz", "static_kd_frequency_hz", "support_tables"]
+    skipped.append("critical_speed_map")
+    if _has_support_map(problem):
+        skipped.append("support_critical_speed_map")
+    return skipped
 
 
 RESONANCE_WINDOW = 0.05

@@ -1,13 +1,15 @@
-"""Multi-start Ipopt searches, each design verified by the full analysis.
+"""Multi-start Ipopt searches, each design verified by the analysis' checks.
 
 The NLP sees undamped forward criticals (smooth, exact derivatives); the verification is
-:func:`optirotor.analyze` of the design: the CONTRACT's damped criticals on the analysis
-grid, every declared check. Damping moves a critical by O(zeta^2), so a design that sits on
-a margin in the NLP can miss it by a hair in the verification: then that row's margin is
-tightened by the shortfall and the search resumed from the design. An ``"api684"`` band
-starts from the rule's largest margins and takes the required ones from the verified
-design's amplification factors in the next round (at most :data:`TIGHTENING_ROUNDS` more
-rounds). A design that fails verification is never reported as feasible.
+:func:`optirotor.analyze` of the design with ``scope="checks"``: the CONTRACT's damped
+criticals on the analysis grid, every declared check, bit for bit as the full analysis has
+them (without its maps and Campbell diagram); the reported design gets one full analysis.
+Damping moves a critical by O(zeta^2), so a design that sits on a margin in the NLP can miss
+it by a hair in the verification: then that row's margin is tightened by the shortfall and
+the search resumed from the design. An ``"api684"`` band starts from the rule's largest
+margins and takes the required ones from the verified design's amplification factors in the
+next round (at most :data:`TIGHTENING_ROUNDS` more rounds). A design that fails verification
+is never reported as feasible.
 """
 
 from __future__ import annotations
@@ -43,12 +45,12 @@ TIGHTENING_LIMIT = 0.01
 
 
 def _verify(statement: Statement, solution: Solution) -> tuple[Problem, object, bool]:
-    """The design, its analysis, and whether the analysis vouches for it: every check
+    """The design, its checks-only analysis, and whether it vouches for it: every check
     passed and as many (damped) criticals in the range as the NLP's undamped model has
     (a critical the analysis could not classify must not pass unnoticed)."""
     z = solution.x[:len(statement.targets)]
     design = with_values(statement.problem, statement.targets, statement.values(z))
-    result = analyze(design)
+    result = analyze(design, scope="checks")
     lo, hi = statement.problem.analysis.speed_range_hz
     speeds, _ = statement.criticals(z)
     counted = int(np.sum((speeds >= lo) & (speeds <= hi)))
@@ -174,6 +176,8 @@ def optimize(problem: Problem, starts: int = 1, seed: int = 1,
              report: Callable | None = None, objective: Callable | None = None) -> dict:
     """Every start's verified search, the best verified design, the distinct local optima.
 
+    The best design's ``result`` is its full analysis (the searches keep checks-only ones).
+
     The first start is the problem file's own design; the others are drawn uniformly in
     the scaled variables with ``numpy.random.default_rng(seed)`` (reproducible). From each
     start every split of the criticals in a band's margin zone is searched
@@ -199,6 +203,7 @@ def optimize(problem: Problem, starts: int = 1, seed: int = 1,
         if not any(abs(r["objective"] - o["objective"]) <= 1e-6 * max(abs(o["objective"]), 1)
                    and np.allclose(r["values"], o["values"], rtol=1e-3) for o in optima):
             optima.append(r)
+    best["result"] = analyze(best["design"])  # the reported design: one full analysis
     before = analyze(problem)
     return {"statement": statement, "runs": runs, "best": best, "feasible": bool(verified),
             "local_optima": optima, "before": before,

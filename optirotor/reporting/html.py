@@ -58,10 +58,15 @@ def load_source(path: str | Path) -> Source:
 
         return Source(optirotor.analyze(optirotor.load_problem(path)), origin=str(path))
     try:
-        return Source(AnalysisResult.load(path), origin=str(path))
+        result = AnalysisResult.load(path)
     except (OSError, ValueError, KeyError) as exc:
         raise ProblemError(f"not an optirotor result file ({exc}); give a result JSON, an "
                            "optimisation directory or a problem TOML", str(path)) from None
+    if result.scope != "full":  # no Campbell diagram, no maps: nothing to draw them from
+        raise ProblemError(f"a {result.scope!r}-only analysis (it lacks "
+                           f"{', '.join(result.extras.get('skipped', []))}); report from a "
+                           "full result (optirotor analyze --json)", str(path))
+    return Source(result, origin=str(path))
 
 
 def _figures(source: Source) -> list[tuple[str, str, object]]:

@@ -21,10 +21,11 @@ class AnalysisResult:
     """Problem name."""
     dof: int
     """Lateral dofs: 4 per shaft node, 2 per support with mass."""
-    natural_frequencies_hz: list[float]
-    """Zero speed, damping removed, |lambda| / 2 pi ascending, each whirl mode listed."""
-    campbell: CampbellResult
-    """Modes over the Campbell speeds."""
+    natural_frequencies_hz: list[float] | None
+    """Zero speed, damping removed, |lambda| / 2 pi ascending, each whirl mode listed
+    (None in a checks-only result)."""
+    campbell: CampbellResult | None
+    """Modes over the Campbell speeds (None in a checks-only result)."""
     critical_speeds_hz: list[float]
     """Forward synchronous critical speeds in the speed range, ascending."""
     unbalance_response: dict
@@ -37,16 +38,22 @@ class AnalysisResult:
     """True when every check passed."""
     extras: dict = field(default_factory=dict)
     """Fields beyond the CONTRACT core (model summary, critical-speed detail, map, ...)."""
+    scope: str = "full"
+    """"full", or "checks": only what the checks need was computed (``analyze(problem,
+    scope="checks")``); ``extras["skipped"]`` names the fields left out."""
 
     def to_dict(self) -> dict:
-        """The result-file fields (CONTRACT core first, then the extras)."""
+        """The result-file fields (CONTRACT core first, then the extras); a checks-only
+        result has ``"scope": "checks"``, None for what it skipped, and ``skipped``."""
         core = {"schema": SCHEMA, "name": self.name, "dof": self.dof,
                 "natural_frequencies_hz": self.natural_frequencies_hz,
-                "campbell": self.campbell.to_dict(),
+                "campbell": self.campbell.to_dict() if self.campbell is not None else None,
                 "critical_speeds_hz": self.critical_speeds_hz,
                 "unbalance_response": self.unbalance_response,
                 "bearing_forces": self.bearing_forces,
                 "checks": self.checks, "passed": self.passed}
+        if self.scope != "full":
+            core["scope"] = self.scope
         return {**core, **self.extras}
 
     @classmethod
@@ -57,12 +64,20 @@ class AnalysisResult:
                              f"expected {SCHEMA!r})")
         core = ("name", "dof", "natural_frequencies_hz", "critical_speeds_hz",
                 "unbalance_response", "bearing_forces", "checks", "passed")
-        extras = {k: v for k, v in data.items() if k not in core + ("schema", "campbell")}
-        return cls(campbell=CampbellResult.from_dict(data["campbell"]),
-                   extras=extras, **{k: data[k] for k in core})
+        extras = {k: v for k, v in data.items()
+                  if k not in core + ("schema", "campbell", "scope")}
+        diagram = data["campbell"]
+        return cls(campbell=CampbellResult.from_dict(diagram) if diagram is not None else None,
+                   extras=extras, scope=data.get("scope", "full"), **{k: data[k] for k in core})
 
     def save(self, path: str | Path) -> None:
-        """Write the JSON file atomically (nothing half-written on failure)."""
+        """Write the JSON file atomically (nothing half-written on failure).
+
+        Only a full analysis is a result file: a checks-only one raises ValueError."""
+        if self.scope != "full":
+            raise ValueError(f"{self.name}: a {self.scope!r}-only analysis lacks "
+                             f"{', '.join(self.extras.get('skipped', []))}; run "
+                             "analyze(problem) (scope 'full') for a result file")
         write_json_atomic(path, self.to_dict())
 
     @classmethod

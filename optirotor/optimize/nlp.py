@@ -39,6 +39,27 @@ FORCE_BACKOFF = 1e-7
 analysis' check (peak <= cap) despite Ipopt's 1e-10 constraint tolerance."""
 OBJECTIVES = ("min_support_mass", "max_margin", "min_peak_force")
 """Objectives the NLP transcribes."""
+IPOPT_OPTIONS = {
+    "ipopt.hessian_approximation": "limited-memory",
+    # B0 = 0.01 I for the L-BFGS start and after every reset. Along the flat valley of the
+    # two-disk bearing stiffnesses s'y < 0 (the Lagrangian is concave there), BFGS skips its
+    # updates and resets to B0 every 2 skips: with the default B0 = I the iterates crept in
+    # steps of ~0.01 in z. Measured (benchmarks/bench_optimize.py cases, evaluations of the
+    # NLP alone, default -> 0.01): jeffcott 25 -> 25, two_disk 33 -> 17, two_disk_valley
+    # 59 -> 19, multi_support 29 -> 27; 1e-3 measured the same within 1-4, 0.03-0.3 gave
+    # multi_support 36-41. z in [0, 1] bounds the long first step.
+    "ipopt.limited_memory_init_val": 0.01,
+    # 20 pairs instead of 6: multi_support (25 variables) 30 -> 27 evaluations at B0 =
+    # 0.01 I; the 1-4 variable cases unchanged.
+    "ipopt.limited_memory_max_history": 20,
+    # mu_strategy is already "adaptive" (Ipopt's default with a limited-memory Hessian);
+    # "monotone" took 16-50 iterations, more on jeffcott and multi_support.
+    "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+    # the verification needs the constraints to 1e-10 (FORCE_BACKOFF, LOG_DEC_BACKOFF,
+    # the driver's 1e-8 feasibility test) and the optimum to 1e-6 (benchmark, tests)
+    "ipopt.tol": 1e-10, "ipopt.constr_viol_tol": 1e-10,
+}
+"""Ipopt's options for every design solve (max_iter and the callback are added per solve)."""
 
 
 @dataclass
@@ -449,11 +470,7 @@ def solve(statement: Statement, start: np.ndarray, splits: list[int],
     progress = _Progress(size, g.count, report)
     solver = casadi.nlpsol("design", "ipopt", {"x": x, "f": objective(statement)(x),
                                                "g": g(x)},
-                           {"ipopt.hessian_approximation": "limited-memory",
-                            "ipopt.print_level": 0, "print_time": False,
-                            "ipopt.sb": "yes", "ipopt.tol": 1e-10,
-                            "ipopt.constr_viol_tol": 1e-10,
-                            "ipopt.max_iter": max_iterations,
+                           {**IPOPT_OPTIONS, "ipopt.max_iter": max_iterations,
                             "iteration_callback": progress})
     x0 = np.r_[start, [_extra_start(statement, start)] if statement.margin_variable else []]
     low, high = (-1.0, 1.0) if statement.objective == "max_margin" else (0.0, 1e6)

@@ -220,10 +220,11 @@ def build_parser() -> argparse.ArgumentParser:
     explore.add_argument("--spread", type=float, default=0.2,
                          help="montecarlo: relative scatter around the file's design")
     explore.add_argument("--store", default="exploration.sqlite", metavar="FILE.sqlite")
-    explore.add_argument("--workers", type=int, help="local processes (default all cores; 1: "
-                         "serial)")
+    explore.add_argument("--workers", type=int, help="local processes, of the pool or of "
+                         "--scheduler local (default all cores; 1 without --scheduler: serial)")
     explore.add_argument("--scheduler", metavar="tcp://HOST:PORT",
-                         help="a Dask scheduler ('local' starts a LocalCluster)")
+                         help="a Dask scheduler ('local' starts a LocalCluster of --workers "
+                         "processes)")
     explore.add_argument("--csv", metavar="FILE", help="also export the store as CSV")
     explore.add_argument("--quiet", action="store_true", help="no progress line")
     explore.set_defaults(run=cmd_explore)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import signal
 import sqlite3
 import subprocess
@@ -109,6 +111,130 @@ def test_killed_run_resumes_without_loss_or_duplicates(tmp_path):
 def test_a_store_of_another_exploration_is_refused(tmp_path):
     problem = optirotor.load_problem(DESIGN)
     optirotor.explore(problem, method="lhs", samples=2, store=tmp_path / "x.sqlite", workers=1)
-    with pytest.raises(optirotor.ProblemError, match="holds another exploration"):
+    with pytest.raises(optirotor.ProblemError, match=r"holds another exploration \(samples 2 "
+                       r"there, 3 here\)"):
         optirotor.explore(problem, method="lhs", samples=3, store=tmp_path / "x.sqlite",
                           workers=1)
+
+
+def test_a_local_cluster_has_the_workers_asked_for(tmp_path, monkeypatch):
+    # and they start with the analysis imported, without what a design does not need
+    # (the sampling, CasADi, plotting)
+    distributed = pytest.importorskip("dask.distributed", reason="the dask extra is not "
+                                      "installed (pip install 'optirotor[dask]')")
+    started, on_workers = [], []
+
+    class Recording(distributed.LocalCluster):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            started.append(len(self.workers))
+            with distributed.Client(self) as client:  # a lambda: sent by value, so the
+                # worker need not import this test module (and the sampling it imports)
+                loaded = client.run(lambda: sorted({"scipy.stats", "casadi", "matplotlib",
+                                                    "optirotor.methods.analysis"}
+                                                   & set(sys.modules)))
+            on_workers.extend(loaded.values())
+
+    monkeypatch.setattr(distributed, "LocalCluster", Recording)
+    problem = optirotor.load_problem(DESIGN)
+    dask = optirotor.explore(problem, method="sobol", samples=2, store=tmp_path / "d.sqlite",
+                             scheduler="local", workers=1)
+    serial = optirotor.explore(problem, method="sobol", samples=2,
+                               store=tmp_path / "s.sqlite", workers=1)
+    # the analysis imported once, by the forkserver the workers are forked from
+    assert started == [1] and on_workers == [["optirotor.methods.analysis"]]
+    assert rows(dask) == rows(serial)
+
+
+def test_the_cli_passes_workers_to_the_local_cluster(monkeypatch, tmp_path):
+    from optirotor import cli
+    from optirotor.exploration import run
+
+    asked = []
+    monkeypatch.setattr(run, "_dask", lambda *args: asked.append(args[5]))
+    assert cli.main(["explore", str(DESIGN), "--samples", "2", "--scheduler", "local",
+                     "--workers", "3", "--store", str(tmp_path / "c.sqlite"), "--quiet"]) == 0
+    assert asked == [3]
+
+
+def test_a_problem_changed_in_memory_is_not_resumed_from_its_store(tmp_path):
+    # the same source file, another bearing stiffness: the store's rows are of another problem
+    problem = optirotor.load_problem(DESIGN)
+    optirotor.explore(problem, method="lhs", samples=2, store=tmp_path / "x.sqlite", workers=1)
+    stiffer = dataclasses.replace(problem, bearings=(dataclasses.replace(
+        problem.bearings[0], stiffness=((6.0e6, 0.0), (0.0, 6.0e6))), *problem.bearings[1:]))
+    assert stiffer.source == problem.source
+    with pytest.raises(optirotor.ProblemError, match=r"holds another exploration \(problem "
+                       r"[0-9a-f]{16} there, [0-9a-f]{16} here\)") as info:
+        optirotor.explore(stiffer, method="lhs", samples=2, store=tmp_path / "x.sqlite",
+                          workers=1)
+    assert info.value.file == str(tmp_path / "x.sqlite")
+
+
+def test_a_changed_support_table_is_not_resumed_from_its_store(tmp_path):
+    # S1 of jeffcott_design as the table K_D = k - m w^2 + i w c; one value of the CSV changes
+    frequency_hz = np.arange(0.0, 100.5, 1.0)
+    w = 2 * np.pi * frequency_hz
+    table = tmp_path / "s1.csv"
+
+    def write(stiffness):
+        kd = stiffness - 8.0 * w**2 + 1j * w * 50.0
+        table.write_text("frequency_hz,real,imag\n" + "".join(
+            f"{float(f)!r},{float(k.real)!r},{float(k.imag)!r}\n"
+            for f, k in zip(frequency_hz, kd, strict=True)))
+
+    path = tmp_path / "tabulated.toml"
+    path.write_text(DESIGN.read_text().replace(
+        "mass = 8.0\nk = 8.0e5\nc = 50.0", 'dynamic_stiffness = { file = "s1.csv" }'))
+    write(8.0e5)
+    store = tmp_path / "t.sqlite"
+    optirotor.explore(optirotor.load_problem(path), method="lhs", samples=1, store=store,
+                      workers=1).close()
+    resumed = optirotor.explore(optirotor.load_problem(path), method="lhs", samples=1,
+                                store=store, workers=1)  # unchanged: resumes
+    assert len(rows(resumed)) == 1
+    write(8.1e5)
+    with pytest.raises(optirotor.ProblemError, match="problem [0-9a-f]{16} there"):
+        optirotor.explore(optirotor.load_problem(path), method="lhs", samples=1, store=store,
+                          workers=1)
+
+
+def test_the_key_is_the_same_in_another_process_and_directory(tmp_path):
+    from optirotor.exploration.key import exploration_key
+
+    problem = ROOT / "problems" / "aero_hp_rotor_design.toml"  # tables, realised supports
+    here = exploration_key(optirotor.load_problem(problem), "sobol", 8, 1, 0.2)
+    script = ("import json, optirotor; from optirotor.exploration.key import exploration_key; "
+              "print(json.dumps(exploration_key(optirotor.load_problem("
+              "'aero_hp_rotor_design.toml'), 'sobol', 8, 1, 0.2)))")
+    there = subprocess.run([sys.executable, "-c", script], cwd=problem.parent, check=True,
+                           capture_output=True, text=True).stdout
+    assert json.loads(there) == here
+
+
+def test_a_store_of_an_older_key_format_is_refused_naming_what_differs(tmp_path):
+    store = tmp_path / "old.sqlite"
+    with sqlite3.connect(store) as db:
+        db.execute("CREATE TABLE exploration (key TEXT NOT NULL)")
+        db.execute("INSERT INTO exploration VALUES (?)", (json.dumps(
+            {"problem": "0123456789abcdef", "method": "lhs", "samples": 2, "seed": 1,
+             "spread": 0.2}),))
+    with pytest.raises(optirotor.ProblemError, match=r"format \(none\) there, 2 here; problem "
+                       r".*another optirotor version"):
+        optirotor.explore(optirotor.load_problem(DESIGN), method="lhs", samples=2, store=store,
+                          workers=1)
+
+
+def test_a_finished_store_starts_no_backend(tmp_path, monkeypatch):
+    from optirotor.exploration import run
+
+    problem = optirotor.load_problem(DESIGN)
+    optirotor.explore(problem, method="lhs", samples=2, store=tmp_path / "f.sqlite", workers=1)
+
+    def refuse(*args):
+        raise AssertionError("a cluster was started with nothing to do")
+
+    monkeypatch.setattr(run, "_dask", refuse)
+    again = optirotor.explore(problem, method="lhs", samples=2, store=tmp_path / "f.sqlite",
+                              scheduler="local")
+    assert len(rows(again)) == 2

@@ -2,22 +2,28 @@
 
 Backends: ``serial``; the local process pool (default; the problem goes to each worker once,
 through the pool's initializer, and each task carries only an index and the values); Dask
-distributed (``scheduler`` = "tcp://HOST:PORT", or "local" for a LocalCluster; the problem is
-scattered to the workers once). Each point is analysed and checked as `optirotor check`
-would; a point that cannot be analysed is stored as failed with its reason.
+distributed (``scheduler`` = "tcp://HOST:PORT", or "local" for a LocalCluster of ``workers``
+processes started for the run; the problem is scattered to the workers once). Each point is
+analysed and checked as `optirotor check` would; a point that cannot be analysed is stored
+as failed with its reason.
+
+What a worker runs (:func:`evaluate`) imports only the analysis: the sampling (scipy.stats)
+is imported where the points are made, in the client. A LocalCluster starts its worker
+processes from a forkserver that has imported the analysis and Dask once, so each worker
+starts ready instead of importing them again (measured in benchmarks/bench_explore.py).
 """
 
 from __future__ import annotations
 
-import hashlib
 import os
 import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from contextlib import nullcontext
 
 import numpy as np
 
-from optirotor.exploration.samples import design_points, variables
+from optirotor.exploration.key import exploration_key
 from optirotor.exploration.store import Store
 from optirotor.spec.errors import OptirotorError
 from optirotor.spec.problem import Problem
@@ -50,24 +56,22 @@ def _task(index: int, values) -> tuple[int, dict]:
     return index, evaluate(_WORKER["problem"], _WORKER["targets"], values)
 
 
-def _key(problem: Problem, method: str, samples: int, seed: int, spread: float) -> dict:
-    source = problem.source.read_bytes() if problem.source else repr(problem).encode()
-    return {"problem": hashlib.sha256(source).hexdigest()[:16], "method": method,
-            "samples": samples, "seed": seed, "spread": spread}
-
-
 def explore(problem: Problem, method: str = "lhs", samples: int = 16, seed: int = 1,
             store: str = "exploration.sqlite", workers: int | None = None,
             scheduler: str | None = None, spread: float = 0.2,
             progress: Callable | None = None) -> Store:
     """Evaluate every point not yet in ``store``; returns the store (open).
 
-    ``workers``: local pool size (default all cores; 1 = serial, in this process).
-    ``progress(done, total, rate)`` is called as points finish.
+    ``workers``: local pool size, or the LocalCluster's with ``scheduler="local"`` (default
+    all cores; 1 without a scheduler = serial, in this process); not used with a scheduler
+    address. ``progress(done, total, rate)`` is called as points finish.
+    The store is keyed on the in-memory problem (:mod:`optirotor.exploration.key`).
     """
+    from optirotor.exploration.samples import design_points, variables
+
     targets, _ = variables(problem)
     points = design_points(problem, method, samples, seed, spread)
-    db = Store(store, _key(problem, method, samples, seed, spread), targets)
+    db = Store(store, exploration_key(problem, method, samples, seed, spread), targets)
     todo = [i for i in range(len(points)) if i not in db.finished()]
     total, start = len(points), time.perf_counter()
     done = total - len(todo)
@@ -80,13 +84,16 @@ def explore(problem: Problem, method: str = "lhs", samples: int = 16, seed: int 
             progress(done, total, (done - (total - len(todo))) /
                      max(time.perf_counter() - start, 1e-9))
 
+    workers = workers or os.cpu_count() or 1
+    if not todo:  # resumed with every point stored: no backend to start
+        return db
     if scheduler:
-        _dask(problem, targets, points, todo, scheduler, finished)
-    elif (workers or os.cpu_count() or 1) <= 1:
+        _dask(problem, targets, points, todo, scheduler, workers, finished)
+    elif workers <= 1:
         for i in todo:
             finished(i, evaluate(problem, targets, points[i]))
     else:
-        _pool(problem, targets, points, todo, workers or os.cpu_count(), finished)
+        _pool(problem, targets, points, todo, workers, finished)
     return db
 
 
@@ -104,22 +111,59 @@ def _pool(problem, targets, points, todo, workers: int, finished: Callable) -> N
                 finished(*future.result())
 
 
-def _dask(problem, targets, points, todo, scheduler: str, finished: Callable) -> None:
+WORKER_MODULES = ("optirotor.exploration.run", "optirotor.methods.analysis",
+                  "optirotor.optimize.design", "distributed")
+"""What a LocalCluster's forkserver imports once, for every worker it starts."""
+FORKSERVER = {"distributed.worker.multiprocessing-method": "forkserver"}
+"""Dask's setting for worker processes forked from a forkserver (a fresh single-threaded
+process, safe to fork, unlike this one with Dask's event loop thread; it stays up, idle, until
+this process ends, and serves later LocalClusters of this process)."""
+
+
+def _dask(problem, targets, points, todo, scheduler: str, workers: int,
+          finished: Callable) -> None:
     """Dask distributed: the problem scattered once, one task per point."""
     try:
-        from dask.distributed import Client, LocalCluster, as_completed
+        import dask
+        from dask.distributed import Client, as_completed
     except ImportError:
         raise OptirotorError("--scheduler needs Dask: pip install 'optirotor[dask]'") from None
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True) \
-        if scheduler == "local" else None
-    with Client(cluster if cluster is not None else scheduler) as client:
+    local = scheduler == "local"
+    with dask.config.set(_start_method() if local else {}), \
+            local_cluster(workers) if local else nullcontext(scheduler) as cluster, \
+            Client(cluster) as client:
         shared = client.scatter((problem, targets), broadcast=True)
         futures = [client.submit(_dask_task, shared, i, points[i].tolist(), pure=False)
                    for i in todo]
         for future in as_completed(futures):
             finished(*future.result())
-    if cluster is not None:
-        cluster.close()
+
+
+def _start_method() -> dict:
+    """:data:`FORKSERVER` where the platform has one and Dask's setting is its default
+    ("spawn"); a start method the user configured otherwise is kept."""
+    import multiprocessing
+
+    import dask
+
+    configured = dask.config.get("distributed.worker.multiprocessing-method")
+    usable = "forkserver" in multiprocessing.get_all_start_methods()
+    return FORKSERVER if configured == "spawn" and usable else {}
+
+
+def local_cluster(workers: int):
+    """A LocalCluster of ``workers`` single-threaded processes, no dashboard, its workers
+    forked from a forkserver that imported :data:`WORKER_MODULES` when Dask's
+    ``distributed.worker.multiprocessing-method`` is "forkserver" (:data:`FORKSERVER`; with
+    Dask's default "spawn" each worker imports them itself)."""
+    from dask.distributed import LocalCluster
+    from distributed.utils import get_mp_context
+
+    context = get_mp_context()  # Dask sets its own forkserver preload list on the first call
+    if context.get_start_method() == "forkserver":
+        context.set_forkserver_preload(list(WORKER_MODULES))  # no effect once it runs
+    return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                        dashboard_address=None)
 
 
 def _dask_task(shared, index: int, values) -> tuple[int, dict]:

@@ -4,8 +4,11 @@ Table ``designs`` (CONTRACT): ``id`` (the point's index in the sample), one REAL
 design target (named by the target), ``status`` (done | failed), ``reason`` (why it failed),
 ``passed``, ``min_margin`` (smallest separation margin), ``peak_force_n`` (largest bearing
 force), ``critical_speeds_hz`` and ``checks`` (JSON). Table ``exploration`` holds what the
-points are (problem digest, method, samples, seed, spread): a store answers one exploration,
-so running the same command again resumes it, and a different one is refused.
+points are (key format, problem digest, method, samples, seed, spread; see
+:mod:`optirotor.exploration.key`): a store answers one exploration, so running the same
+command again resumes it, and a different one is refused with a ProblemError naming the store
+and each field that differs (the problem digest changes with any field of the problem, the
+tables' values included).
 """
 
 from __future__ import annotations
@@ -25,6 +28,22 @@ def _quote(name: str) -> str:
     return '"' + name.replace('"', '""') + '"'
 
 
+def _differences(stored_text: str, key: dict) -> str:
+    """Each field that differs between a store's key and the one asked for."""
+    try:
+        stored = json.loads(stored_text)
+    except ValueError:
+        stored = None
+    if not isinstance(stored, dict):
+        return f"key {stored_text!r}"
+    missing = "(none)"
+    parts = [f"{name} {stored.get(name, missing)!s} there, {key.get(name, missing)!s} here"
+             for name in sorted(set(stored) | set(key)) if stored.get(name) != key.get(name)]
+    if stored.get("format") != key.get("format"):
+        parts.append("its key was made by another optirotor version")
+    return "; ".join(parts)
+
+
 class Store:
     """One exploration's SQLite file."""
 
@@ -39,8 +58,10 @@ class Store:
         if stored is None:
             self.db.execute("INSERT INTO exploration VALUES (?)", (text,))
         elif stored[0] != text:
-            raise ProblemError(f"the store holds another exploration ({stored[0]}); use a new "
-                               "--store file for this one", str(self.path))
+            differs = _differences(stored[0], key)
+            raise ProblemError(f"the store holds another exploration ({differs}); its rows are "
+                               "not mixed with this one's: use a new --store file, or delete "
+                               "this one to start over", str(self.path))
         columns = ", ".join([f"{_quote(t)} REAL" for t in targets]
                             + [f"{n} {kind}" for n, kind in RESULT_COLUMNS])
         self.db.execute(f"CREATE TABLE IF NOT EXISTS designs (id INTEGER PRIMARY KEY, {columns})")

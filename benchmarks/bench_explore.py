@@ -1,7 +1,7 @@
 """Exploration benchmark (issue 6): designs per second of the serial, local-pool and Dask
 backends of `optirotor explore` on the same exploration, in one run.
 
-    python benchmarks/bench_explore.py [--samples 64] [--rounds 3]
+    python benchmarks/bench_explore.py [--samples 64] [--large-samples 256] [--rounds 3]
                                        [--out results/benchmark_explore.txt]
 
 The exploration: a Sobol sample (seed 1) of problems/jeffcott_explore.toml's two support
@@ -15,24 +15,36 @@ shown, with the worst/best spread):
   process pool with 2 workers, Dask with the LocalCluster the run starts and stops
   (``scheduler="local"``: worker start-up included), and Dask on a LocalCluster already
   running, 2 workers of 1 thread (``scheduler=address``: what a user of
-  ``--scheduler tcp://HOST:PORT`` sees).
+  ``--scheduler tcp://HOST:PORT`` sees);
+- the LocalCluster started per run once more on ``--large-samples`` designs (realistic
+  explorations are hundreds of designs; 0 leaves the row out).
+
+Each LocalCluster-per-run exploration runs in a fresh interpreter, as `optirotor explore
+--scheduler local` does (in this process, later rounds would reuse the forkserver the first
+started and hide part of the start-up); its wall time starts at ``explore()``, so the client's
+import of Dask and the cluster's start-up and shut-down are in it. Inside that run the
+start-up is also timed on its own (``LocalCluster(...)`` until its workers are ready), and
+the number of designs at which the start-up falls under 10 % of the design time is given.
 
 Per backend: wall time W, designs per second, speed-up over the serial backend, and the
 per-design overhead of the backend, W x workers / designs - analysis time per design, with
 the analysis time taken two ways: (a) from the serial measurement (the issue's definition);
 (b) in the same run, inside the workers: ``evaluate`` is wrapped (in this process before the
 pool forks, on the running cluster's workers through ``Client.run``) to log each design's
-time. (b) is the backend's own cost (task transport, scheduling, the store, idle workers),
-which other jobs slowing every analysis alike do not inflate; the machine is shared, so
-"others" gives the share of its cores other jobs used during the run (/proc/stat). The
-speed-up the backend allows on free cores is workers x its efficiency over the serial
-backend's, efficiency = analysis time in the run / (W x workers / designs). The stores of
-all runs are compared row for row. The committed output is results/benchmark_explore.txt.
+time (the LocalCluster's workers: through ``Client.run`` once the cluster is up, that
+instrumentation left out of the wall time). (b) is the backend's own cost (task transport,
+scheduling, the store, idle workers), which other jobs slowing every analysis alike do not
+inflate; the machine is shared, so "others" gives the share of its cores other jobs used
+during the run (/proc/stat). The speed-up the backend allows on free cores is workers x its
+efficiency over the serial backend's, efficiency = analysis time in the run / (W x workers /
+designs). The stores of all runs are compared row for row. The committed output is
+results/benchmark_explore.txt.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import resource
 import sys
@@ -42,7 +54,10 @@ from pathlib import Path
 
 import optirotor
 from optirotor.exploration.run import evaluate
-from optirotor.exploration.samples import design_points, variables
+
+# the sampling (scipy.stats) is imported where it is used: the workers of a LocalCluster run
+# (``--child``) import this script again, as multiprocessing does with a main module, and
+# should import no more than those of `optirotor explore --scheduler local` do
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEM = ROOT / "problems" / "jeffcott_explore.toml"
@@ -50,7 +65,10 @@ WORKERS = 2
 LABELS = {"serial": ("serial (workers=1)", 1),
           "pool": (f"local pool, {WORKERS} workers", WORKERS),
           "dask_local": (f"Dask, LocalCluster started, {WORKERS} w.", WORKERS),
-          "dask_running": (f"Dask, cluster running, {WORKERS} w.", WORKERS)}
+          "dask_running": (f"Dask, cluster running, {WORKERS} w.", WORKERS),
+          "dask_local_large": (f"Dask, LocalCluster started, {WORKERS} w.", WORKERS)}
+HEAVY = ("casadi", "matplotlib", "scipy.stats")
+"""Modules a worker has no need of for a design (checked on the LocalCluster's workers)."""
 
 
 def _own_cpu_s() -> float:
@@ -99,6 +117,11 @@ def _casadi_imported() -> bool:
     return "casadi" in sys.modules
 
 
+def _heavy_imported() -> list[str]:
+    """Which of HEAVY a Dask worker has imported (run on each worker after the designs)."""
+    return [name for name in HEAVY if name in sys.modules]
+
+
 def _warm_worker() -> None:
     """Import what a design needs, as a worker of a long-running cluster already has."""
     import optirotor.exploration.run  # noqa: F401
@@ -126,6 +149,8 @@ def _timed(work, client=None) -> dict:
 
 def analysis_time(problem, points) -> dict:
     """Every design's analysis, serially in this process, without a store."""
+    from optirotor.exploration.samples import variables
+
     targets, _ = variables(problem)
 
     def work() -> dict:
@@ -159,7 +184,78 @@ def run_backend(problem, samples: int, folder: Path, name: str, client=None,
     store.unlink()
     times = [float(t) for t in log.read_text().split()] if log.exists() else []
     measured["analysis_in_run_s"] = sum(times) / len(times) if len(times) == samples else None
-    return measured
+    return {**measured, "designs": samples}
+
+
+def local_cluster_child(samples: int, store: Path, log: Path) -> dict:
+    """One exploration on the LocalCluster it starts (``scheduler="local"``), run in a fresh
+    interpreter (``--child``; the sampling imported first, as in this process for the other
+    rows, Dask not: the run imports it): wall time from ``explore()`` on, with the start-up
+    (``LocalCluster(...)`` until the workers are ready) and the shut-down timed inside it,
+    the designs' analysis time logged on the workers; the instrumentation (two short client
+    connections to the cluster) is left out of the wall time."""
+    import optirotor.exploration.samples  # noqa: F401 - imported in the other rows' process
+    from optirotor.exploration import run
+
+    problem = optirotor.load_problem(PROBLEM)
+    seen = {"instrument_s": 0.0, "workers_cpu_s": 0.0, "heavy": []}
+    start_cluster = run.local_cluster
+
+    def instrumented(workers: int):
+        from dask.distributed import Client
+
+        start = time.perf_counter()
+        cluster = start_cluster(workers)
+        seen["startup_s"], start = time.perf_counter() - start, time.perf_counter()
+        with Client(cluster) as client:
+            client.run(_install_timing, str(log))
+        close = cluster.close
+
+        def timed_close(*args, **kwargs):
+            cluster.close = close  # once
+            begin = time.perf_counter()
+            with Client(cluster) as client:
+                seen["workers_cpu_s"] = sum(client.run(_worker_cpu_s).values())
+                seen["heavy"] = sorted({m for found in client.run(_heavy_imported).values()
+                                        for m in found})
+            middle = time.perf_counter()
+            close(*args, **kwargs)
+            seen["close_s"] = time.perf_counter() - middle
+            seen["instrument_s"] += middle - begin
+
+        cluster.close = timed_close
+        seen["instrument_s"] += time.perf_counter() - start
+        return cluster
+
+    run.local_cluster = instrumented
+    cpu, busy, start = _own_cpu_s(), _machine_busy_s(), time.perf_counter()
+    explored = optirotor.explore(problem, method="sobol", samples=samples, seed=1,
+                                 store=store, scheduler="local", workers=WORKERS)
+    rows = explored.rows()
+    explored.close()
+    wall = time.perf_counter() - start - seen["instrument_s"]
+    ours = _own_cpu_s() - cpu + seen["workers_cpu_s"]  # forkserver's children: not ours
+    others = max(_machine_busy_s() - busy - ours, 0.0) / (wall * (os.cpu_count() or 1))
+    times = [float(t) for t in log.read_text().split()] if log.exists() else []
+    return {"rows": rows, "wall_s": wall, "others": others, "designs": samples,
+            "startup_s": seen["startup_s"], "close_s": seen["close_s"],
+            "heavy_on_workers": seen["heavy"], "client_cpu_s": float("nan"),
+            "analysis_in_run_s": sum(times) / len(times) if len(times) == samples else None}
+
+
+def run_local_cluster(samples: int, folder: Path, name: str) -> dict:
+    """:func:`local_cluster_child` in a fresh interpreter, as the CLI runs it."""
+    import json
+    import subprocess
+
+    store, log = folder / f"{name}.sqlite", folder / f"{name}.times"
+    log.unlink(missing_ok=True)
+    done = subprocess.run([sys.executable, __file__, "--child", str(samples), str(store),
+                           str(log)], capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        raise RuntimeError(f"the LocalCluster run failed:\n{done.stderr}")
+    store.unlink()
+    return json.loads(done.stdout.splitlines()[-1])
 
 
 def store_commit_s(rows: list[dict], folder: Path) -> float:
@@ -179,15 +275,18 @@ def store_commit_s(rows: list[dict], folder: Path) -> float:
     return (time.perf_counter() - start) / len(rows)
 
 
-def measure(samples: int, rounds: int) -> dict:
+def measure(samples: int, rounds: int, large: int) -> dict:
     """Every backend ``rounds`` times (the order rotated each round); per backend the round
     with the least wall time, the serial analysis time of that round and the worst/best
     wall-time ratio."""
     from dask.distributed import Client, LocalCluster
 
+    from optirotor.exploration.samples import design_points
+
     problem = optirotor.load_problem(PROBLEM)
     points = design_points(problem, "sobol", samples, seed=1)
-    runs: dict[str, list[dict]] = {key: [] for key in ("analysis", *LABELS)}
+    labels = [key for key in LABELS if key != "dask_local_large" or large]
+    runs: dict[str, list[dict]] = {key: [] for key in ("analysis", *labels)}
     with tempfile.TemporaryDirectory() as directory, \
             LocalCluster(n_workers=WORKERS, threads_per_worker=1, processes=True,
                          dashboard_address=None) as cluster, Client(cluster) as client:
@@ -197,12 +296,12 @@ def measure(samples: int, rounds: int) -> dict:
             "analysis": lambda: analysis_time(problem, points),
             "serial": lambda: run_backend(problem, samples, folder, "serial", workers=1),
             "pool": lambda: run_backend(problem, samples, folder, "pool", workers=WORKERS),
-            "dask_local": lambda: run_backend(problem, samples, folder, "dask_local",
-                                              scheduler="local"),
+            "dask_local": lambda: run_local_cluster(samples, folder, "dask_local"),
             "dask_running": lambda: run_backend(problem, samples, folder, "dask_running",
                                                 client=client,
-                                                scheduler=cluster.scheduler_address)}
-        keys = list(backends)
+                                                scheduler=cluster.scheduler_address),
+            "dask_local_large": lambda: run_local_cluster(large, folder, "dask_local_large")}
+        keys = ["analysis", *labels]
         for r in range(rounds):
             for key in keys[r % len(keys):] + keys[:r % len(keys)]:
                 runs[key].append({**backends[key](), "round": r})
@@ -211,10 +310,11 @@ def measure(samples: int, rounds: int) -> dict:
     results = {key: {**min(found, key=lambda m: m["wall_s"]),
                      "spread": max(m["wall_s"] for m in found) /
                      min(m["wall_s"] for m in found)} for key, found in runs.items()}
-    for key in LABELS:  # (a) compares a run with the serial analysis of its own round
+    for key in labels:  # (a) compares a run with the serial analysis of its own round
         results[key]["analysis_s"] = runs["analysis"][results[key]["round"]]["wall_s"] / samples
-    results["same_rows"] = all(m["rows"] == runs["serial"][0]["rows"]
-                               for key in LABELS for m in runs[key])
+    reference = runs["serial"][0]["rows"]  # a larger Sobol sample begins with the same points
+    results["same_rows"] = all(m["rows"][:samples] == reference
+                               for key in labels for m in runs[key])
     results.update(casadi_on_workers=casadi, commit_s=commit_s, rounds=rounds)
     return results
 
@@ -230,21 +330,26 @@ def table(results: dict, samples: int) -> list[str]:
              f"analysis time of one design, serially in this process without a store: "
              f"{serial_analysis:.4f} s, fastest round (other jobs held "
              f"{100 * results['analysis']['others']:.0f} % of the machine meanwhile)",
-             f"{'backend':<34}{'wall s':>7}{'designs/s':>10}{'speed-up':>9}"
+             f"{'backend':<48}{'wall s':>7}{'designs/s':>10}{'speed-up':>9}"
              f"{'(a) overhead/design':>21}{'analysis in run':>16}{'(b) overhead/design':>21}"
              f"{'free cores':>11}{'others':>7}{'worst/best':>11}"]
     verdicts = []
     for key, (label, workers) in LABELS.items():
+        if key not in results:
+            continue
         r = results[key]
-        per_design = r["wall_s"] * workers / samples
+        designs = r["designs"]
+        if designs != samples:
+            label = f"{label}, {designs} designs*"
+        per_design = r["wall_s"] * workers / designs
         own_round = r["analysis_s"]
         a = per_design - own_round
-        speedup = serial["wall_s"] / r["wall_s"]
+        speedup = serial["wall_s"] / samples * designs / r["wall_s"]
         inside = r["analysis_in_run_s"]
         b = per_design - inside if inside else None
         free = workers * inside / per_design / efficiency_serial if inside else None
         lines.append(
-            f"{label:<34}{r['wall_s']:>7.2f}{samples / r['wall_s']:>10.2f}{speedup:>8.2f}x"
+            f"{label:<48}{r['wall_s']:>7.2f}{designs / r['wall_s']:>10.2f}{speedup:>8.2f}x"
             f"{a * 1e3:>10.1f} ms {100 * a / own_round:>6.1f}%"
             + (f"{inside:>14.4f} s{b * 1e3:>10.1f} ms {100 * b / inside:>6.1f}%"
                f"{free:>10.2f}x" if inside else f"{'not logged':>16}{'-':>21}{'-':>11}")
@@ -263,14 +368,48 @@ def table(results: dict, samples: int) -> list[str]:
         "designs measured inside this run's workers; free cores: workers x the run's "
         "efficiency / the serial backend's (efficiency = analysis in run / (wall x workers / "
         "designs)); others: share of the machine's cores other jobs used during the run; "
-        "worst/best: wall-time spread over the rounds)",
-        f"stores of every run identical row for row (same seed): {results['same_rows']}",
+        "worst/best: wall-time spread over the rounds; *: a larger Sobol sample, its "
+        f"speed-up against the serial backend's time per design on the {samples})",
+        f"stores of every run identical row for row (same seed; a larger sample's first "
+        f"{samples} rows): {results['same_rows']}",
         "targets: speed-up >= 1.8x on 2 cores; overhead per design <= 10 % of one design's "
         "analysis time:", *verdicts,
         f"one store commit per design (WAL, synchronous=NORMAL), in the client: "
         f"{results['commit_s'] * 1e3:.2f} ms",
         f"CasADi imported on the running cluster's workers after every round: "
-        f"{results['casadi_on_workers']}"]
+        f"{results['casadi_on_workers']}", *startup_lines(results, samples)]
+
+
+def startup_lines(results: dict, samples: int) -> list[str]:
+    """The LocalCluster's start-up per run, measured inside its runs, and the number of
+    designs that amortises it."""
+    inside = results["dask_running"]["analysis_in_run_s"] or \
+        results["analysis"]["wall_s"] / samples
+    lines = ["", "LocalCluster started per run (scheduler=\"local\"), each run in a fresh "
+             "interpreter, as the CLI runs it:"]
+    for key in ("dask_local", "dask_local_large"):
+        if key not in results:
+            continue
+        r = results[key]
+        fixed = r["wall_s"] - r["designs"] * (results["dask_running"]["wall_s"] / samples)
+        lines.append(
+            f"  {r['designs']} designs (fastest round): start-up {r['startup_s']:.2f} s "
+            f"(LocalCluster(...) until its {WORKERS} workers are ready), shut-down "
+            f"{r['close_s']:.2f} s; wall beyond the running cluster's rate per design "
+            f"{fixed:.2f} s (start-up, shut-down, the client's Dask import); "
+            f"imported on its workers of {', '.join(HEAVY)}: "
+            f"{', '.join(r['heavy_on_workers']) or 'none'}")
+    startup = min(results[k]["startup_s"] for k in ("dask_local", "dask_local_large")
+                  if k in results)
+    fixed = results["dask_local"]["wall_s"] - results["dask_running"]["wall_s"]
+    lines.append(
+        f"  break-even (start-up under 10 % of the design time, N x {inside:.3f} s of analysis "
+        f"over {WORKERS} workers): N >= 10 x {WORKERS} x start-up / analysis time = "
+        f"{math.ceil(10 * WORKERS * startup / inside)} designs for the start-up alone "
+        f"({startup:.2f} s), {math.ceil(10 * WORKERS * max(fixed, 0.0) / inside)} for the "
+        f"whole per-run cost ({fixed:.2f} s at {samples} designs: wall less the running "
+        "cluster's)")
+    return lines
 
 
 def scaling_note(results: dict, samples: int) -> list[str]:
@@ -308,20 +447,31 @@ def scaling_note(results: dict, samples: int) -> list[str]:
         "  of them (the tasks are independent); beyond that the client, the scheduler",
         "  (distributed.dask.org: \"each task suffers about 1ms of overhead\") and the single",
         "  store writer limit it; a heavier design moves that limit up in proportion.",
-        f"- starting a LocalCluster (scheduler=\"local\") cost ~{startup_s:.1f} s here "
-        "(worker processes",
-        "  start and import optirotor): amortised only over many designs; a long-running",
-        "  cluster (--scheduler tcp://HOST:PORT) pays it once.",
+        f"- a LocalCluster started per run (scheduler=\"local\") cost ~{startup_s:.1f} s here "
+        "in all",
+        "  (the client imports Dask, the forkserver imports the analysis once and forks the",
+        "  workers, scheduler and workers start and stop; see above): amortised only over",
+        "  many designs; a long-running cluster (--scheduler tcp://HOST:PORT) pays it once.",
     ]
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=64)
+    parser.add_argument("--large-samples", type=int, default=256,
+                        help="designs of the extra LocalCluster-per-run row (0: none)")
     parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--child", nargs=3, metavar=("SAMPLES", "STORE", "LOG"),
+                        help=argparse.SUPPRESS)  # one LocalCluster run, in a fresh interpreter
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "benchmark_explore.txt")
     args = parser.parse_args()
-    results = measure(args.samples, args.rounds)
+    if args.child:
+        import json
+
+        samples, store, log = args.child
+        print(json.dumps(local_cluster_child(int(samples), Path(store), Path(log))))
+        return 0
+    results = measure(args.samples, args.rounds, args.large_samples)
     lines = table(results, args.samples) + scaling_note(results, args.samples)
     text = "\n".join(["# regenerate: python benchmarks/bench_explore.py"] + lines) + "\n"
     print(text, end="")

@@ -1,11 +1,12 @@
 """Exploration benchmark (issue 6): designs per second of the serial, local-pool and Dask
 backends of `optirotor explore` on the same exploration, in one run.
 
-    python benchmarks/bench_explore.py [--samples 64] [--large-samples 256] [--rounds 3]
+    python benchmarks/bench_explore.py [--samples 256] [--large-samples 1024] [--rounds 3]
                                        [--out results/benchmark_explore.txt]
 
 The exploration: a Sobol sample (seed 1) of problems/jeffcott_explore.toml's two support
-variables; one design (analysis and checks, as `optirotor check` does them) takes ~0.3 s.
+variables; one design (the checks-only analysis, as `optirotor check` runs it) takes ~0.05 s,
+so the default sample of 256 designs takes ~12 s serially.
 Measured, every backend ``--rounds`` times (the order rotated each round; the fastest round
 shown, with the worst/best spread):
 
@@ -457,8 +458,8 @@ def scaling_note(results: dict, samples: int) -> list[str]:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--samples", type=int, default=64)
-    parser.add_argument("--large-samples", type=int, default=256,
+    parser.add_argument("--samples", type=int, default=256)
+    parser.add_argument("--large-samples", type=int, default=1024,
                         help="designs of the extra LocalCluster-per-run row (0: none)")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--child", nargs=3, metavar=("SAMPLES", "STORE", "LOG"),

@@ -32,12 +32,14 @@ _WORKER: dict = {}
 
 
 def evaluate(problem: Problem, targets: list[str], values) -> dict:
-    """The analysis and checks of one design point, as a store record."""
+    """The analysis and checks of one design point, as a store record: the checks-only
+    analysis `optirotor check` runs (criticals, sweep, forces, checks; no maps, no Campbell)."""
     from optirotor.methods.analysis import analyze
     from optirotor.optimize.design import with_values
 
     try:
-        result = analyze(with_values(problem, targets, np.asarray(values, dtype=float)))
+        result = analyze(with_values(problem, targets, np.asarray(values, dtype=float)),
+                         scope="checks")
     except (OptirotorError, np.linalg.LinAlgError, ValueError, ArithmeticError) as exc:
         return {"status": "failed", "reason": f"{type(exc).__name__}: {exc}"}
     margins = [c["value"] for c in result.checks if c["kind"] == "separation_margin"]
@@ -52,8 +54,29 @@ def _init_worker(problem: Problem, targets: list[str]) -> None:
     _WORKER.update(problem=problem, targets=targets)
 
 
-def _task(index: int, values) -> tuple[int, dict]:
-    return index, evaluate(_WORKER["problem"], _WORKER["targets"], values)
+def _task(chunk: list[tuple[int, list[float]]]) -> list[tuple[int, dict]]:
+    return [(i, evaluate(_WORKER["problem"], _WORKER["targets"], values)) for i, values in chunk]
+
+
+TASKS_PER_WORKER = 8
+"""Points are sent in chunks, about this many per worker over the run (at most
+:data:`CHUNK_LIMIT` points each): a task's fixed cost (pickling, scheduling, the round
+trip) is paid per chunk, and the last chunks still balance the workers' loads."""
+CHUNK_LIMIT = 16
+
+
+def _chunks(points: np.ndarray, todo: list[int], workers: int) -> list[list[tuple[int, list]]]:
+    """``todo`` in order, cut into chunks of (index, values) (see :data:`TASKS_PER_WORKER`).
+
+    Examples
+    --------
+    >>> [[i for i, _ in c] for c in _chunks(np.zeros((40, 1)), list(range(5, 40)), 2)]
+    [[5, 6, 7], [8, 9, 10], [11, 12, 13], [14, 15, 16], [17, 18, 19], [20, 21, 22], \
+[23, 24, 25], [26, 27, 28], [29, 30, 31], [32, 33, 34], [35, 36, 37], [38, 39]]
+    """
+    size = max(1, min(CHUNK_LIMIT, -(-len(todo) // (TASKS_PER_WORKER * workers))))
+    return [[(i, points[i].tolist()) for i in todo[start:start + size]]
+            for start in range(0, len(todo), size)]
 
 
 def explore(problem: Problem, method: str = "lhs", samples: int = 16, seed: int = 1,
@@ -98,17 +121,17 @@ def explore(problem: Problem, method: str = "lhs", samples: int = 16, seed: int 
 
 
 def _pool(problem, targets, points, todo, workers: int, finished: Callable) -> None:
-    """The local process pool: at most 2 x workers tasks in flight, stored as they finish."""
+    """The local process pool: at most 2 x workers chunks in flight, stored as they finish."""
     with ProcessPoolExecutor(workers, initializer=_init_worker,
                              initargs=(problem, targets)) as pool:
-        queue, running = list(todo), set()
+        queue, running = _chunks(points, todo, workers), set()
         while queue or running:
             while queue and len(running) < 2 * workers:
-                i = queue.pop(0)
-                running.add(pool.submit(_task, i, points[i].tolist()))
+                running.add(pool.submit(_task, queue.pop(0)))
             ready, running = wait(running, return_when=FIRST_COMPLETED)
             for future in ready:
-                finished(*future.result())
+                for record in future.result():
+                    finished(*record)
 
 
 WORKER_MODULES = ("optirotor.exploration.run", "optirotor.methods.analysis",
@@ -122,7 +145,7 @@ this process ends, and serves later LocalClusters of this process)."""
 
 def _dask(problem, targets, points, todo, scheduler: str, workers: int,
           finished: Callable) -> None:
-    """Dask distributed: the problem scattered once, one task per point."""
+    """Dask distributed: the problem scattered once, one task per chunk of points."""
     try:
         import dask
         from dask.distributed import Client, as_completed
@@ -133,10 +156,12 @@ def _dask(problem, targets, points, todo, scheduler: str, workers: int,
             local_cluster(workers) if local else nullcontext(scheduler) as cluster, \
             Client(cluster) as client:
         shared = client.scatter((problem, targets), broadcast=True)
-        futures = [client.submit(_dask_task, shared, i, points[i].tolist(), pure=False)
-                   for i in todo]
+        size = len(client.scheduler_info()["workers"]) or workers  # a remote cluster's own
+        futures = [client.submit(_dask_task, shared, chunk, pure=False)
+                   for chunk in _chunks(points, todo, size)]
         for future in as_completed(futures):
-            finished(*future.result())
+            for record in future.result():
+                finished(*record)
 
 
 def _start_method() -> dict:
@@ -166,6 +191,6 @@ def local_cluster(workers: int):
                         dashboard_address=None)
 
 
-def _dask_task(shared, index: int, values) -> tuple[int, dict]:
+def _dask_task(shared, chunk: list[tuple[int, list[float]]]) -> list[tuple[int, dict]]:
     problem, targets = shared
-    return index, evaluate(problem, targets, values)
+    return [(i, evaluate(problem, targets, values)) for i, values in chunk]

@@ -376,3 +376,27 @@ def test_a_critical_lost_by_the_damped_search_is_a_violated_row(tmp_path):
     speeds, _ = statement.criticals(z)
     g, J = constraints(statement, z, [len(speeds) + 1], [(0.1, 0.1)])
     assert g[0] > 0 and not J[0].any()
+
+
+def test_a_tightened_resolve_starts_warm_and_reaches_the_cold_optimum():
+    # the driver's re-solve after a tightening: same rows, one margin 1e-3 tighter; from
+    # the previous solve's point and multipliers Ipopt needs fewer iterations for the same
+    # optimum, and a previous solve with other rows is ignored (a cold start, bit for bit)
+    import dataclasses
+
+    from optirotor.optimize.nlp import initial_margins, solve
+
+    statement = transcribe(optirotor.load_problem(DESIGN))
+    z = start_point(statement)
+    splits = split(statement, z)
+    first = solve(statement, z, splits, initial_margins(statement))
+    tighter = [(below + 1e-3, above) for below, above in initial_margins(statement)]
+    cold = solve(statement, first.x, splits, tighter)
+    statement.warm_start = first
+    warm = solve(statement, first.x, splits, tighter)
+    statement.warm_start = dataclasses.replace(first, rows=())
+    other = solve(statement, first.x, splits, tighter)
+    assert cold.status == warm.status == "Solve_Succeeded"
+    assert warm.objective == pytest.approx(cold.objective, rel=1e-8)
+    assert warm.iterations < cold.iterations
+    assert other.iterations == cold.iterations and np.array_equal(other.x, cold.x)

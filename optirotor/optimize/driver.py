@@ -127,7 +127,15 @@ def search(statement: Statement, start: np.ndarray, report: Callable | None = No
     """One verified search from ``start`` (z) with the band ``splits`` (default: where the
     start's criticals sit): solve, verify, update the margins (api684, tightening), until
     verified or nothing changes (at most TIGHTENING_ROUNDS + 1 solves)."""
-    statement.damped, statement.cache = False, {}
+    statement.damped, statement.cache, statement.warm_start = False, {}, None
+    try:
+        return _search(statement, start, report, splits)
+    finally:
+        statement.warm_start = None  # a later solve (another search) starts cold
+
+
+def _search(statement: Statement, start: np.ndarray, report: Callable | None,
+            splits: list[int] | None) -> dict:
     splits = split(statement, start) if splits is None else splits
     margins = initial_margins(statement)
     extra = [[0.0, 0.0] for _ in statement.bands]
@@ -157,7 +165,9 @@ def search(statement: Statement, start: np.ndarray, report: Callable | None = No
             margins = initial_margins(statement)
         if not again:
             break
-        x = solution.x
+        # the re-solve starts from this one's point and multipliers (when it has the same
+        # rows: not after the switch to the damped criticals)
+        x, statement.warm_start = solution.x, solution
     if kept is not None:
         solution, design, result, nlp_feasible, margins = kept
     verified = kept is not None

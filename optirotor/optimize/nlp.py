@@ -21,6 +21,7 @@ with its exact Jacobian; Ipopt uses a limited-memory Hessian.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -60,6 +61,20 @@ IPOPT_OPTIONS = {
     "ipopt.tol": 1e-10, "ipopt.constr_viol_tol": 1e-10,
 }
 """Ipopt's options for every design solve (max_iter and the callback are added per solve)."""
+WARM_START_OPTIONS = {
+    "ipopt.warm_start_init_point": "yes",
+    # the previous optimum sits on its active bounds and rows: pushing it (and the
+    # multipliers) 1e-3 into the interior, Ipopt's default, undoes most of the warm start
+    "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_bound_frac": 1e-9,
+    "ipopt.warm_start_slack_bound_push": 1e-9, "ipopt.warm_start_slack_bound_frac": 1e-9,
+    # the multipliers 1e-6 off zero: at 1e-9 a re-solve whose margin moved by 1e-10 (an
+    # api684 round near its fixed point) ended in Infeasible_Problem_Detected
+    "ipopt.warm_start_mult_bound_push": 1e-6,
+    # no mu_init: Ipopt reads it only with mu_strategy "monotone" (here "adaptive": mu_init
+    # 1e-4, 1e-5, 1e-6, 1e-8 gave the same iterates, bit for bit)
+}
+"""Added to IPOPT_OPTIONS when a solve starts from the previous one's point and
+multipliers (:attr:`Statement.warm_start`)."""
 
 
 @dataclass
@@ -90,6 +105,11 @@ class Statement:
     CONTRACT's damped crossings (a critical-speed search per evaluation, derivatives by the
     implicit-function theorem), which the driver switches to when damping moves a critical
     further than tightening may absorb."""
+    warm_start: Solution | None = None
+    """A previous solve the next one starts from (its point's extra variable and its
+    multipliers, Ipopt warm-started) when that one has the same constraint rows (splits,
+    count, model: :attr:`Solution.rows`); else, or None, a cold start. Set by the driver
+    for the re-solves of a search."""
     callbacks: list = field(default_factory=list)
     """CasADi callbacks a solve uses (kept alive)."""
     cache: dict = field(default_factory=dict)
@@ -455,28 +475,65 @@ class Solution:
     constraints: np.ndarray
     history: list[dict]
     splits: list[int]
+    multipliers: tuple[np.ndarray, np.ndarray] | None = None
+    """Ipopt's (lam_x, lam_g) at x, CasADi's signs."""
+    rows: tuple = ()
+    """What the constraint rows were (:func:`constraint_rows`): a warm start needs the
+    same."""
+
+
+def constraint_rows(statement: Statement, splits: list[int], count: int) -> tuple:
+    """What identifies a solve's constraint rows apart from their margins: the splits, the
+    row count, the model (undamped or damped criticals), the log-decrement rows."""
+    return (tuple(splits), count, statement.damped, statement.stability_rows,
+            len(statement.targets) + statement.margin_variable)
 
 
 def solve(statement: Statement, start: np.ndarray, splits: list[int],
           margins: list[tuple[float, float]], report: Callable | None = None,
           max_iterations: int = 200) -> Solution:
-    """One Ipopt run from ``start`` (z) with the band splits and margins fixed."""
-    nz = len(statement.targets)
-    size = nz + statement.margin_variable
+    """One Ipopt run from ``start`` (z) with the band splits and margins fixed; warm-started
+    from :attr:`Statement.warm_start` when its rows are these, and run again cold when that
+    does not end in Solve_Succeeded (the iterations and history of both are kept)."""
+    size = len(statement.targets) + statement.margin_variable
     if statement.min_log_dec is not None:  # the modes in range at the start: fixed rows
         statement.stability_rows = len(statement.log_decrements(start)[0])
     g = constraint_callback(statement, splits, margins, size)
+    rows = constraint_rows(statement, splits, g.count)
+    warm = statement.warm_start
+    if warm is None or warm.multipliers is None or warm.rows != rows:
+        return _ipopt(statement, g, start, splits, rows, None, report, max_iterations)
+    first = _ipopt(statement, g, start, splits, rows, warm, report, max_iterations)
+    if first.status == "Solve_Succeeded":
+        return first
+    cold = _ipopt(statement, g, start, splits, rows, None, report, max_iterations)
+    return dataclasses.replace(cold, iterations=first.iterations + cold.iterations,
+                               history=first.history + cold.history)
+
+
+def _ipopt(statement: Statement, g: VectorCallback, start: np.ndarray, splits: list[int],
+           rows: tuple, warm: Solution | None, report: Callable | None,
+           max_iterations: int) -> Solution:
+    """One Ipopt run on the constraints ``g``: cold, or from ``warm``'s extra variable and
+    multipliers."""
+    nz = len(statement.targets)
+    size = nz + statement.margin_variable
     x = casadi.MX.sym("x", size)
     progress = _Progress(size, g.count, report)
     solver = casadi.nlpsol("design", "ipopt", {"x": x, "f": objective(statement)(x),
                                                "g": g(x)},
-                           {**IPOPT_OPTIONS, "ipopt.max_iter": max_iterations,
+                           {**IPOPT_OPTIONS, **(WARM_START_OPTIONS if warm else {}),
+                            "ipopt.max_iter": max_iterations,
                             "iteration_callback": progress})
-    x0 = np.r_[start, [_extra_start(statement, start)] if statement.margin_variable else []]
+    extra = warm.x[nz:] if warm else [_extra_start(statement, start)]
+    x0 = np.r_[start, extra if statement.margin_variable else []]
     low, high = (-1.0, 1.0) if statement.objective == "max_margin" else (0.0, 1e6)
     lbx = np.r_[np.zeros(nz), [low] if statement.margin_variable else []]
     ubx = np.r_[np.ones(nz), [high] if statement.margin_variable else []]
-    out = solver(x0=x0, lbx=lbx, ubx=ubx, ubg=0.0)
+    multipliers = {"lam_x0": warm.multipliers[0], "lam_g0": warm.multipliers[1]} if warm \
+        else {}
+    out = solver(x0=x0, lbx=lbx, ubx=ubx, ubg=0.0, **multipliers)
     stats = solver.stats()
     return Solution(np.array(out["x"]).ravel(), stats["return_status"], stats["iter_count"],
-                    float(out["f"]), np.array(out["g"]).ravel(), progress.history, splits)
+                    float(out["f"]), np.array(out["g"]).ravel(), progress.history, splits,
+                    (np.array(out["lam_x"]).ravel(), np.array(out["lam_g"]).ravel()), rows)

@@ -49,7 +49,7 @@ def design_case(out: Path) -> None:
 
     problem = optirotor.load_problem(ROOT / "problems" / "aero_hp_rotor_design.toml")
     directory = out / problem.name
-    save(optimize(problem), directory)
+    save(optimize(problem, starts=3), directory)  # as the README's main job: --starts 3
     before = AnalysisResult.load(directory / "analysis_before.json")
     after = AnalysisResult.load(directory / "analysis_after.json")
     plotting.design_campbell_figure(before, after).savefig(

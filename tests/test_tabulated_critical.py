@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import optirotor
-from optirotor.methods.critical import ForwardModes, scan_crossings
+from optirotor.methods.critical import ForwardModes, critical_speeds, scan_crossings
 from optirotor.methods.tabulated_critical import (
     ReducedModel,
     _eigenpair,
@@ -220,3 +220,17 @@ def test_the_batched_reduced_evaluation_equals_one_state_space_per_speed(literat
         assert len(got) == len(expected)
         np.testing.assert_allclose(got, expected, rtol=1e-8)
         np.testing.assert_allclose(got_fraction, fraction, atol=1e-8)
+
+
+def test_a_newton_that_leaves_the_tables_range_falls_back_instead_of_failing(literature):
+    # from the modes above 500 Hz at 599 Hz (the tables end at 600 Hz) the critical-speed
+    # Newton walks out of the tables' range: that is a numerical dead end of the fast route
+    # (ArithmeticError, so the caller scans), not the user's input error the tables raise
+    from optirotor.methods.tabulated_critical import CUTOFF_FACTOR, ReducedModel, refine
+
+    reduced = ReducedModel(literature, (0.0, 600.0), CUTOFF_FACTOR * 600.0)
+    values, vectors, _ = reduced.roots(599.0)
+    with pytest.raises(ArithmeticError, match="left the tables' range"):
+        refine(literature, 599.0, values[2], reduced.T @ vectors[:, 2])
+    found, warnings = critical_speeds(literature, (0.0, 600.0), 1.0)
+    assert len(found) >= 8 and all(0.0 < c.speed_hz < 600.0 for c in found)

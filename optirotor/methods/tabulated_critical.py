@@ -46,6 +46,9 @@ around a crossing root with |lambda| above the top speed a window is rescanned w
 up to :data:`WIDE_FACTOR` times |lambda|."""
 AGREEMENT = 1e-3
 """Reduced and full forward frequencies at the range ends must agree to this (relative)."""
+WHIRL_MARGIN = 0.2
+"""A reduced root whose forward fraction lies within this of 0.5 at a range end has its
+whirl checked on the full model (see :func:`_ends_agree`)."""
 WINDOW = 0.01
 """Half-width (relative) of the window rescanned with a wider basis."""
 WIDE_FACTOR = 2.0
@@ -381,17 +384,21 @@ def refine(model: RotorModel, speed_hz: float, value: complex, vector: np.ndarra
     c^H x = 1 and Im lambda = W. Each step solves the bordered system once for two
     right-hand sides, the step at fixed W and its change with W (the exact slope, with
     dK_D/dW), and takes the W step that makes Im lambda = W to first order. It ends when
-    the W step is below :data:`NEWTON_TOLERANCE`: the error is then of the order of that
-    step squared, below rounding."""
+    the W and lambda steps are below :data:`NEWTON_TOLERANCE`: the error is then of the
+    order of the step squared, below rounding. An iterate outside the tables' range raises
+    ArithmeticError (the caller falls back), not the tables' input error."""
     n = len(vector)
     c = vector / np.vdot(vector, vector)
     x, lam, w = vector / np.vdot(c, vector), complex(value), TWO_PI * speed_hz
     J = np.zeros((n + 1, n + 1), dtype=complex)
     J[n, :n] = c.conj()
     rhs = np.zeros((n + 1, 2), dtype=complex)
+    from optirotor.methods.tabulated import table_range_hz
+
+    lo, hi = table_range_hz(model)
     for _ in range(NEWTON_ITERATIONS):
-        if not w > 0.0:
-            raise ArithmeticError("critical-speed Newton left positive speeds")
+        if not (w > 0.0 and lo <= w / TWO_PI <= hi):
+            raise ArithmeticError("critical-speed Newton left the tables' range")
         dofs, kd, dkd = _support_terms(model, w / TWO_PI)
         K, C = model.K.copy(), model.C.copy()
         K[dofs, dofs] += kd.real
@@ -409,8 +416,9 @@ def refine(model: RotorModel, speed_hz: float, value: complex, vector: np.ndarra
         if denominator == 0.0:
             raise ArithmeticError("critical-speed Newton: zero slope")
         step = (lam.imag + u[n].imag - w) / denominator
-        x, lam, w = x + u[:n] + v[:n] * step, lam + u[n] + v[n] * step, w + step
-        if abs(step) <= NEWTON_TOLERANCE * w:
+        change = u[n] + v[n] * step
+        x, lam, w = x + u[:n] + v[:n] * step, lam + change, w + step
+        if abs(step) <= NEWTON_TOLERANCE * w and abs(change) <= NEWTON_TOLERANCE * abs(lam):
             return w / TWO_PI, lam, x
     raise ArithmeticError("critical-speed Newton did not converge")
 
@@ -419,19 +427,32 @@ def _ends_agree(model: RotorModel, reduced: ReducedModel, lo: float, hi: float) 
     """At both ends of the range the full and reduced models have the same number of
     underdamped roots (forward and backward) up to 1.5 hi, with the same frequencies from
     half the speed up (below, a table's negative Re K_D can make a slow mode whose value is
-    ill-conditioned and irrelevant to crossings of 1X: only its presence is compared).
-    Eigenvalues only: the reduced model's forward/backward split of roots that agree is the
-    full model's."""
+    ill-conditioned and irrelevant to crossings of 1X: only its presence is compared), and
+    the same number of forward ones below 1X. The last needs the full model's eigenvectors
+    only where a reduced root's whirl is not clear-cut (forward fraction within
+    :data:`WHIRL_MARGIN` of 0.5, or a near-double root): elsewhere roots that agree this
+    closely whirl alike."""
+    from optirotor.methods.critical import ForwardModes
+
     for speed in (lo, hi):
         w = TWO_PI * speed
         a = StateSpace(model.at_frequency(speed)).eigenvalues(w).imag / TWO_PI
-        b = reduced.state(speed).eigenvalues(w).imag / TWO_PI
+        roots = reduced.state(speed).roots(w)
+        b = roots.eigenvalues.imag / TWO_PI
         a, b = a[a <= 1.5 * hi], b[b <= 1.5 * hi]
         if len(a) != len(b):
             return False
         near = a >= 0.5 * speed
         if np.any(np.abs(a - b)[near] > AGREEMENT * a[near]):
             return False
+        shaft = reduced.T_shaft @ roots.vectors[:, :len(b)]
+        nx = len(reduced.x_rows)
+        fraction = forward_fraction(shaft[:nx], shaft[nx:])
+        if speed > 0.0 and (np.any(np.abs(fraction - 0.5) < WHIRL_MARGIN)
+                            or _has_cluster(roots.eigenvalues[:len(b)])):
+            full = ForwardModes(model)(speed)[0]
+            if int(np.sum(full < speed)) != int(np.sum(reduced(speed)[0] < speed)):
+                return False
     return True
 
 
@@ -506,11 +527,10 @@ def _direct(model: RotorModel, reduced: ReducedModel, a: float, b: float, na: in
         return None
     estimate = a - ha * (b - a) / (hb - ha)
     values, vectors, _ = reduced.roots(estimate)
-    if not len(values):
+    if len(values) <= k:
         return None
-    j = int(np.argmin(np.abs(values.imag / TWO_PI - estimate)))
-    try:
-        speed, value, vector = refine(model, estimate, values[j], reduced.T @ vectors[:, j])
+    try:  # from mode k, the one whose h changes sign across the bracket
+        speed, value, vector = refine(model, estimate, values[k], reduced.T @ vectors[:, k])
     except (ArithmeticError, np.linalg.LinAlgError):
         return None
     return (speed, value, vector) if a <= speed <= b else None
@@ -614,20 +634,23 @@ def tabulated_critical_speeds(model: RotorModel, range_hz: tuple[float, float],
                               step_hz: float):
     """Every forward critical speed of a model with tabulated supports (see the module), or
     None when the reduced route cannot vouch for its answer (the caller then scans)."""
-    from optirotor.methods.critical import CriticalSpeed
-
-    lo, hi = range_hz
     try:
         estimates = _estimates(model, range_hz, step_hz)
-    except (np.linalg.LinAlgError, ValueError):
+        return None if estimates is None else _refined(model, range_hz, estimates)
+    except (np.linalg.LinAlgError, ValueError, ArithmeticError):
         return None
-    if estimates is None:
-        return None
-    from optirotor.methods.critical import _resolve
 
+
+def _refined(model: RotorModel, range_hz: tuple[float, float], estimates: list):
+    """The full model's criticals of every bracket of :func:`_estimates`, or None."""
+    from optirotor.methods.critical import CriticalSpeed, _resolve
+
+    lo, hi = range_hz
     found: list[CriticalSpeed] = []
     for (a, b, na, nb), reduced in estimates:
         direct = _direct(model, reduced, a, b, na, nb)
+        if direct is not None and any(abs(direct[0] - c.speed_hz) <= 1e-8 * hi for c in found):
+            return None  # two brackets refined to one root: let the full scan decide
         if direct is not None:
             refined = [direct]
         else:  # Brent's method on the reduced model, each root refined as before
@@ -645,11 +668,8 @@ def tabulated_critical_speeds(model: RotorModel, range_hz: tuple[float, float],
                     continue
                 values, vectors, _ = reduced.roots(estimate)
                 k = int(np.argmin(np.abs(values.imag / TWO_PI - estimate)))
-                try:
-                    speed, value, vector = refine(model, estimate, values[k],
-                                                  reduced.T @ vectors[:, k])
-                except (ArithmeticError, np.linalg.LinAlgError):
-                    return None
+                speed, value, vector = refine(model, estimate, values[k],
+                                              reduced.T @ vectors[:, k])
                 if abs(speed - estimate) > SHIFT_LIMIT * max(estimate, 0.01 * hi):
                     return None
                 refined.append((speed, value, vector))
@@ -659,4 +679,4 @@ def tabulated_critical_speeds(model: RotorModel, range_hz: tuple[float, float],
             if not lo < speed < hi or fraction <= 0.5:
                 return None
             found.append(CriticalSpeed(speed, -TWO_PI * value.real / value.imag, fraction))
-    return found, []
+    return sorted(found, key=lambda c: c.speed_hz), []

@@ -156,7 +156,7 @@ def _dask(problem, targets, points, todo, scheduler: str, workers: int,
             local_cluster(workers) if local else nullcontext(scheduler) as cluster, \
             Client(cluster) as client:
         shared = client.scatter((problem, targets), broadcast=True)
-        size = len(client.scheduler_info()["workers"]) or workers  # a remote cluster's own
+        size = len(client.nthreads()) or workers  # a remote cluster's own worker count
         futures = [client.submit(_dask_task, shared, chunk, pure=False)
                    for chunk in _chunks(points, todo, size)]
         for future in as_completed(futures):

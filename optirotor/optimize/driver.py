@@ -166,8 +166,10 @@ def _search(statement: Statement, start: np.ndarray, report: Callable | None,
         if not again:
             break
         # the re-solve starts from this one's point and multipliers (when it has the same
-        # rows: not after the switch to the damped criticals)
-        x, statement.warm_start = solution.x, solution
+        # rows: not after the switch to the damped criticals; and only from a solve that
+        # succeeded)
+        x = solution.x
+        statement.warm_start = solution if solution.status == "Solve_Succeeded" else None
     if kept is not None:
         solution, design, result, nlp_feasible, margins = kept
     verified = kept is not None

@@ -46,6 +46,38 @@ def condense_static(K: np.ndarray, static: list[int],
     return K[np.ix_(kept, kept)] + K[np.ix_(kept, static)] @ recovery, recovery
 
 
+def first_order_form(M: np.ndarray, K: np.ndarray, C: np.ndarray, G: np.ndarray,
+                     static: list[int], first: list[int]
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[int], np.ndarray]:
+    """B z' = (A0 + Omega A1) z of M q'' + (C + Omega G) q' + K q = 0 with the state
+    z = (q_m, q_m', q_1): the massive dofs second order, the massless damped ones ``first``
+    first order, the massless undamped ones ``static`` condensed out. Returns B, A0, A1, the
+    kept dofs (massive, then ``first``) and the recovery matrix of the condensed ones."""
+    n = M.shape[0]
+    massless = set(static) | set(first)
+    massive = [i for i in range(n) if i not in massless]
+    kept = massive + list(first)
+    K_red, recovery = condense_static(K, list(static), kept)
+    nm, n1 = len(massive), len(first)
+    m_, f_ = slice(0, nm), slice(nm, nm + n1)
+    v, q1 = slice(nm, 2 * nm), slice(2 * nm, 2 * nm + n1)
+    Ck = C[np.ix_(kept, kept)]
+    B, A0, A1 = (np.zeros((2 * nm + n1,) * 2) for _ in range(3))
+    B[m_, m_] = np.eye(nm)
+    B[v, v] = M[np.ix_(massive, massive)]
+    B[v, q1] = Ck[m_, f_]
+    B[q1, q1] = Ck[f_, f_]
+    A0[m_, v] = np.eye(nm)
+    A0[v, m_] = -K_red[m_, m_]
+    A0[v, v] = -Ck[m_, m_]
+    A0[v, q1] = -K_red[m_, f_]
+    A0[q1, m_] = -K_red[f_, m_]
+    A0[q1, v] = -Ck[f_, m_]
+    A0[q1, q1] = -K_red[f_, f_]
+    A1[v, v] = -G[np.ix_(massive, massive)]
+    return B, A0, A1, kept, recovery
+
+
 class StateSpace:
     """The state-space system of one model, with or without damping."""
 
@@ -67,29 +99,8 @@ class StateSpace:
         massless = set(np.flatnonzero(np.diag(M) == 0.0).tolist())
         static = [i for i in sorted(massless) if not C[i].any() and not C[:, i].any()]
         first = [i for i in sorted(massless) if i not in static]
-        massive = [i for i in range(n) if i not in massless]
-        kept = massive + first
-        K_red, recovery = condense_static(K, static, kept)
-        nm, n1 = len(massive), len(first)
-        m_, f_ = slice(0, nm), slice(nm, nm + n1)
-        B = np.zeros((2 * nm + n1,) * 2)
-        A0 = np.zeros_like(B)
-        A1 = np.zeros_like(B)
-        Ck = C[np.ix_(kept, kept)]
-        v = slice(nm, 2 * nm)
-        q1 = slice(2 * nm, 2 * nm + n1)
-        B[m_, m_] = np.eye(nm)
-        B[v, v] = M[np.ix_(massive, massive)]
-        B[v, q1] = Ck[m_, f_]
-        B[q1, q1] = Ck[f_, f_]
-        A0[m_, v] = np.eye(nm)
-        A0[v, m_] = -K_red[m_, m_]
-        A0[v, v] = -Ck[m_, m_]
-        A0[v, q1] = -K_red[m_, f_]
-        A0[q1, m_] = -K_red[f_, m_]
-        A0[q1, v] = -Ck[f_, m_]
-        A0[q1, q1] = -K_red[f_, f_]
-        A1[v, v] = -G[np.ix_(massive, massive)]
+        B, A0, A1, kept, recovery = first_order_form(M, K, C, G, static, first)
+        nm, n1 = len(kept) - len(first), len(first)
         try:
             lu = scipy.linalg.lu_factor(B)
         except (ValueError, np.linalg.LinAlgError):

@@ -35,7 +35,7 @@ import scipy.linalg
 from scipy.optimize import brentq
 
 from optirotor.methods.modal import shaft_rows
-from optirotor.methods.statespace import OVERDAMPED_TOLERANCE, StateSpace, condense_static
+from optirotor.methods.statespace import OVERDAMPED_TOLERANCE, StateSpace, first_order_form
 from optirotor.methods.whirl import DEGENERATE_TOLERANCE, forward_fraction, separate_degenerate
 from optirotor.model.assembly import RotorModel
 
@@ -205,25 +205,11 @@ class _StateTemplate:
         static = np.flatnonzero(massless & ~damped)
         first = np.flatnonzero(massless & damped)
         massive = np.flatnonzero(~massless)
-        kept = np.r_[massive, first]
-        K_red, self.recovery = condense_static(K, static.tolist(), kept.tolist())
+        B, A0, A1, kept, self.recovery = first_order_form(M, K, C, G, static.tolist(),
+                                                          first.tolist())
+        kept = np.array(kept, dtype=int)
         nm, n1 = len(massive), len(first)
-        m_, f_ = slice(0, nm), slice(nm, nm + n1)
         v, q1 = slice(nm, 2 * nm), slice(2 * nm, 2 * nm + n1)
-        Ck = C[np.ix_(kept, kept)]
-        B, A0, A1 = (np.zeros((2 * nm + n1,) * 2) for _ in range(3))
-        B[m_, m_] = np.eye(nm)
-        B[v, v] = M[np.ix_(massive, massive)]
-        B[v, q1] = Ck[m_, f_]
-        B[q1, q1] = Ck[f_, f_]
-        A0[m_, v] = np.eye(nm)
-        A0[v, m_] = -K_red[m_, m_]
-        A0[v, v] = -Ck[m_, m_]
-        A0[v, q1] = -K_red[m_, f_]
-        A0[q1, m_] = -K_red[f_, m_]
-        A0[q1, v] = -Ck[f_, m_]
-        A0[q1, q1] = -K_red[f_, f_]
-        A1[v, v] = -G[np.ix_(massive, massive)]
         self.B, self.A0, self.A1 = B, A0, A1
         self.v, self.q1 = v, q1
         self.M_inverse = np.linalg.inv(M[np.ix_(massive, massive)])
@@ -337,6 +323,17 @@ def _support_terms(model: RotorModel, speed_hz: float
     return np.array(dofs, dtype=int), np.array(values), np.array(slopes)
 
 
+def _with_kd(model: RotorModel, dofs: np.ndarray, kd: np.ndarray, w: float
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """K and C of the model with K_D on the support dofs at w rad/s (Re K_D in K,
+    Im K_D / w in C, as :meth:`~optirotor.model.assembly.RotorModel.at_frequency`)."""
+    K, C = model.K.copy(), model.C.copy()
+    K[dofs, dofs] += kd.real
+    if w > 0.0:
+        C[dofs, dofs] += kd.imag / w
+    return K, C
+
+
 def _eigenpair(model: RotorModel, speed_hz: float, value: complex, vector: np.ndarray
                ) -> tuple[complex, np.ndarray, complex]:
     """Newton on Z(lambda) x = 0, c^H x = 1 at fixed speed from (value, vector); returns
@@ -345,10 +342,7 @@ def _eigenpair(model: RotorModel, speed_hz: float, value: complex, vector: np.nd
     :meth:`~optirotor.model.assembly.RotorModel.at_frequency`)."""
     dofs, kd, dkd = _support_terms(model, speed_hz)
     w = TWO_PI * speed_hz
-    K, C = model.K.copy(), model.C.copy()
-    K[dofs, dofs] += kd.real
-    if w > 0.0:
-        C[dofs, dofs] += kd.imag / w
+    K, C = _with_kd(model, dofs, kd, w)
     M, D = model.M, C + w * model.G
     n = len(vector)
     c = vector / np.vdot(vector, vector)
@@ -400,9 +394,7 @@ def refine(model: RotorModel, speed_hz: float, value: complex, vector: np.ndarra
         if not (w > 0.0 and lo <= w / TWO_PI <= hi):
             raise ArithmeticError("critical-speed Newton left the tables' range")
         dofs, kd, dkd = _support_terms(model, w / TWO_PI)
-        K, C = model.K.copy(), model.C.copy()
-        K[dofs, dofs] += kd.real
-        C[dofs, dofs] += kd.imag / w
+        K, C = _with_kd(model, dofs, kd, w)
         D = C + w * model.G
         Z = lam**2 * model.M + lam * D + K
         J[:n, :n], J[:n, n] = Z, (2 * lam * model.M + D) @ x

@@ -238,3 +238,59 @@ def test_a_finished_store_starts_no_backend(tmp_path, monkeypatch):
     again = optirotor.explore(problem, method="lhs", samples=2, store=tmp_path / "f.sqlite",
                               scheduler="local")
     assert len(rows(again)) == 2
+
+
+def _raising_for(monkeypatch, target: str, bad: float) -> None:
+    """The analysis raises RuntimeError (an exception no handler expects) for the design whose
+    ``target`` is ``bad``, and runs as usual for every other."""
+    from optirotor.methods import analysis
+    from optirotor.optimize.design import get_value
+
+    analyze = analysis.analyze
+
+    def broken(problem, *args, **kwargs):
+        if get_value(problem, target) == bad:
+            raise RuntimeError("singular by a bug")
+        return analyze(problem, *args, **kwargs)
+
+    monkeypatch.setattr(analysis, "analyze", broken)
+
+
+def test_an_unexpected_error_in_one_design_is_stored_as_its_failure(tmp_path, monkeypatch):
+    problem = optirotor.load_problem(DESIGN)
+    points = design_points(problem, "lhs", 5, seed=1)
+    _raising_for(monkeypatch, "support.S1.mass", float(points[2, 0]))
+    stored = rows(optirotor.explore(problem, method="lhs", samples=5, seed=1,
+                                    store=tmp_path / "u.sqlite", workers=1))
+    assert [r["id"] for r in stored] == list(range(5))
+    assert stored[2]["status"] == "failed"
+    assert stored[2]["reason"] == "unexpected RuntimeError: singular by a bug"
+    assert all(r["status"] == "done" for r in stored if r["id"] != 2)
+
+
+def test_a_chunk_with_an_unexpected_error_returns_every_point(monkeypatch):
+    # what a pool worker and a Dask worker run: the chunk's other points are not lost
+    from optirotor.exploration import run
+
+    problem = optirotor.load_problem(DESIGN)
+    targets = ["support.S1.mass"]
+    chunk = [(4, [2.0]), (5, [3.0]), (6, [5.0])]
+    _raising_for(monkeypatch, "support.S1.mass", 3.0)
+    monkeypatch.setattr(run, "_WORKER", {})
+    run._init_worker(problem, targets)
+    for records in (run._task(chunk), run._dask_task((problem, targets), chunk)):
+        assert [i for i, _ in records] == [4, 5, 6]
+        assert [r["status"] for _, r in records] == ["done", "failed", "done"]
+        assert records[1][1]["reason"] == "unexpected RuntimeError: singular by a bug"
+
+
+def test_a_keyboard_interrupt_in_a_design_stops_the_run(tmp_path, monkeypatch):
+    from optirotor.methods import analysis
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(analysis, "analyze", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        optirotor.explore(optirotor.load_problem(DESIGN), method="lhs", samples=2,
+                          store=tmp_path / "k.sqlite", workers=1)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 import shutil
 import subprocess
@@ -68,3 +69,23 @@ def test_report_renders_in_chromium_with_no_broken_image(reports, kind, tmp_path
     assert title, done.stderr[-2000:]
     images = len(re.findall(r"<img", reports[kind].read_text()))
     assert title.group(1) == f"images={images} broken=0"
+
+
+@pytest.mark.parametrize("partial", ["analysis_after.json", "analysis_before.json"])
+def test_an_optimisation_directory_with_a_checks_only_analysis_is_refused(tmp_path, partial):
+    # save() never writes one; a directory made by hand (or by other code) can hold one,
+    # and a report would find no Campbell diagram or maps in it to draw
+    problem = optirotor.load_problem(ROOT / "problems" / "jeffcott.toml")
+    design = tmp_path / "design"
+    design.mkdir()
+    (design / "optimization.json").write_text("{}")
+    for name in ("analysis_after.json", "analysis_before.json"):
+        optirotor.analyze(problem).save(design / name)
+    quick = optirotor.analyze(problem, scope="checks")
+    (design / partial).write_text(json.dumps(quick.to_dict()))
+    with pytest.raises(optirotor.ProblemError, match=r"'checks'-only analysis \(it lacks "
+                       r"natural_frequencies_hz, campbell.*\); .*optirotor optimize --out DIR "
+                       r"\(it runs the full analysis") as info:
+        write_report(design, tmp_path / "report.html")
+    assert info.value.file == str(design / partial)
+    assert not (tmp_path / "report.html").exists()

@@ -33,15 +33,27 @@ _WORKER: dict = {}
 
 def evaluate(problem: Problem, targets: list[str], values) -> dict:
     """The analysis and checks of one design point, as a store record: the checks-only
-    analysis `optirotor check` runs (criticals, sweep, forces, checks; no maps, no Campbell)."""
+    analysis `optirotor check` runs (criticals, sweep, forces, checks; no maps, no Campbell).
+
+    A design that cannot be analysed is a failed record with its reason; so is any other
+    exception (Exception, not KeyboardInterrupt or SystemExit), its reason starting
+    "unexpected": one design's bug neither loses the other points of its chunk nor stops
+    the run."""
     from optirotor.methods.analysis import analyze
     from optirotor.optimize.design import with_values
 
     try:
         result = analyze(with_values(problem, targets, np.asarray(values, dtype=float)),
                          scope="checks")
+        return _record(result)
     except (OptirotorError, np.linalg.LinAlgError, ValueError, ArithmeticError) as exc:
         return {"status": "failed", "reason": f"{type(exc).__name__}: {exc}"}
+    except Exception as exc:  # a bug met in one design: recorded, the run goes on
+        return {"status": "failed", "reason": f"unexpected {type(exc).__name__}: {exc}"}
+
+
+def _record(result) -> dict:
+    """The store record of a design's checks-only analysis."""
     margins = [c["value"] for c in result.checks if c["kind"] == "separation_margin"]
     peaks = list(result.bearing_forces["peak_n"].values())
     return {"status": "done", "passed": int(result.passed),

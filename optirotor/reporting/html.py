@@ -51,8 +51,12 @@ def load_source(path: str | Path) -> Source:
         if missing:
             raise ProblemError(f"not an optimisation directory: {', '.join(missing)} missing "
                                "(written by optirotor optimize --out DIR)", str(path))
-        return Source(AnalysisResult.load(needed[2]), AnalysisResult.load(needed[1]),
-                      json.loads(needed[0].read_text(encoding="utf-8")), str(path))
+        optimisation, before, after = needed
+        rerun = ("the directory's analyses must be full ones: write it again with optirotor "
+                 "optimize --out DIR (it runs the full analysis of both designs)")
+        return Source(_full(AnalysisResult.load(after), after, rerun),
+                      _full(AnalysisResult.load(before), before, rerun),
+                      json.loads(optimisation.read_text(encoding="utf-8")), str(path))
     if path.suffix == ".toml":
         import optirotor
 
@@ -62,11 +66,18 @@ def load_source(path: str | Path) -> Source:
     except (OSError, ValueError, KeyError) as exc:
         raise ProblemError(f"not an optirotor result file ({exc}); give a result JSON, an "
                            "optimisation directory or a problem TOML", str(path)) from None
-    if result.scope != "full":  # no Campbell diagram, no maps: nothing to draw them from
+    return Source(_full(result, path, "report from a full result (optirotor analyze --json)"),
+                  origin=str(path))
+
+
+def _full(result: AnalysisResult, path: Path, remedy: str) -> AnalysisResult:
+    """``result``, refused when it is not a full analysis (no Campbell diagram, no maps:
+    nothing to draw them from) with ``remedy`` said."""
+    if result.scope != "full":
         raise ProblemError(f"a {result.scope!r}-only analysis (it lacks "
-                           f"{', '.join(result.extras.get('skipped', []))}); report from a "
-                           "full result (optirotor analyze --json)", str(path))
-    return Source(result, origin=str(path))
+                           f"{', '.join(result.extras.get('skipped', []))}); {remedy}",
+                           str(path))
+    return result
 
 
 def _figures(source: Source) -> list[tuple[str, str, object]]:

@@ -52,3 +52,29 @@ def test_a_missed_seed_is_caught_by_the_count_and_the_scan_takes_over(monkeypatc
     assert calls, "the count check must have sent the search to the scan"
     np.testing.assert_allclose([c.speed_hz for c in found], [c.speed_hz for c in expected],
                                rtol=1e-9)
+
+
+class _RootLeavingFarBelow:
+    """A scanner whose one genuine frequency 39 + 0.6 W crosses 1X at W = 97.5, while a
+    near-real root at 0.01 Hz (of the kind tabulated supports have) leaves its list at
+    W = 95, inside the same 10 Hz grid interval."""
+
+    def __init__(self, from_top: bool) -> None:
+        self.COUNT_FROM_TOP = from_top
+
+    def __call__(self, speed: float):
+        frequencies = np.array(([0.01] if speed < 95.0 else []) + [39.0 + 0.6 * speed])
+        nothing = np.full(len(frequencies), np.nan)
+        return frequencies, nothing, nothing
+
+
+def test_a_root_leaving_far_below_does_not_hide_a_crossing_counted_from_the_top():
+    # counted from below, the count is 1 at W = 90 (the near-real root) and 1 at W = 100
+    # (the genuine root, now below 1X): the crossing cancels against the departure and is
+    # lost; counted from the top (0.01 Hz is never at or above 1X here) it is 1 -> 0, and
+    # Brent on the top-ranked frequency finds it to the scan's 1e-10
+    found, warnings = critical.scan_crossings(_RootLeavingFarBelow(True), (10.0, 200.0), 10.0)
+    assert warnings == []
+    assert [c.speed_hz for c in found] == pytest.approx([97.5], rel=1e-9)
+    lost, _ = critical.scan_crossings(_RootLeavingFarBelow(False), (10.0, 200.0), 10.0)
+    assert lost == []  # the failure the top count exists for

@@ -167,25 +167,58 @@ def test_a_count_jump_at_a_zero_of_re_kd_gets_brents_verdict(literature):
         assert found == [] and warnings == []
 
 
-def test_own_kd_modes_by_the_reduced_route_are_the_full_scans(literature):
+@pytest.mark.parametrize("spin", [0.0, 200.0])
+def test_own_kd_modes_by_the_reduced_route_are_the_full_scans(literature, spin):
     # the Campbell diagram's roots with each K_D at its own frequency: the reduced route
-    # (scan of the reduction, Brent on the full model in a bracket) against the scan of the
-    # full model, at a speed inside the support-resonance region; both refine to 1e-10 of
-    # the 600 Hz table range, and the reported damped frequency is Im lambda at the root
+    # (scan of the reduction, Brent on the full model in brackets and local windows) against
+    # the scan of the full model on the same K_D-refined grid; both refine to 1e-10 of the
+    # 600 Hz table range. Spin 0 has the steep, heavily damped pairs next to the support
+    # resonance (334.32, 335.46, 337.16 Hz) that the reduction places up to 0.4 Hz off, so
+    # the route's local windows are exercised. There the x/y pairs are double roots, which
+    # an eigen-solver returns only to ~sqrt(eps) = 1.5e-8 relative (measured: 1.0e-8 at
+    # 158.30 Hz), so the two routes are compared to 2 sqrt(eps)
     from optirotor.methods.tabulated import (
         _ModesWithOwnKD,
         _reduced_roots,
         table_range_hz,
     )
+    from optirotor.methods.tabulated_critical import kd_grid
 
-    full = _ModesWithOwnKD(literature, 300.0, True)
+    full = _ModesWithOwnKD(literature, spin, True)
     lo, hi = table_range_hz(literature)
     span = (max(lo, 1e-6), hi)
-    fast, _ = _reduced_roots(literature, full, span, 1.0, 10)
-    reference, _ = scan_crossings(full, span, 1.0)
+    grid = kd_grid(literature, span, 1.0)
+    fast, _ = _reduced_roots(literature, full, span, grid, 14)
+    reference, _ = scan_crossings(full, span, 1.0, grid)
+    assert len(fast) == min(14, len(reference)) >= 12
     np.testing.assert_allclose([c.speed_hz for c in fast],
-                               [c.speed_hz for c in reference[:len(fast)]], rtol=0, atol=1e-6)
-    assert len(fast) == min(10, len(reference))
+                               [c.speed_hz for c in reference[:14]], rtol=3e-8, atol=0)
+
+
+def test_own_kd_modes_include_the_lightly_damped_ones_next_to_the_steep_roots(literature):
+    # at 200 Hz spin two lightly damped own-K_D roots (341.10 and 404.46 Hz, log dec ~0.2)
+    # sit next to heavily damped ones and to the near-real roots the tables bring. Counted
+    # from below, on the 6 Hz default grid, both were lost: the scans cancelled them against
+    # a steep root or a near-real root leaving the count. Checked here independently of the
+    # scans: the full model's frequency nearest f crosses f (h changes sign) over +-0.02 Hz
+    # around each, and the Campbell row has them
+    from optirotor.methods.statespace import StateSpace
+    from optirotor.methods.tabulated import modes_own_kd
+
+    def h(f):
+        state = StateSpace(literature.at_frequency(f))
+        values = state.eigenvalues(TWO_PI * 200.0)
+        gaps = values.imag / TWO_PI - f
+        k = np.argmin(np.abs(gaps))
+        return gaps[k], -TWO_PI * values[k].real / values[k].imag
+
+    row, warnings = modes_own_kd(literature, 200.0, 14)
+    assert warnings == []
+    for root in (341.10, 404.455):
+        (below, _), (above, log_dec) = h(root - 0.02), h(root + 0.02)
+        assert below > 0 > above and 0.1 < log_dec < 0.3
+        # the Campbell row's damped frequency there (Im lambda at its root; the scan's 1e-10)
+        assert min(abs(d - root) for d in row.damped_hz) < 0.02
 
 
 def test_a_root_refined_from_the_regula_falsi_estimate_must_lie_in_its_bracket(literature):

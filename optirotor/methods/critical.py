@@ -1,7 +1,8 @@
 """Forward synchronous critical speeds: where a forward mode's damped frequency equals 1X.
 
 Tracking-free and count-verified: on the speed grid, N(W) = number of forward-dominant modes
-whose damped frequency is below W. Every change of N between grid points is a crossing;
+whose damped frequency is below W (or, for a scanner that counts from the top, at or above
+W: see :func:`crossing_count`). Every change of N between grid points is a crossing;
 an interval whose N changes by more than one is bisected until each change is one, and
 each crossing is refined by Brent's method on h(W) = f_k(W) - W, f_k the k-th forward
 damped frequency in ascending order (continuous in W). A root where h jumps instead of
@@ -96,6 +97,37 @@ class ForwardModes:
         value = values[k]
         return (value.imag / TWO_PI, float(slope.imag), -TWO_PI * value.real / value.imag,
                 float(fraction[k]))
+
+
+def crossing_count(modes, frequencies: np.ndarray, speed: float) -> int:
+    """The count the scans bracket crossings with: how many of ``frequencies`` (ascending)
+    lie below ``speed``, or, when the scanner ``modes`` has ``COUNT_FROM_TOP`` set, how many
+    lie at or above it.
+
+    Both change by one wherever a frequency crosses 1X. Counted from the top, a root that
+    joins or leaves the list far below 1X (a near-real root crossing the overdamped
+    tolerance, a slow root where Re K_D changes sign) leaves the count alone; counted from
+    below it changes it, and inside one grid interval such a change can cancel a genuine
+    crossing. The damped own-K_D mode scans count from the top: their lists hold every
+    underdamped root, and the tables' near-real roots join and leave them often. Roots also
+    leave far above 1X, through infinity, where a massless support dof without damping is
+    condensed and bearing + support stiffness passes zero; the undamped scans, where that is
+    what happens, count from below. Either way a count change at such an event is
+    recognised by :func:`_mode_enters_far_below` and not reported.
+    """
+    if getattr(modes, "COUNT_FROM_TOP", False):
+        return int(np.sum(frequencies >= speed))
+    return int(np.sum(frequencies < speed))
+
+
+def ranked(modes, frequencies: np.ndarray, k: int) -> float:
+    """The frequency of rank k (0-based) in the order of :func:`crossing_count`: the k-th
+    from below, or from the top for a scanner that counts from the top; -inf when there
+    are not k + 1 frequencies (such a root counts as below 1X)."""
+    if k < 0 or len(frequencies) <= k:
+        return -np.inf
+    top = getattr(modes, "COUNT_FROM_TOP", False)
+    return float(frequencies[len(frequencies) - 1 - k] if top else frequencies[k])
 
 
 def speed_grid(range_hz: tuple[float, float], step_hz: float) -> np.ndarray:
@@ -261,13 +293,13 @@ def count_changes(modes, range_hz: tuple[float, float], step_hz: float,
     if grid is None:
         grid = speed_grid(range_hz, max(step_hz, (hi - lo) / SCAN_INTERVALS))
     forward = [modes(s)[0] for s in grid]
-    counts = [int(np.sum(f < s)) for f, s in zip(forward, grid, strict=True)]
+    counts = [crossing_count(modes, f, s) for f, s in zip(forward, grid, strict=True)]
     intervals = []
     for i, (a, b, na, nb) in enumerate(zip(grid[:-1], grid[1:], counts[:-1], counts[1:],
                                              strict=True)):
-        if na == nb and _may_hide_crossings(grid, forward, counts, i):
+        if na == nb and _may_hide_crossings(modes, grid, forward, counts, i):
             mid = 0.5 * (a + b)
-            nm = int(np.sum(modes(mid)[0] < mid))
+            nm = crossing_count(modes, modes(mid)[0], mid)
             intervals += [(a, mid, na, nm), (mid, b, nm, nb)]
         elif na != nb:
             intervals.append((a, b, na, nb))
@@ -275,11 +307,12 @@ def count_changes(modes, range_hz: tuple[float, float], step_hz: float,
 
 
 def _degenerate(modes, speed: float, k: int, count: int) -> bool:
-    """True when frequencies k ... k + count - 1 at ``speed`` are equal (one multiple root)."""
+    """True when the frequencies of ranks k ... k + count - 1 (:func:`ranked`) at ``speed``
+    are equal (one multiple root)."""
     frequencies = modes(speed)[0]
     if len(frequencies) < k + count:
         return False
-    block = frequencies[k:k + count]
+    block = np.array([ranked(modes, frequencies, j) for j in range(k, k + count)])
     return bool(block.max() - block.min() <= 1e-6 * max(block.max(), 1.0))
 
 
@@ -297,10 +330,15 @@ def _mode_enters_far_below(modes, root: float) -> bool:
         return False
     longer, shorter = (below, above) if len(below) > len(above) else (above, below)
     extra = [f for f in longer if np.min(np.abs(shorter - f), initial=np.inf) > 1e-3 * root]
-    return len(extra) == len(longer) - len(shorter) and max(extra) < 0.5 * root
+    if len(extra) != len(longer) - len(shorter):
+        return False
+    # counted from the top, a root that leaves through infinity (a massless support dof
+    # condensed where bearing + support stiffness passes zero) is the same kind of event
+    return max(extra) < 0.5 * root or (getattr(modes, "COUNT_FROM_TOP", False)
+                                        and min(extra) > 2.0 * root)
 
 
-def _may_hide_crossings(grid: np.ndarray, forward: list[np.ndarray], counts: list[int],
+def _may_hide_crossings(modes, grid: np.ndarray, forward: list[np.ndarray], counts: list[int],
                         i: int) -> bool:
     """True when the forward mode just above (or below) 1X in interval i could cross 1X
     twice inside it: a parabola through three neighbouring grid values of f_k - W reaches
@@ -314,7 +352,7 @@ def _may_hide_crossings(grid: np.ndarray, forward: list[np.ndarray], counts: lis
             if any(len(forward[j]) <= k or k < 0 for j in points):
                 continue
             speeds = [float(grid[j]) for j in points]
-            gaps = [float(forward[j][k] - grid[j]) for j in points]
+            gaps = [ranked(modes, forward[j], k) - float(grid[j]) for j in points]
             vertex, extremum = _parabola_vertex(speeds, gaps)
             if grid[i] < vertex < grid[i + 1] and np.sign(extremum) \
                     != np.sign(gaps[points.index(i)]):
@@ -352,7 +390,7 @@ def _resolve(modes, a: float, b: float, na: int, nb: int,
         return
     if abs(nb - na) > 1 and b - a > ROOT_TOLERANCE * scale:
         mid = 0.5 * (a + b)
-        nm = int(np.sum(modes(mid)[0] < mid))
+        nm = crossing_count(modes, modes(mid)[0], mid)
         _resolve(modes, a, mid, na, nm, found, warnings, scale)
         _resolve(modes, mid, b, nm, nb, found, warnings, scale)
         return
@@ -361,8 +399,7 @@ def _resolve(modes, a: float, b: float, na: int, nb: int,
     k = min(na, nb)
 
     def h(speed: float) -> float:
-        frequencies = modes(speed)[0]
-        return (frequencies[k] if len(frequencies) > k else -np.inf) - speed
+        return ranked(modes, modes(speed)[0], k) - speed
 
     try:
         root = brentq(h, a, b, xtol=ROOT_TOLERANCE * scale, rtol=4 * np.finfo(float).eps)
@@ -371,7 +408,7 @@ def _resolve(modes, a: float, b: float, na: int, nb: int,
                         "sign change of the frequency-speed difference")
         return
     frequencies, log_dec, fraction = modes(root)
-    residual = (frequencies[k] if len(frequencies) > k else -np.inf) - root  # h(root)
+    residual = ranked(modes, frequencies, k) - root  # h(root)
     if not abs(residual) <= JUMP_TOLERANCE * max(root, 1.0):
         if _mode_enters_far_below(modes, root):
             return  # not a crossing and nothing near 1X changed: see the function

@@ -24,10 +24,19 @@ TWO_PI = 2.0 * math.pi
 
 
 class _ModesWithOwnKD:
-    """f -> frequencies of the model with K_D(f), at a fixed spin speed."""
+    """f -> frequencies of the model with K_D(f), at a fixed spin speed.
+
+    Damped, its scans count from the top (:func:`~optirotor.methods.critical.crossing_count`):
+    with tabulated supports the model has near-real roots (|lambda| 5e4-7e6 Hz on the
+    literature rotor, Im from 1e-4 to 4 Hz, proportional to the spin) that cross the
+    overdamped tolerance as f moves, and counted from below each such crossing is a count
+    change. Undamped there are none, but condensed massless supports send roots through
+    infinity, so it counts from below.
+    """
 
     def __init__(self, model: RotorModel, speed_hz: float, damped: bool) -> None:
         self.model, self.speed_hz, self.damped = model, speed_hz, damped
+        self.COUNT_FROM_TOP = damped
 
     def state(self, frequency_hz: float) -> StateSpace:
         return StateSpace(self.model.at_frequency(frequency_hz), self.damped)
@@ -52,11 +61,14 @@ def modes_own_kd(model: RotorModel, speed_hz: float, modes: int, damped: bool = 
     them, else by the scan of the full model; either way each is a root of the full model to
     the scan's 1e-10.
     """
+    from optirotor.methods.tabulated_critical import kd_grid
+
     scanner = _ModesWithOwnKD(model, speed_hz, damped)
     lo, hi = table_range_hz(model)
     span = (max(lo, 1e-6), hi)
-    fast = _reduced_roots(model, scanner, span, step_hz, modes)
-    roots, warnings = fast if fast is not None else scan_crossings(scanner, span, step_hz)
+    grid = kd_grid(model, span, step_hz)
+    fast = _reduced_roots(model, scanner, span, grid, modes)
+    roots, warnings = fast if fast is not None else scan_crossings(scanner, span, step_hz, grid)
     picked = []
     for root in roots[:modes]:
         f = root.speed_hz
@@ -67,10 +79,12 @@ def modes_own_kd(model: RotorModel, speed_hz: float, modes: int, damped: bool = 
 
 class _ReducedOwnKD:
     """f -> frequencies of the Ritz-reduced model with K_D(f), at the fixed spin speed
-    (the reduction of :class:`~optirotor.methods.tabulated_critical.ReducedModel`)."""
+    (the reduction of :class:`~optirotor.methods.tabulated_critical.ReducedModel`); counted
+    as :class:`_ModesWithOwnKD` counts."""
 
     def __init__(self, reduced, speed_hz: float, damped: bool) -> None:
         self.reduced, self.speed_hz, self.damped = reduced, speed_hz, damped
+        self.COUNT_FROM_TOP = damped
 
     def __call__(self, frequency_hz: float):
         r = self.reduced
@@ -88,41 +102,78 @@ class _ReducedOwnKD:
 
 
 def _reduced_roots(model: RotorModel, full: _ModesWithOwnKD, span: tuple[float, float],
-                   step_hz: float, modes: int):
-    """The lowest ``modes`` own-K_D roots: a scan of the Ritz reduction, each root then
-    found on the full model by Brent in a bracket around its estimate whose full-model
-    count changes exactly as the reduced one does; None when any of that fails (the caller
-    scans the full model). The reduced and full counts must also agree at both ends."""
-    from optirotor.methods.critical import _resolve
+                   grid: np.ndarray, modes: int):
+    """The lowest ``modes`` own-K_D roots: a scan of the Ritz reduction on ``grid``, each
+    root then found on the full model by Brent in a bracket around its estimate; None when
+    that cannot be vouched for (the caller scans the full model).
+
+    Counts are the scanner's (:func:`~optirotor.methods.critical.crossing_count`). A
+    bracket widens from 1e-4 to 1e-2 (relative) around an estimate until the full model's
+    count changes across it by the number of estimates inside it; estimates closer together
+    (an x/y pair) share one bracket, which Brent's method bisects. Where no width works (the
+    steep, heavily damped roots next to a support resonance, whose |lambda| of 1-6 kHz the
+    basis places up to 0.4 Hz off on the literature rotor) the full model is scanned on the
+    grid's points in a window of :data:`LOCAL_WINDOW` around those estimates (starting no
+    lower than the last bracket ended). Brackets must not overlap, and the full model's
+    count must not change in the gaps between them from the bottom of the span on: what the
+    reduction missed there is found by no bracket, so the route gives up.
+    """
+    from optirotor.methods.critical import _resolve, count_changes, crossing_count
     from optirotor.methods.tabulated_critical import CUTOFF_FACTOR, ReducedModel
 
     lo, hi = span
     try:
         reduced = _ReducedOwnKD(ReducedModel(model, span, CUTOFF_FACTOR * hi), full.speed_hz,
                                 full.damped)
-        estimates, warnings = scan_crossings(reduced, span, step_hz)
+        estimates, warnings = scan_crossings(reduced, span, 0.0, grid)
     except (np.linalg.LinAlgError, ValueError):
         return None
-    count = lambda scan, f: int(np.sum(scan(f)[0] < f))  # noqa: E731
-    if warnings or any(count(full, f) != count(reduced, f) for f in span):
+    if warnings:
         return None
+    count = lambda f: crossing_count(full, full(f)[0], f)  # noqa: E731
     speeds = [e.speed_hz for e in estimates]
-    found, more = [], []
-    groups = [s for i, s in enumerate(speeds) if not i or s - speeds[i - 1] > 1e-9 * hi]
-    for center in groups[:modes]:
-        multiplicity = sum(abs(s - center) <= 1e-9 * hi for s in speeds)
+    found, more, done, last, n_last = [], [], 0, lo, count(lo)
+    while done < len(speeds) and len(found) < modes:
+        center = speeds[done]
         for delta in (1e-4, 1e-3, 1e-2):
             a, b = max(lo, center * (1 - delta)), min(hi, center * (1 + delta))
-            others = [s for s in speeds if a < s < b and abs(s - center) > 1e-9 * hi]
-            na, nb = count(full, a), count(full, b)
-            if not others and abs(nb - na) == multiplicity:
+            inside = [i for i, s in enumerate(speeds) if a <= s <= b]
+            na, nb = count(a), count(b)
+            if inside[0] == done and a >= last and abs(nb - na) == len(inside):
+                intervals = [(a, b, na, nb)]
                 break
-        else:
+        else:  # a local scan of the full model
+            a, b, inside = _window(speeds, done, last, hi)
+            na, nb = count(a), count(b)
+            points = np.unique(np.r_[a, grid[(grid > a) & (grid < b)], b])
+            intervals = count_changes(full, (a, b), 0.0, points)
+        if na != n_last:
             return None
-        _resolve(full, a, b, na, nb, found, more, hi)
-    if more or len(found) < min(modes, len(speeds)):
+        for interval in intervals:
+            _resolve(full, *interval, found, more, hi)
+        done, last, n_last = inside[-1] + 1, b, nb
+    if more or len(found) < modes and n_last != count(hi):
         return None
-    return sorted(found, key=lambda c: c.speed_hz), []
+    return sorted(found, key=lambda c: c.speed_hz)[:max(modes, 0)], []
+
+
+LOCAL_WINDOW = 0.01
+"""Half-width (relative) of the window of the full model scanned around estimates that no
+bracket of :func:`_reduced_roots` vouches for; it grows until no estimate lies within this
+of its edges."""
+
+
+def _window(speeds: list[float], first: int, lo: float, hi: float
+            ) -> tuple[float, float, list[int]]:
+    """(a, b, indices of the estimates inside) of the local scan starting at estimate
+    ``first``, within [lo, hi] (lo: where the last bracket ended): estimates within
+    :data:`LOCAL_WINDOW` of the window join it."""
+    a = max(lo, speeds[first] * (1 - LOCAL_WINDOW))
+    end = first
+    while end + 1 < len(speeds) and speeds[end + 1] <= speeds[end] * (1 + 2 * LOCAL_WINDOW):
+        end += 1
+    b = min(hi, speeds[end] * (1 + LOCAL_WINDOW))
+    return a, b, list(range(first, end + 1))
 
 
 def _combine(picked: list[tuple[ModalResult, int]], model: RotorModel,

@@ -37,14 +37,20 @@ class _ModesWithOwnKD:
     def __init__(self, model: RotorModel, speed_hz: float, damped: bool) -> None:
         self.model, self.speed_hz, self.damped = model, speed_hz, damped
         self.COUNT_FROM_TOP = damped
+        self._known: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def state(self, frequency_hz: float) -> StateSpace:
         return StateSpace(self.model.at_frequency(frequency_hz), self.damped)
 
     def __call__(self, frequency_hz: float):
-        values = self.state(frequency_hz).eigenvalues(TWO_PI * self.speed_hz)
-        frequencies = values.imag / TWO_PI
-        return frequencies, -TWO_PI * values.real / values.imag, np.full(len(values), np.nan)
+        """Each f solved once: the scans ask again for the points that bound their brackets
+        (a count, then Brent's first two evaluations)."""
+        f = float(frequency_hz)
+        if f not in self._known:
+            values = self.state(f).eigenvalues(TWO_PI * self.speed_hz)
+            self._known[f] = (values.imag / TWO_PI, -TWO_PI * values.real / values.imag,
+                              np.full(len(values), np.nan))
+        return self._known[f]
 
 
 def table_range_hz(model: RotorModel) -> tuple[float, float]:
@@ -87,16 +93,8 @@ class _ReducedOwnKD:
         self.COUNT_FROM_TOP = damped
 
     def __call__(self, frequency_hz: float):
-        r = self.reduced
-        K = r.K.copy()
-        C = r.C.copy() if self.damped else np.zeros_like(r.C)
-        w = TWO_PI * frequency_hz
-        for row, table in r.tables:
-            value = complex(table.unchecked(frequency_hz))
-            K[row, row] += value.real
-            if self.damped and w > 0.0:
-                C[row, row] += value.imag / w
-        values = StateSpace.of_matrices(r.M, K, C, r.G).eigenvalues(TWO_PI * self.speed_hz)
+        values = self.reduced.state(frequency_hz, self.damped).eigenvalues(
+            TWO_PI * self.speed_hz)
         return values.imag / TWO_PI, -TWO_PI * values.real / values.imag, \
             np.full(len(values), np.nan)
 

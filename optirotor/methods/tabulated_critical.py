@@ -114,14 +114,16 @@ class ReducedModel:
         self.evaluations = 0
         self._roots: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
-    def state(self, speed_hz: float) -> StateSpace:
-        """The reduced state space with K_D at ``speed_hz`` on the support rows."""
-        K, C = self.K.copy(), self.C.copy()
+    def state(self, speed_hz: float, damped: bool = True) -> StateSpace:
+        """The reduced state space with K_D at ``speed_hz`` on the support rows (without
+        ``damped``: no damping at all, Re K_D only)."""
+        K = self.K.copy()
+        C = self.C.copy() if damped else np.zeros_like(self.C)
         w = TWO_PI * speed_hz
         for row, table in self.tables:
             value = complex(table.unchecked(speed_hz))
             K[row, row] += value.real
-            if w > 0.0:
+            if damped and w > 0.0:
                 C[row, row] += value.imag / w
         return StateSpace.of_matrices(self.M, K, C, self.G)
 

@@ -95,20 +95,6 @@ def test_no_crossing_is_lost_next_to_the_support_resonances(literature):
     assert sum(334.0 < c.speed_hz < 338.0 for c in found) == 3
 
 
-def test_the_route_matches_the_full_scan_on_the_two_mass_table(tmp_path):
-    from test_tabulated_supports import problem_pair
-
-    from optirotor.methods.critical import scan_critical_speeds
-
-    _, tabulated = problem_pair(tmp_path)
-    model = optirotor.assemble(tabulated)
-    fast, _ = tabulated_critical_speeds(model, (1.0, 500.0), 1.0)
-    scan, _ = scan_critical_speeds(model, (1.0, 500.0), 1.0)
-    # two independent routes to the same roots, each refined to 1e-10 of the range
-    np.testing.assert_allclose([c.speed_hz for c in fast], [c.speed_hz for c in scan],
-                               rtol=1e-8)
-
-
 @pytest.mark.parametrize("case", ["literature", "support_with_mass", "static_support"])
 def test_batched_reduced_roots_are_those_of_the_reduced_state_space(literature, tmp_path, case):
     # the batch assembles the first-order form once and adds K_D per speed: against

@@ -62,7 +62,9 @@ def first_order_form(M: np.ndarray, K: np.ndarray, C: np.ndarray, G: np.ndarray,
     m_, f_ = slice(0, nm), slice(nm, nm + n1)
     v, q1 = slice(nm, 2 * nm), slice(2 * nm, 2 * nm + n1)
     Ck = C[np.ix_(kept, kept)]
-    B, A0, A1 = (np.zeros((2 * nm + n1,) * 2) for _ in range(3))
+    size = (2 * nm + n1,) * 2  # G is complex in the complex-coordinate model (isotropic)
+    B, A0 = np.zeros(size, np.result_type(M, C)), np.zeros(size, np.result_type(K, C))
+    A1 = np.zeros(size, G.dtype)
     B[m_, m_] = np.eye(nm)
     B[v, v] = M[np.ix_(massive, massive)]
     B[v, q1] = Ck[m_, f_]

@@ -24,6 +24,11 @@ full model:
    1X agree (count and values); every refined root is forward and lies in its bracket (from
    the regula falsi estimate) or next to Brent's estimate.
    Any failure returns None and the caller scans the full model.
+
+An isotropic rotor (:mod:`optirotor.methods.isotropic`) is reduced and scanned in complex
+coordinates instead: the same basis on one plane, half the size, and the forward roots are
+those with Im lambda > 0, so the batch needs eigenvalues only. The refinement stays on the
+full real model.
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ import numpy as np
 import scipy.linalg
 from scipy.optimize import brentq
 
+from optirotor.methods.isotropic import Plane, PlaneReducedModel, plane_of
 from optirotor.methods.modal import shaft_rows
 from optirotor.methods.statespace import OVERDAMPED_TOLERANCE, StateSpace, first_order_form
 from optirotor.methods.whirl import DEGENERATE_TOLERANCE, forward_fraction, separate_degenerate
@@ -84,19 +90,10 @@ class ReducedModel:
 
     def __init__(self, model: RotorModel, range_hz: tuple[float, float],
                  cutoff_hz: float) -> None:
-        n = model.dofs.size
         tabulated = [dof for dofs, _ in model.tabulated for dof in dofs]
         S = np.union1d(model.massless, np.array(tabulated, dtype=int))
-        R = np.setdiff1d(np.arange(n), S)
-        K_rr, M_rr = model.K[np.ix_(R, R)], model.M[np.ix_(R, R)]
-        values, modes = scipy.linalg.eigh(K_rr, M_rr)
-        keep = values < (TWO_PI * cutoff_hz) ** 2
-        constraint = -np.linalg.solve(K_rr, model.K[np.ix_(R, S)])
-        basis = scipy.linalg.orth(np.column_stack([modes[:, keep], constraint]))
-        r = basis.shape[1]
-        T = np.zeros((n, r + len(S)))
-        T[R, :r] = basis
-        T[S, r:] = np.eye(len(S))
+        T = ritz_basis(model.M, model.K, S, cutoff_hz)
+        r = T.shape[1] - len(S)
         self.model, self.T, self.cutoff_hz = model, T, cutoff_hz
         self.M, self.K, self.C, self.G = (T.T @ A @ T for A in (model.M, model.K, model.C,
                                                                   model.G))
@@ -171,6 +168,14 @@ class ReducedModel:
         forward = fraction > 0.5
         return eigenvalues[forward], vectors[:, forward], fraction[forward]
 
+    def values(self, speed_hz: float) -> np.ndarray:
+        """Forward damped roots (rad/s) at ``speed_hz``, ascending (shared)."""
+        return self.roots(speed_hz)[0]
+
+    def ends_agree(self, lo: float, hi: float) -> bool:
+        """See :func:`_ends_agree`."""
+        return _ends_agree(self.model, self, lo, hi)
+
     def roots(self, speed_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Forward damped roots (rad/s) at ``speed_hz``, ascending, with their reduced
         displacement vectors and forward fractions (shared: do not modify them)."""
@@ -184,6 +189,24 @@ class ReducedModel:
         interface :func:`~optirotor.methods.critical.scan_crossings` scans."""
         values, _, fraction = self.roots(speed_hz)
         return values.imag / TWO_PI, -TWO_PI * values.real / values.imag, fraction
+
+
+def ritz_basis(M: np.ndarray, K: np.ndarray, S: np.ndarray, cutoff_hz: float) -> np.ndarray:
+    """T = [[V, 0], [0, I]] of the module's reduction: the dofs S kept physical (last
+    columns), the others spanned by their modes with S clamped below ``cutoff_hz`` and by
+    the static shapes for unit displacements of S."""
+    n = M.shape[0]
+    R = np.setdiff1d(np.arange(n), S)
+    K_rr, M_rr = K[np.ix_(R, R)], M[np.ix_(R, R)]
+    values, modes = scipy.linalg.eigh(K_rr, M_rr)
+    keep = values < (TWO_PI * cutoff_hz) ** 2
+    constraint = -np.linalg.solve(K_rr, K[np.ix_(R, S)])
+    basis = scipy.linalg.orth(np.column_stack([modes[:, keep], constraint]))
+    r = basis.shape[1]
+    T = np.zeros((n, r + len(S)))
+    T[R, :r] = basis
+    T[S, r:] = np.eye(len(S))
+    return T
 
 
 class _StateTemplate:
@@ -459,8 +482,9 @@ def _estimates(model: RotorModel, range_hz: tuple[float, float], step_hz: float)
     again, in a window around it, with a basis whose cutoff covers that root.
     """
     lo, hi = range_hz
-    reduced = ReducedModel(model, range_hz, CUTOFF_FACTOR * hi)
-    if not _ends_agree(model, reduced, lo, hi):
+    plane = plane_of(model)
+    reduced = _reduction(model, plane, range_hz, CUTOFF_FACTOR * hi)
+    if not reduced.ends_agree(lo, hi):
         return None
     grid = kd_grid(model, range_hz, step_hz)
     zeros = stiffness_zeros(model, range_hz)
@@ -476,7 +500,7 @@ def _estimates(model: RotorModel, range_hz: tuple[float, float], step_hz: float)
     estimates = [(bracket, reduced) for bracket in brackets
                  if not any(a <= bracket[0] and bracket[1] <= b for a, b in windows)]
     if windows:
-        wider = ReducedModel(model, range_hz, wide)
+        wider = _reduction(model, plane, range_hz, wide)
         for a, b in windows:
             local_grid = np.r_[a, grid[(grid > a) & (grid < b)], b]
             wider.evaluate(local_grid)
@@ -485,9 +509,18 @@ def _estimates(model: RotorModel, range_hz: tuple[float, float], step_hz: float)
     return sorted(estimates, key=lambda e: e[0][0])
 
 
+def _reduction(model: RotorModel, plane: Plane | None, range_hz: tuple[float, float],
+               cutoff_hz: float):
+    """The reduced model of the scan: on the complex-coordinate ``plane`` of an isotropic
+    rotor (:mod:`optirotor.methods.isotropic`), otherwise on both planes."""
+    if plane is not None:
+        return PlaneReducedModel(model, plane, range_hz, cutoff_hz)
+    return ReducedModel(model, range_hz, cutoff_hz)
+
+
 def _root_size(reduced: ReducedModel, speed_hz: float, k: int) -> float:
     """|lambda| (Hz) of forward root k at ``speed_hz`` (0 when there are fewer)."""
-    values = reduced.roots(speed_hz)[0]
+    values = reduced.values(speed_hz)
     return abs(values[k]) / TWO_PI if len(values) > k else 0.0
 
 

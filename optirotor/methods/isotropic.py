@@ -1,0 +1,271 @@
+"""Complex coordinates of an isotropic rotor: one plane, forward and backward roots apart.
+
+When the x-z and y-z planes carry the same mass, stiffness and damping and the gyroscopic
+matrix only couples them (every shaft, disk, bearing and support isotropic, a tabulated
+support's x and y given by one table), the 2n real equations in plane coordinates X and Y
+(x-z: u_x, phi_y; y-z: u_y, -phi_x, see :mod:`optirotor.elements.shaft`) read
+
+    m X'' + c X' + Omega g Y' + k X = 0,    m Y'' + c Y' - Omega g X' + k Y = 0,
+
+and z = X + iY turns them into n complex ones, m z'' + (c - i Omega g) z' + k z = 0.
+A root lambda with mode v of that equation is the real motion X = Re(v e^{lambda t}),
+Y = Im(v e^{lambda t}): every node whirls on a circle, forward (x towards y, the sense of
+:mod:`optirotor.methods.whirl`) when Im lambda > 0 and backward at frequency -Im lambda when
+Im lambda < 0. The real problem's eigenvector of that root is q_X = v, q_Y = -i v. So the
+forward roots are the complex equation's roots with positive imaginary part, found from
+eigenvalues alone, on a problem of half the size: no eigenvectors and no whirl fractions
+are needed to count them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from optirotor.model.assembly import RotorModel
+
+ISOTROPY_TOLERANCE = 1e-12
+"""Plane blocks must agree (and cross-plane blocks vanish) to this fraction of the matrix's
+largest entry. The assembly builds both planes from the same numbers (measured: the
+bundled problems agree exactly); a residual anisotropy this small moves no frequency by
+more than rounding."""
+
+
+@dataclass(frozen=True)
+class Plane:
+    """The complex-coordinate model m z'' + (c + Omega G) z' + k z = 0, G = -i g."""
+
+    x: np.ndarray
+    """Global dofs of the x-z plane (u_x, phi_y per node, then every support's x dofs)."""
+    y: np.ndarray
+    """Their y-z partners (u_y, phi_x, the supports' y dofs)."""
+    sign: np.ndarray
+    """Y = sign * q_y: -1 on phi_x, +1 elsewhere."""
+    M: np.ndarray
+    K: np.ndarray
+    C: np.ndarray
+    G: np.ndarray
+    """Gyroscopic matrix per unit spin of the complex equation (-i g)."""
+    tabulated: list[tuple[int, object]]
+    """(plane dof, table) of every tabulated support."""
+    size: int
+    """Dofs of the real model."""
+
+    @property
+    def massless(self) -> np.ndarray:
+        """Plane dofs without mass."""
+        return np.flatnonzero(np.diag(self.M) == 0.0)
+
+    def lift(self) -> np.ndarray:
+        """L with q = L v: the real model's eigenvector of a complex-coordinate mode v."""
+        L = np.zeros((self.size, len(self.x)), dtype=complex)
+        columns = np.arange(len(self.x))
+        L[self.x, columns] = 1.0
+        L[self.y, columns] = -1j * self.sign
+        return L
+
+
+def plane_of(model: RotorModel) -> Plane | None:
+    """The complex-coordinate model of ``model``, or None when it is not isotropic.
+
+    Examples
+    --------
+    >>> import optirotor
+    >>> model = optirotor.assemble(optirotor.load_problem("problems/aero_hp_rotor.toml"))
+    >>> plane = plane_of(model)
+    >>> plane.M.shape, [dof for dof, _ in plane.tabulated]
+    ((42, 42), [40, 41])
+    """
+    nodes = np.arange(model.dofs.n_nodes)
+    x = [np.column_stack([4 * nodes, 4 * nodes + 3]).ravel()]
+    y = [np.column_stack([4 * nodes + 1, 4 * nodes + 2]).ravel()]
+    sign = [np.tile([1.0, -1.0], len(nodes))]
+    for support in model.problem.supports:
+        xs, ys = model.dofs.support_block(support.name)
+        x.append(np.array(xs, dtype=int))
+        y.append(np.array(ys, dtype=int))
+        sign.append(np.ones(len(xs)))
+    x, y, sign = np.concatenate(x), np.concatenate(y), np.concatenate(sign)
+    if len(np.union1d(x, y)) != model.dofs.size:
+        return None
+    flip = np.outer(sign, sign)
+    blocks = {}
+    for name in ("M", "K", "C"):
+        A = getattr(model, name)
+        if not _small(A[np.ix_(x, x)] - flip * A[np.ix_(y, y)], A) \
+                or not _small(A[np.ix_(x, y)], A) or not _small(A[np.ix_(y, x)], A):
+            return None
+        blocks[name] = A[np.ix_(x, x)]
+    G = model.G
+    g = G[np.ix_(x, y)] * sign[None, :]
+    if not (_small(G[np.ix_(x, x)], G) and _small(G[np.ix_(y, y)], G)
+            and _small(sign[:, None] * G[np.ix_(y, x)] + g.T, G) and _small(g - g.T, G)):
+        return None
+    position = {int(dof): p for p, dof in enumerate(x)}
+    tabulated = []
+    for (dof_x, _), (table_x, table_y) in model.tabulated:
+        if table_x is not table_y:
+            return None  # separate x and y tables: anisotropic (or not known to be equal)
+        tabulated.append((position[dof_x], table_x))
+    return Plane(x, y, sign, blocks["M"], blocks["K"], blocks["C"], -1j * g, tabulated,
+                 model.dofs.size)
+
+
+def _small(block: np.ndarray, matrix: np.ndarray) -> bool:
+    """True when every entry of ``block`` is within the isotropy tolerance of ``matrix``."""
+    return bool(np.all(np.abs(block) <= ISOTROPY_TOLERANCE * np.abs(matrix).max()))
+
+
+def with_kd(K: np.ndarray, C: np.ndarray, rows: list[tuple[int, object]], speed_hz: float,
+            damped: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """K and C with K_D at ``speed_hz`` on the table ``rows`` (Re K_D in K, Im K_D / w in
+    C, as :meth:`~optirotor.model.assembly.RotorModel.at_frequency`; without ``damped``
+    no damping at all)."""
+    K = K.copy()
+    C = C.copy() if damped else np.zeros_like(C)
+    w = 2.0 * np.pi * speed_hz
+    for row, table in rows:
+        value = complex(table.unchecked(speed_hz))
+        K[row, row] += value.real
+        if damped and w > 0.0:
+            C[row, row] += value.imag / w
+    return K, C
+
+
+def forward(values: np.ndarray) -> np.ndarray:
+    """The forward underdamped roots (Im lambda > the overdamped tolerance times |lambda|)
+    of the complex-coordinate equation, ascending."""
+    from optirotor.methods.statespace import OVERDAMPED_TOLERANCE
+
+    values = values[values.imag > OVERDAMPED_TOLERANCE * np.abs(values)]
+    return values[np.argsort(values.imag)]
+
+
+def whirling(values: np.ndarray) -> np.ndarray:
+    """Damped frequencies (rad/s) of every underdamped root, forward and backward, ascending:
+    the real model's roots with Im > 0."""
+    from optirotor.methods.statespace import OVERDAMPED_TOLERANCE
+
+    return np.sort(np.abs(values.imag[np.abs(values.imag)
+                                      > OVERDAMPED_TOLERANCE * np.abs(values)]))
+
+
+class PlaneReducedModel:
+    """:class:`~optirotor.methods.tabulated_critical.ReducedModel` (same basis, same
+    interface) on the complex-coordinate model of an isotropic rotor: the scan's batch
+    needs eigenvalues only, of half-size matrices; eigenvectors are computed only where
+    :meth:`roots` asks for them (a refinement's starting vector)."""
+
+    def __init__(self, model: RotorModel, plane: Plane, range_hz: tuple[float, float],
+                 cutoff_hz: float) -> None:
+        from optirotor.methods.modal import shaft_rows
+        from optirotor.methods.tabulated_critical import _StateTemplate, ritz_basis
+
+        S = np.union1d(plane.massless, np.array([dof for dof, _ in plane.tabulated], int))
+        T = ritz_basis(plane.M, plane.K, S, cutoff_hz)
+        r = T.shape[1] - len(S)
+        self.model, self.plane, self.cutoff_hz = model, plane, cutoff_hz
+        self.M, self.K, self.C, self.G = (T.T @ A @ T for A in (plane.M, plane.K, plane.C,
+                                                                  plane.G))
+        massless = r + np.flatnonzero(np.diag(plane.M)[S] == 0.0)
+        self.M[massless, :] = self.M[:, massless] = 0.0  # exactly as in the model
+        row = {int(dof): r + j for j, dof in enumerate(S)}
+        self.tables = [(row[dof], table) for dof, table in plane.tabulated]
+        for _, table in self.tables:
+            table(np.asarray(range_hz, dtype=float))  # outside its range: the table refuses
+        self.T = plane.lift() @ T
+        self.x_rows, self.y_rows = shaft_rows(model)
+        self.template = _StateTemplate(self.M, self.K, self.C, self.G,
+                                       [row for row, _ in self.tables])
+        self.evaluations = 0
+        self._values: dict[float, np.ndarray] = {}
+
+    def state(self, speed_hz: float, damped: bool = True):
+        """The reduced complex-coordinate state space with K_D at ``speed_hz``."""
+        from optirotor.methods.statespace import StateSpace
+
+        K, C = with_kd(self.K, self.C, self.tables, speed_hz, damped)
+        return StateSpace.of_matrices(self.M, K, C, self.G)
+
+    def _kd(self, speeds: np.ndarray) -> np.ndarray:
+        unique = {id(table): table for _, table in self.tables}
+        value = {key: np.atleast_1d(table.unchecked(speeds)) for key, table in unique.items()}
+        return np.column_stack([value[id(table)] for _, table in self.tables])
+
+    def evaluate(self, speeds_hz: np.ndarray) -> None:
+        """Forward roots at every speed not computed yet, the state matrices and their
+        eigenvalues as one batch."""
+        speeds = np.array([s for s in dict.fromkeys(map(float, speeds_hz))
+                           if s not in self._values])
+        if not len(speeds):
+            return
+        self.evaluations += len(speeds)
+        kd, w = self._kd(speeds), 2.0 * np.pi * speeds
+        fast = self.template.applies(w, kd)
+        if fast.any():
+            values = np.linalg.eigvals(self.template.matrices(w[fast], kd[fast]))
+            for speed, lam in zip(speeds[fast], values, strict=True):
+                self._values[float(speed)] = forward(lam)
+        for speed in speeds[~fast]:  # at rest, or a table without damping there
+            state = self.state(speed)
+            self._values[float(speed)] = forward(
+                np.linalg.eigvals(state.S0 + 2.0 * np.pi * speed * state.S1))
+
+    def values(self, speed_hz: float) -> np.ndarray:
+        """Forward roots (rad/s) at ``speed_hz``, ascending (shared: do not modify)."""
+        speed = float(speed_hz)
+        if speed not in self._values:
+            self.evaluate(np.array([speed]))
+        return self._values[speed]
+
+    def roots(self, speed_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Forward roots (rad/s) at ``speed_hz``, ascending, with their reduced
+        displacement vectors and forward fractions (1: circular forward orbits)."""
+        speed, w = float(speed_hz), 2.0 * np.pi * float(speed_hz)
+        kd = self._kd(np.array([speed]))
+        if self.template.applies(np.array([w]), kd)[0]:
+            lam, vectors = np.linalg.eig(self.template.matrices(np.array([w]), kd)[0])
+            vectors = self.template.displacements(vectors)
+        else:
+            state = self.state(speed)
+            lam, vectors = np.linalg.eig(state.S0 + w * state.S1)
+            vectors = state.displacements(vectors)
+        keep = forward(lam)
+        index = [int(np.flatnonzero(lam == value)[0]) for value in keep]
+        return keep, vectors[:, index], np.ones(len(keep))
+
+    def __call__(self, speed_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(damped frequencies Hz, log decrements, forward fractions) of forward modes."""
+        values = self.values(speed_hz)
+        return (values.imag / (2.0 * np.pi), -2.0 * np.pi * values.real / values.imag,
+                np.ones(len(values)))
+
+    def ends_agree(self, lo: float, hi: float) -> bool:
+        """At both ends of the range the full and reduced complex-coordinate models have
+        the same number of underdamped roots up to 1.5 hi, forward and backward, with the
+        same frequencies from half the speed up (as
+        :func:`~optirotor.methods.tabulated_critical._ends_agree`), and the same number of
+        forward ones below 1X (exact here: the sign of Im lambda is the whirl)."""
+        from optirotor.methods.statespace import StateSpace
+        from optirotor.methods.tabulated_critical import AGREEMENT
+
+        plane = self.plane
+        for speed in (lo, hi):
+            w = 2.0 * np.pi * speed
+            K, C = with_kd(plane.K, plane.C, plane.tabulated, speed)
+            full = StateSpace.of_matrices(plane.M, K, C, plane.G)
+            reduced = self.state(speed)
+            lam_full = np.linalg.eigvals(full.S0 + w * full.S1)
+            lam_reduced = np.linalg.eigvals(reduced.S0 + w * reduced.S1)
+            a, b = (whirling(lam) / (2.0 * np.pi) for lam in (lam_full, lam_reduced))
+            a, b = a[a <= 1.5 * hi], b[b <= 1.5 * hi]
+            if len(a) != len(b):
+                return False
+            near = a >= 0.5 * speed
+            if np.any(np.abs(a - b)[near] > AGREEMENT * a[near]):
+                return False
+            below = [int(np.sum(forward(lam).imag < w)) for lam in (lam_full, lam_reduced)]
+            if below[0] != below[1]:
+                return False
+        return True

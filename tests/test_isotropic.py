@@ -1,0 +1,149 @@
+"""Complex coordinates of an isotropic rotor (methods/isotropic), used by the tabulated
+critical-speed scan.
+
+z = X + iY is exact for an isotropic rotor, so what must be shown is that it is the same
+problem: the complex equation's roots are the real model's (forward ones with Im > 0,
+backward ones with Im < 0, classified there by whirl fractions of eigenvectors), its modes
+lift to the real model's eigenvectors, the critical speeds it finds are those of the
+two-plane route and of the full scan, and anything anisotropic is refused.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import optirotor
+from optirotor.methods import tabulated_critical
+from optirotor.methods.critical import ForwardModes, scan_critical_speeds
+from optirotor.methods.isotropic import (
+    PlaneReducedModel,
+    forward,
+    plane_of,
+    whirling,
+    with_kd,
+)
+from optirotor.methods.statespace import StateSpace
+from optirotor.methods.tabulated_critical import tabulated_critical_speeds
+from optirotor.methods.whirl import forward_fraction
+
+ROOT = Path(__file__).resolve().parent.parent
+TWO_PI = 2 * math.pi
+
+
+@pytest.fixture(scope="module")
+def literature():
+    return optirotor.assemble(optirotor.load_problem(ROOT / "problems" / "aero_hp_rotor.toml"))
+
+
+def _plane_roots(plane, speed):
+    K, C = with_kd(plane.K, plane.C, plane.tabulated, speed)
+    state = StateSpace.of_matrices(plane.M, K, C, plane.G)
+    return np.linalg.eigvals(state.S0 + TWO_PI * speed * state.S1)
+
+
+@pytest.mark.parametrize("speed", [0.0, 200.0, 330.0, 500.0])
+def test_complex_coordinates_have_the_real_models_roots(literature, speed):
+    # the whole model, nothing reduced: the real state space (160 states) against the
+    # complex one (80). Both eigen-solvers round relative to the largest root of their
+    # state matrix (~1e5 Hz with the stiff massless supports), ~1e-8 Hz absolute, so roots
+    # below 2 kHz agree to ~1e-8 relative (the same bound as the reduction's test); 1e-7
+    plane = plane_of(literature)
+    lam = _plane_roots(plane, speed)
+    model = literature.at_frequency(speed)
+    real = StateSpace(model).eigenvalues(TWO_PI * speed).imag / TWO_PI
+    ours = whirling(lam) / TWO_PI
+    np.testing.assert_allclose(ours[ours < 2000.0], real[real < 2000.0], rtol=1e-7)
+    # forward: the real model's roots whose eigenvectors whirl forward (fraction > 0.5),
+    # here the roots with Im > 0, without any eigenvector
+    expected = ForwardModes(literature)(speed)[0]
+    found = forward(lam).imag / TWO_PI
+    np.testing.assert_allclose(found[found < 2000.0], expected[expected < 2000.0], rtol=1e-7)
+
+
+def test_a_lifted_mode_is_an_eigenvector_of_the_real_model(literature):
+    # q_X = v, q_Y = -i v: the quadratic residual of the real model at that root is
+    # rounding (relative to |Z| |q|), and every node orbits forward on a circle
+    plane = plane_of(literature)
+    reduced = PlaneReducedModel(literature, plane, (0.0, 500.0), math.inf)  # untruncated
+    speed = 330.0
+    values, vectors, fraction = reduced.roots(speed)
+    model, w = literature.at_frequency(speed), TWO_PI * speed
+    for k in range(4):
+        lam, q = values[k], reduced.T @ vectors[:, k]
+        Z = lam**2 * model.M + lam * (model.C + w * model.G) + model.K
+        assert np.linalg.norm(Z @ q) <= 1e-10 * np.linalg.norm(Z) * np.linalg.norm(q)
+        x, y = q[reduced.x_rows], q[reduced.y_rows]
+        assert forward_fraction(x[:, None], y[:, None])[0] == pytest.approx(1.0, abs=1e-12)
+    assert np.all(fraction == 1.0)
+
+
+def test_the_batch_equals_one_state_space_per_speed(literature):
+    # the batch's template adds K_D to the first-order form; StateSpace of the reduced
+    # matrices from scratch at each speed (at rest: massless table dofs condensed): the
+    # same forward roots up to the eigen-solver's rounding, below 1e-10 of these
+    plane = plane_of(literature)
+    reduced = PlaneReducedModel(literature, plane, (0.0, 500.0), 2000.0)
+    speeds = [0.0, 1.0, 160.0, 327.5, 334.7, 500.0]
+    reduced.evaluate(np.array(speeds))
+    for speed in speeds:
+        state = reduced.state(speed)
+        expected = forward(np.linalg.eigvals(state.S0 + TWO_PI * speed * state.S1))
+        np.testing.assert_allclose(reduced.values(speed), expected, rtol=1e-10)
+        np.testing.assert_allclose(reduced.roots(speed)[0], expected, rtol=1e-10)
+    assert reduced.evaluations == len(speeds)
+
+
+def test_the_plane_route_finds_the_two_plane_routes_critical_speeds(literature, monkeypatch):
+    # both refine on the full real model by the same Newton (to 1e-11) from estimates of
+    # two different reductions of one problem: equal to ~1e-11 (measured 2e-13)
+    plane, _ = tabulated_critical_speeds(literature, (0.0, 500.0), 1.0)
+    monkeypatch.setattr(tabulated_critical, "plane_of", lambda model: None)
+    two, _ = tabulated_critical_speeds(literature, (0.0, 500.0), 1.0)
+    assert len(plane) == len(two) == 8
+    np.testing.assert_allclose([c.speed_hz for c in plane], [c.speed_hz for c in two],
+                               rtol=1e-10)
+    np.testing.assert_allclose([c.log_dec for c in plane], [c.log_dec for c in two],
+                               rtol=1e-8)
+
+
+@pytest.mark.parametrize("route", ["plane", "two planes"])
+def test_both_routes_match_the_full_scan_on_the_two_mass_table(tmp_path, monkeypatch, route):
+    from test_tabulated_supports import problem_pair
+
+    _, tabulated = problem_pair(tmp_path)
+    model = optirotor.assemble(tabulated)
+    assert plane_of(model) is not None
+    if route == "two planes":
+        monkeypatch.setattr(tabulated_critical, "plane_of", lambda model: None)
+    fast, _ = tabulated_critical_speeds(model, (1.0, 500.0), 1.0)
+    scan, _ = scan_critical_speeds(model, (1.0, 500.0), 1.0)
+    # independent routes to the same roots, each refined to 1e-10 of the range
+    np.testing.assert_allclose([c.speed_hz for c in fast], [c.speed_hz for c in scan],
+                               rtol=1e-8)
+
+
+@pytest.mark.parametrize("change", [
+    ('name = "B1"\nposition = 0.05\nk = 1.0e10', 'name = "B1"\nposition = 0.05\nkxx = 1.0e10\n'
+                                                'kyy = 0.9e10'),
+    ('name = "B1"\nposition = 0.05\nk = 1.0e10', 'name = "B1"\nposition = 0.05\nk = 1.0e10\n'
+                                                'kxy = 1.0e6'),
+    ('quantity = "dynamic_stiffness" }', 'quantity = "dynamic_stiffness" }\n'
+     'dynamic_stiffness_y = { file = "data/aero_S1_dynamic_stiffness.csv", '
+     'quantity = "dynamic_stiffness" }'),
+])
+def test_anything_anisotropic_is_not_given_complex_coordinates(tmp_path, change):
+    # an anisotropic bearing, a cross-coupled one, separate x and y tables (even when they
+    # hold the same data: only one table object is known to be the same in both planes)
+    text = (ROOT / "problems" / "aero_hp_rotor.toml").read_text()
+    assert change[0] in text
+    path = ROOT / "problems" / f".isotropy_{tmp_path.name}.toml"
+    path.write_text(text.replace(change[0], change[1]))
+    try:
+        model = optirotor.assemble(optirotor.load_problem(path))
+    finally:
+        path.unlink()
+    assert plane_of(model) is None

@@ -147,3 +147,66 @@ def test_anything_anisotropic_is_not_given_complex_coordinates(tmp_path, change)
     finally:
         path.unlink()
     assert plane_of(model) is None
+
+
+STATIC_ROTORS = ["two_disk_rotor", "jeffcott", "jeffcott_support_mass", "aero_hp_rotor_static"]
+
+
+def _two_plane(monkeypatch):
+    from optirotor.methods import isotropic
+
+    monkeypatch.setattr(isotropic, "plane_of", lambda model: None)
+
+
+@pytest.mark.parametrize("name", STATIC_ROTORS)
+def test_forward_modes_in_complex_coordinates_are_the_two_plane_ones(name, monkeypatch):
+    # eigenvalues only (sign of Im) against eigenvectors and whirl fractions of the real
+    # state space, with the exact slope d f / d W from left and right vectors of each.
+    # Both eigen-solvers round relative to the largest root of their state matrix (6.8e6
+    # Hz for the damped massless supports of aero_hp_rotor_static), amplified by the
+    # roots' condition: measured up to 1.4e-8 relative (a Newton on the quadratic problem
+    # lands between the two), so 1e-7. At rest an isotropic rotor's x/y pairs are double
+    # roots of the real problem, which an eigen-solver perturbs by ~sqrt(eps |S| / |lambda|)
+    # (measured 4.2e-7 at 2.4 kHz); simple roots in complex coordinates: 1e-6 there. Log
+    # decrements carry the absolute rounding of sigma: 1e-7 absolute, as for the tables.
+    model = optirotor.assemble(optirotor.load_problem(ROOT / "problems" / f"{name}.toml"))
+    hi = model.problem.analysis.speed_range_hz[1]
+    speeds = [0.0, 0.37 * hi, hi]
+    plane = ForwardModes(model)
+    assert plane.plane is not None
+    ours = [plane(s) for s in speeds]
+    nearest = [plane.nearest_with_slope(s) for s in speeds[1:]]
+    _two_plane(monkeypatch)
+    real = ForwardModes(model)
+    assert real.plane is None
+    for speed, (f, log_dec, fraction) in zip(speeds, ours, strict=True):
+        expected = real(speed)
+        np.testing.assert_allclose(f, expected[0], rtol=1e-6 if speed == 0.0 else 1e-7)
+        np.testing.assert_allclose(fraction, expected[2], atol=1e-9)
+        if speed > 0.0:
+            np.testing.assert_allclose(log_dec, expected[1], rtol=1e-6, atol=1e-7)
+    for speed, found in zip(speeds[1:], nearest, strict=True):
+        expected = real.nearest_with_slope(speed)
+        np.testing.assert_allclose(found[:2], expected[:2], rtol=1e-7)
+        assert found[2] == pytest.approx(expected[2], rel=1e-6, abs=1e-7)
+
+
+@pytest.mark.parametrize("name", STATIC_ROTORS)
+def test_static_critical_speeds_in_complex_coordinates_are_the_two_plane_ones(name,
+                                                                              monkeypatch):
+    # both routes are Newton from the same undamped seeds, each accepting a step below
+    # 1e-6 of the range, so each root carries ~curvature x step^2 (measured up to 8e-9
+    # relative against Brent scans of either route); between the routes measured up to
+    # 2.8e-9: 1e-8
+    from optirotor.methods.critical import critical_speeds
+
+    problem = optirotor.load_problem(ROOT / "problems" / f"{name}.toml")
+    model, settings = optirotor.assemble(problem), problem.analysis
+    ours, warnings = critical_speeds(model, settings.speed_range_hz, settings.speed_step_hz)
+    _two_plane(monkeypatch)
+    theirs, _ = critical_speeds(model, settings.speed_range_hz, settings.speed_step_hz)
+    assert not warnings and len(ours) == len(theirs) > 0
+    np.testing.assert_allclose([c.speed_hz for c in ours], [c.speed_hz for c in theirs],
+                               rtol=1e-8)
+    np.testing.assert_allclose([c.log_dec for c in ours], [c.log_dec for c in theirs],
+                               rtol=1e-6, atol=1e-7)

@@ -16,6 +16,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 from scipy.optimize import brentq
 
 from optirotor.methods.modal import shaft_rows
@@ -48,9 +49,16 @@ class ForwardModes:
     """Forward-dominant damped frequencies of a model as a function of spin speed."""
 
     def __init__(self, model: RotorModel, damped: bool = True) -> None:
+        from optirotor.methods.isotropic import plane_of
+
         self.model, self.damped = model, damped
         # with tabulated supports every speed needs its own state space (K_D at that speed)
         self.state = None if model.tabulated else StateSpace(model, damped)
+        # an isotropic rotor: the complex-coordinate state space (half the size; forward
+        # roots are those with Im > 0, see optirotor.methods.isotropic)
+        plane = None if model.tabulated else plane_of(model)
+        self.plane = None if plane is None else StateSpace.of_matrices(
+            plane.M, plane.K, plane.C if damped else np.zeros_like(plane.C), plane.G)
         self.x_rows, self.y_rows = shaft_rows(model)
         self.evaluations = 0
 
@@ -63,6 +71,13 @@ class ForwardModes:
     def __call__(self, speed_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(damped frequencies Hz, log decrements, forward fractions) of forward modes."""
         self.evaluations += 1
+        if self.plane is not None:
+            from optirotor.methods.isotropic import forward
+
+            values = forward(scipy.linalg.eigvals(
+                self.plane.S0 + TWO_PI * speed_hz * self.plane.S1, check_finite=False))
+            return (values.imag / TWO_PI, -TWO_PI * values.real / values.imag,
+                    np.ones(len(values)))
         roots = self._state(speed_hz).roots(TWO_PI * speed_hz)
         vectors = separate_degenerate(roots.eigenvalues, roots.vectors, self.x_rows, self.y_rows)
         fraction = forward_fraction(vectors[self.x_rows], vectors[self.y_rows])
@@ -78,6 +93,8 @@ class ForwardModes:
         eigenvectors of the state matrix S0 + Omega S1.
         """
         self.evaluations += 1
+        if self.plane is not None:
+            return self._plane_nearest(speed_hz)
         values, left, right = self.state.roots_with_left(TWO_PI * speed_hz)
         order = np.argsort(values.imag)
         values, left, right = values[order], left[:, order], right[:, order]
@@ -97,6 +114,24 @@ class ForwardModes:
         value = values[k]
         return (value.imag / TWO_PI, float(slope.imag), -TWO_PI * value.real / value.imag,
                 float(fraction[k]))
+
+    def _plane_nearest(self, speed_hz: float) -> tuple[float, float, float, float] | None:
+        """:meth:`nearest_with_slope` on the complex-coordinate state space: the forward
+        roots are those with Im > 0 (no eigenvector classification; an isotropic rotor's
+        x/y pairs are not double roots there)."""
+        from optirotor.methods.statespace import OVERDAMPED_TOLERANCE
+
+        state = self.plane
+        values, left, right = scipy.linalg.eig(state.S0 + TWO_PI * speed_hz * state.S1,
+                                               left=True, check_finite=False)
+        candidates = np.flatnonzero(values.imag > OVERDAMPED_TOLERANCE * np.abs(values))
+        if not len(candidates):
+            return None
+        k = candidates[np.argmin(np.abs(values[candidates].imag / TWO_PI - speed_hz))]
+        x, y = right[:, k], left[:, k]
+        slope = (y.conj() @ state.S1 @ x) / (y.conj() @ x)
+        value = values[k]
+        return value.imag / TWO_PI, float(slope.imag), -TWO_PI * value.real / value.imag, 1.0
 
 
 def crossing_count(modes, frequencies: np.ndarray, speed: float) -> int:

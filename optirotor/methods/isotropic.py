@@ -20,6 +20,7 @@ are needed to count them.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -56,6 +57,13 @@ class Plane:
     def massless(self) -> np.ndarray:
         """Plane dofs without mass."""
         return np.flatnonzero(np.diag(self.M) == 0.0)
+
+    def system(self) -> SimpleNamespace:
+        """The complex-coordinate model in the shape the full-model Newton of
+        :func:`~optirotor.methods.tabulated_critical.refine` reads (M, K, C, G and
+        ``tabulated`` as [(dofs, tables)])."""
+        return SimpleNamespace(M=self.M, K=self.K, C=self.C, G=self.G,
+                               tabulated=[([dof], (table,)) for dof, table in self.tabulated])
 
     def lift(self) -> np.ndarray:
         """L with q = L v: the real model's eigenvector of a complex-coordinate mode v."""
@@ -175,6 +183,7 @@ class PlaneReducedModel:
         for _, table in self.tables:
             table(np.asarray(range_hz, dtype=float))  # outside its range: the table refuses
         self.T = plane.lift() @ T
+        self.system, self.basis, self.lift = plane.system(), T, plane.lift()
         self.x_rows, self.y_rows = shaft_rows(model)
         self.template = _StateTemplate(self.M, self.K, self.C, self.G,
                                        [row for row, _ in self.tables])

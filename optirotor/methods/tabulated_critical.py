@@ -95,6 +95,8 @@ class ReducedModel:
         T = ritz_basis(model.M, model.K, S, cutoff_hz)
         r = T.shape[1] - len(S)
         self.model, self.T, self.cutoff_hz = model, T, cutoff_hz
+        # what refine runs on (the full model) and how a reduced vector maps into it
+        self.system, self.basis, self.lift = model, T, np.eye(model.dofs.size)
         self.M, self.K, self.C, self.G = (T.T @ A @ T for A in (model.M, model.K, model.C,
                                                                   model.G))
         massless = r + np.flatnonzero(np.diag(model.M)[S] == 0.0)
@@ -405,7 +407,10 @@ def refine(model: RotorModel, speed_hz: float, value: complex, vector: np.ndarra
     dK_D/dW), and takes the W step that makes Im lambda = W to first order. It ends when
     the W and lambda steps are below :data:`NEWTON_TOLERANCE`: the error is then of the
     order of the step squared, below rounding. An iterate outside the tables' range raises
-    ArithmeticError (the caller falls back), not the tables' input error."""
+    ArithmeticError (the caller falls back), not the tables' input error. ``model`` may
+    also be an isotropic rotor's complex-coordinate system
+    (:meth:`~optirotor.methods.isotropic.Plane.system`; ``vector`` then on its dofs): the
+    same equations on half the dofs."""
     n = len(vector)
     c = vector / np.vdot(vector, vector)
     x, lam, w = vector / np.vdot(c, vector), complex(value), TWO_PI * speed_hz
@@ -557,10 +562,11 @@ def _direct(model: RotorModel, reduced: ReducedModel, a: float, b: float, na: in
     if len(values) <= k:
         return None
     try:  # from mode k, the one whose h changes sign across the bracket
-        speed, value, vector = refine(model, estimate, values[k], reduced.T @ vectors[:, k])
+        speed, value, vector = refine(reduced.system, estimate, values[k],
+                                      reduced.basis @ vectors[:, k])
     except (ArithmeticError, np.linalg.LinAlgError):
         return None
-    return (speed, value, vector) if a <= speed <= b else None
+    return (speed, value, reduced.lift @ vector) if a <= speed <= b else None
 
 
 def stiffness_zeros(model: RotorModel, range_hz: tuple[float, float]) -> np.ndarray:
@@ -695,8 +701,9 @@ def _refined(model: RotorModel, range_hz: tuple[float, float], estimates: list):
                     continue
                 values, vectors, _ = reduced.roots(estimate)
                 k = int(np.argmin(np.abs(values.imag / TWO_PI - estimate)))
-                speed, value, vector = refine(model, estimate, values[k],
-                                              reduced.T @ vectors[:, k])
+                speed, value, vector = refine(reduced.system, estimate, values[k],
+                                              reduced.basis @ vectors[:, k])
+                vector = reduced.lift @ vector
                 if abs(speed - estimate) > SHIFT_LIMIT * max(estimate, 0.01 * hi):
                     return None
                 refined.append((speed, value, vector))

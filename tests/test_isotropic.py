@@ -210,3 +210,17 @@ def test_static_critical_speeds_in_complex_coordinates_are_the_two_plane_ones(na
                                rtol=1e-8)
     np.testing.assert_allclose([c.log_dec for c in ours], [c.log_dec for c in theirs],
                                rtol=1e-6, atol=1e-7)
+
+
+def test_rest_frequencies_of_the_end_check_are_the_state_spaces(literature):
+    # at rest and undamped the end check solves K q = omega^2 M q (massless dofs
+    # condensed, eigh) instead of the complex state space: the same roots, each once per
+    # direction; the state space rounds relative to its largest root (as above): 1e-7
+    from optirotor.methods.isotropic import _rest_frequencies
+
+    plane = plane_of(literature)
+    K, C = with_kd(plane.K, plane.C, plane.tabulated, 0.0)
+    assert not C.any()
+    ours = _rest_frequencies(plane.M, K)
+    expected = whirling(_plane_roots(plane, 0.0)) / TWO_PI
+    np.testing.assert_allclose(ours[ours < 2000.0], expected[expected < 2000.0], rtol=1e-7)

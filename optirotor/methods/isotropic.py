@@ -263,11 +263,16 @@ class PlaneReducedModel:
         for speed in (lo, hi):
             w = 2.0 * np.pi * speed
             K, C = with_kd(plane.K, plane.C, plane.tabulated, speed)
-            full = StateSpace.of_matrices(plane.M, K, C, plane.G)
-            reduced = self.state(speed)
-            lam_full = np.linalg.eigvals(full.S0 + w * full.S1)
-            lam_reduced = np.linalg.eigvals(reduced.S0 + w * reduced.S1)
-            a, b = (whirling(lam) / (2.0 * np.pi) for lam in (lam_full, lam_reduced))
+            K_reduced, C_reduced = with_kd(self.K, self.C, self.tables, speed)
+            if w == 0.0 and not C.any():  # at rest, undamped: a symmetric definite problem
+                a, b = _rest_frequencies(plane.M, K), _rest_frequencies(self.M, K_reduced)
+                lam_full = lam_reduced = np.zeros(0, dtype=complex)  # no root below 1X = 0
+            else:
+                full = StateSpace.of_matrices(plane.M, K, C, plane.G)
+                reduced = StateSpace.of_matrices(self.M, K_reduced, C_reduced, self.G)
+                lam_full = np.linalg.eigvals(full.S0 + w * full.S1)
+                lam_reduced = np.linalg.eigvals(reduced.S0 + w * reduced.S1)
+                a, b = (whirling(lam) / (2.0 * np.pi) for lam in (lam_full, lam_reduced))
             a, b = a[a <= 1.5 * hi], b[b <= 1.5 * hi]
             if len(a) != len(b):
                 return False
@@ -278,3 +283,20 @@ class PlaneReducedModel:
             if below[0] != below[1]:
                 return False
         return True
+
+
+def _rest_frequencies(M: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """Natural frequencies (Hz, ascending) of M q'' + K q = 0 with the massless dofs
+    condensed: the roots +-i omega of the undamped model at rest, each omega once per
+    direction (forward and backward), as :func:`whirling` lists the complex equation's
+    roots; a non-positive eigenvalue (K not positive definite) is no underdamped root."""
+    import scipy.linalg
+
+    from optirotor.methods.statespace import condense_static
+
+    massless = np.diag(M) == 0.0
+    kept, static = np.flatnonzero(~massless), np.flatnonzero(massless)
+    K_kept, _ = condense_static(K, static.tolist(), kept.tolist())
+    values = scipy.linalg.eigh(K_kept, M[np.ix_(kept, kept)], eigvals_only=True)
+    omega = np.sqrt(values[values > 0.0]) / (2.0 * np.pi)
+    return np.repeat(omega, 2)

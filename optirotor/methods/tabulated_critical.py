@@ -322,7 +322,7 @@ def kd_grid(model: RotorModel, range_hz: tuple[float, float], step_hz: float) ->
     widest = max(step_hz, (hi - lo) / SCAN_INTERVALS)
     finest = 1e-4 * (hi - lo)
     fine = np.linspace(lo, hi, int(round((hi - lo) / finest)) + 1)
-    tables = [t for _, pair in model.tabulated for t in pair]
+    tables = list({id(t): t for _, pair in model.tabulated for t in pair}.values())
     scale = np.min([np.abs(t.unchecked(fine)) / np.maximum(np.abs(t.unchecked(fine, 1)), 1e-300)
                     for t in tables], axis=0)  # f-distance over which K_D changes by 100 %
     steps = np.clip(KD_CHANGE * scale, finest, widest)

@@ -78,3 +78,29 @@ def test_a_root_leaving_far_below_does_not_hide_a_crossing_counted_from_the_top(
     assert [c.speed_hz for c in found] == pytest.approx([97.5], rel=1e-9)
     lost, _ = critical.scan_crossings(_RootLeavingFarBelow(False), (10.0, 200.0), 10.0)
     assert lost == []  # the failure the top count exists for
+
+
+class _DipInsideOneInterval:
+    """One mode whose distance to 1X is the parabola h = 2 (W - 55)^2 - 0.5: it crosses
+    1X at W = 54.5 and 55.5, both inside the 10 Hz grid interval [50, 60], where the count
+    is the same at both ends."""
+
+    def __init__(self, from_top: bool) -> None:
+        self.COUNT_FROM_TOP = from_top
+
+    def __call__(self, speed: float):
+        frequencies = np.array([speed + 2.0 * (speed - 55.0) ** 2 - 0.5])
+        return frequencies, np.zeros(1), np.ones(1)
+
+
+@pytest.mark.parametrize("from_top", [False, True])
+def test_the_curvature_guard_finds_two_crossings_inside_one_grid_interval(from_top):
+    # the counts at 50 and 60 are equal, so only the parabola through h at 40, 50, 60
+    # (exact here: h is a parabola) flags [50, 60]; it is bisected at 55, where h < 0,
+    # and Brent finds each root to the scan's 1e-10
+    modes = _DipInsideOneInterval(from_top)
+    intervals = critical.count_changes(modes, (0.0, 100.0), 10.0)
+    assert [(a, b) for a, b, *_ in intervals] == [(50.0, 55.0), (55.0, 60.0)]
+    found, warnings = critical.scan_crossings(modes, (0.0, 100.0), 10.0)
+    assert warnings == []
+    assert [c.speed_hz for c in found] == pytest.approx([54.5, 55.5], rel=1e-9)

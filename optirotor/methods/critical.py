@@ -329,10 +329,11 @@ def count_changes(modes, range_hz: tuple[float, float], step_hz: float,
         grid = speed_grid(range_hz, max(step_hz, (hi - lo) / SCAN_INTERVALS))
     forward = [modes(s)[0] for s in grid]
     counts = [crossing_count(modes, f, s) for f, s in zip(forward, grid, strict=True)]
+    hiding = _hiding_intervals(modes, np.asarray(grid, dtype=float), forward, counts)
     intervals = []
     for i, (a, b, na, nb) in enumerate(zip(grid[:-1], grid[1:], counts[:-1], counts[1:],
                                              strict=True)):
-        if na == nb and _may_hide_crossings(modes, grid, forward, counts, i):
+        if na == nb and hiding[i]:
             mid = 0.5 * (a + b)
             nm = crossing_count(modes, modes(mid)[0], mid)
             intervals += [(a, mid, na, nm), (mid, b, nm, nb)]
@@ -373,26 +374,42 @@ def _mode_enters_far_below(modes, root: float) -> bool:
                                         and min(extra) > 2.0 * root)
 
 
-def _may_hide_crossings(modes, grid: np.ndarray, forward: list[np.ndarray], counts: list[int],
-                        i: int) -> bool:
-    """True when the forward mode just above (or below) 1X in interval i could cross 1X
-    twice inside it: a parabola through three neighbouring grid values of f_k - W reaches
-    the other side of zero within the interval."""
-    n = counts[i]
-    for k in (n, n - 1):
-        for window in (range(i - 1, i + 2), range(i, i + 3)):
-            if window.start < 0 or window.stop > len(grid):
-                continue
-            points = list(window)
-            if any(len(forward[j]) <= k or k < 0 for j in points):
-                continue
-            speeds = [float(grid[j]) for j in points]
-            gaps = [ranked(modes, forward[j], k) - float(grid[j]) for j in points]
-            vertex, extremum = _parabola_vertex(speeds, gaps)
-            if grid[i] < vertex < grid[i + 1] and np.sign(extremum) \
-                    != np.sign(gaps[points.index(i)]):
-                return True
-    return False
+def _hiding_intervals(modes, grid: np.ndarray, forward: list[np.ndarray],
+                      counts: list[int]) -> np.ndarray:
+    """Per interval i: True when the forward mode just above (or below) 1X could cross 1X
+    twice inside it: a parabola through three neighbouring grid values of f_k - W (k the
+    count at i or one less; windows i-1..i+1 and i..i+2) has its vertex inside the interval
+    and reaches the other side of zero from f_k - W at i (:func:`_parabola_vertex`, on
+    arrays for all intervals at once)."""
+    m = len(grid)
+    width = max((len(f) for f in forward), default=0)
+    ranks = np.full((m, width + 1), np.nan)  # ranks[j, k]: frequency of rank k at grid j
+    top = getattr(modes, "COUNT_FROM_TOP", False)
+    for j, frequencies in enumerate(forward):
+        ranks[j, :len(frequencies)] = frequencies[::-1] if top else frequencies
+    gaps = ranks - grid[:, None]
+    n = np.asarray(counts[:-1], dtype=int)
+    interval = np.arange(m - 1)
+    hiding = np.zeros(m - 1, dtype=bool)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for k in (n, n - 1):
+            usable = (k >= 0) & (k < width)
+            column = np.clip(k, 0, width)
+            for offset, own in ((-1, 1), (0, 0)):  # windows (i-1, i, i+1) and (i, i+1, i+2)
+                start = interval + offset
+                valid = usable & (start >= 0) & (start + 2 <= m - 1)
+                rows = np.clip(start[:, None] + np.arange(3), 0, m - 1)
+                x, y = grid[rows], gaps[rows, column[:, None]]
+                valid &= ~np.isnan(y).any(axis=1)
+                h0, h1 = x[:, 1] - x[:, 0], x[:, 2] - x[:, 1]
+                d0, d1 = (y[:, 1] - y[:, 0]) / h0, (y[:, 2] - y[:, 1]) / h1
+                curvature = (d1 - d0) / (h0 + h1)
+                slope = (d0 * h1 + d1 * h0) / (h0 + h1)
+                vertex = x[:, 1] - slope / (2 * curvature)
+                extremum = y[:, 1] - slope**2 / (4 * curvature)
+                hiding |= valid & (curvature != 0.0) & (grid[:-1] < vertex) \
+                    & (vertex < grid[1:]) & (np.sign(extremum) != np.sign(y[:, own]))
+    return hiding
 
 
 def _parabola_vertex(x: list[float], y: list[float]) -> tuple[float, float]:

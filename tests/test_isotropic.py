@@ -224,3 +224,31 @@ def test_rest_frequencies_of_the_end_check_are_the_state_spaces(literature):
     ours = _rest_frequencies(plane.M, K)
     expected = whirling(_plane_roots(plane, 0.0)) / TWO_PI
     np.testing.assert_allclose(ours[ours < 2000.0], expected[expected < 2000.0], rtol=1e-7)
+
+
+def test_own_kd_modes_in_complex_coordinates_are_the_two_plane_ones(literature, monkeypatch):
+    # every own-K_D root is Brent's on h(f) = (a frequency of the model with K_D(f)) - f,
+    # the two routes' h differing by the eigen-solvers' rounding (up to 1.4e-8 relative,
+    # measured above); the roots differ by at most 7.2e-9 at the six Campbell speeds: the
+    # 3e-8 (2 sqrt(eps)) that bounds these roots in test_tabulated_critical
+    from optirotor.methods.tabulated import modes_own_kd
+
+    ours, warnings = modes_own_kd(literature, 200.0, 10)
+    _two_plane(monkeypatch)
+    theirs, _ = modes_own_kd(literature, 200.0, 10)
+    assert not warnings
+    np.testing.assert_allclose(ours.damped_hz, theirs.damped_hz, rtol=3e-8)
+    assert ours.whirl == theirs.whirl
+
+
+def test_an_x_y_pair_at_rest_lists_both_members(literature):
+    # at rest an isotropic rotor's roots are x/y pairs, each found twice by the own-K_D
+    # scan; the two listings are the pair's two members (one backward, one forward whirl
+    # combination of the double root), not one member twice
+    from optirotor.methods.tabulated import modes_own_kd
+
+    rest, _ = modes_own_kd(literature, 0.0, 10, damped=False)
+    assert len(rest.whirl) == 8
+    for k in range(0, 8, 2):
+        assert rest.natural_hz[k] == pytest.approx(rest.natural_hz[k + 1], rel=1e-8)
+        assert sorted(rest.whirl[k:k + 2]) == ["backward", "forward"]

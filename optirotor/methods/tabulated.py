@@ -35,8 +35,11 @@ class _ModesWithOwnKD:
     """
 
     def __init__(self, model: RotorModel, speed_hz: float, damped: bool) -> None:
+        from optirotor.methods.isotropic import plane_of
+
         self.model, self.speed_hz, self.damped = model, speed_hz, damped
         self.COUNT_FROM_TOP = damped
+        self.plane = plane_of(model)  # an isotropic rotor: solved in complex coordinates
         self._known: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def state(self, frequency_hz: float) -> StateSpace:
@@ -47,10 +50,34 @@ class _ModesWithOwnKD:
         (a count, then Brent's first two evaluations)."""
         f = float(frequency_hz)
         if f not in self._known:
-            values = self.state(f).eigenvalues(TWO_PI * self.speed_hz)
-            self._known[f] = (values.imag / TWO_PI, -TWO_PI * values.real / values.imag,
-                              np.full(len(values), np.nan))
+            if self.plane is not None:
+                from optirotor.methods.isotropic import with_kd
+
+                plane = self.plane
+                K, C = with_kd(plane.K, plane.C, plane.tabulated, f, self.damped)
+                self._known[f] = whirling_roots(
+                    StateSpace.of_matrices(plane.M, K, C, plane.G), self.speed_hz)
+            else:
+                values = self.state(f).eigenvalues(TWO_PI * self.speed_hz)
+                self._known[f] = (values.imag / TWO_PI, -TWO_PI * values.real / values.imag,
+                                  np.full(len(values), np.nan))
         return self._known[f]
+
+
+def whirling_roots(state: StateSpace, speed_hz: float
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(damped frequencies Hz, log decrements, NaN) of every underdamped root of a
+    complex-coordinate state space, forward and backward, ascending: what the two-plane
+    state space lists with Im > 0 (a backward root sigma - i omega there is sigma + i omega).
+    """
+    from optirotor.methods.statespace import OVERDAMPED_TOLERANCE
+
+    values = np.linalg.eigvals(state.S0 + TWO_PI * speed_hz * state.S1)
+    values = values[np.abs(values.imag) > OVERDAMPED_TOLERANCE * np.abs(values)]
+    omega = np.abs(values.imag)
+    order = np.argsort(omega)
+    values, omega = values[order], omega[order]
+    return omega / TWO_PI, -TWO_PI * values.real / omega, np.full(len(values), np.nan)
 
 
 def table_range_hz(model: RotorModel) -> tuple[float, float]:
@@ -75,11 +102,16 @@ def modes_own_kd(model: RotorModel, speed_hz: float, modes: int, damped: bool = 
     grid = kd_grid(model, span, step_hz)
     fast = _reduced_roots(model, scanner, span, grid, modes)
     roots, warnings = fast if fast is not None else scan_crossings(scanner, span, step_hz, grid)
-    picked = []
+    picked, previous, repeat = [], None, 0
     for root in roots[:modes]:
         f = root.speed_hz
+        # a multiple root (an x/y pair at rest) is listed once per member: the n-th listing
+        # takes the n-th nearest mode, so the pair shows as its backward and forward members
+        same = previous is not None and abs(f - previous) <= 1e-6 * max(f, 1.0)
+        repeat, previous = (repeat + 1 if same else 0), f
         at = modes_at(scanner.state(f), model, speed_hz)
-        picked.append((at, int(np.argmin(np.abs(np.array(at.damped_hz) - f)))))
+        nearest = np.argsort(np.abs(np.array(at.damped_hz) - f), kind="stable")
+        picked.append((at, int(nearest[min(repeat, len(nearest) - 1)])))
     return _combine(picked, model, speed_hz), warnings
 
 
@@ -88,13 +120,16 @@ class _ReducedOwnKD:
     (the reduction of :class:`~optirotor.methods.tabulated_critical.ReducedModel`); counted
     as :class:`_ModesWithOwnKD` counts."""
 
-    def __init__(self, reduced, speed_hz: float, damped: bool) -> None:
+    def __init__(self, reduced, speed_hz: float, damped: bool, plane: bool = False) -> None:
         self.reduced, self.speed_hz, self.damped = reduced, speed_hz, damped
         self.COUNT_FROM_TOP = damped
+        self.plane = plane  # reduced is a PlaneReducedModel (complex coordinates)
 
     def __call__(self, frequency_hz: float):
-        values = self.reduced.state(frequency_hz, self.damped).eigenvalues(
-            TWO_PI * self.speed_hz)
+        state = self.reduced.state(frequency_hz, self.damped)
+        if self.plane:
+            return whirling_roots(state, self.speed_hz)
+        values = state.eigenvalues(TWO_PI * self.speed_hz)
         return values.imag / TWO_PI, -TWO_PI * values.real / values.imag, \
             np.full(len(values), np.nan)
 
@@ -117,12 +152,13 @@ def _reduced_roots(model: RotorModel, full: _ModesWithOwnKD, span: tuple[float, 
     reduction missed there is found by no bracket, so the route gives up.
     """
     from optirotor.methods.critical import _resolve, count_changes, crossing_count
-    from optirotor.methods.tabulated_critical import CUTOFF_FACTOR, ReducedModel
+    from optirotor.methods.tabulated_critical import CUTOFF_FACTOR, _reduction
 
     lo, hi = span
     try:
-        reduced = _ReducedOwnKD(ReducedModel(model, span, CUTOFF_FACTOR * hi), full.speed_hz,
-                                full.damped)
+        reduction = _reduction(model, full.plane, span, CUTOFF_FACTOR * hi)
+        reduced = _ReducedOwnKD(reduction, full.speed_hz, full.damped,
+                                plane=full.plane is not None)
         estimates, warnings = scan_crossings(reduced, span, 0.0, grid)
     except (np.linalg.LinAlgError, ValueError):
         return None

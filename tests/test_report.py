@@ -89,3 +89,24 @@ def test_an_optimisation_directory_with_a_checks_only_analysis_is_refused(tmp_pa
         write_report(design, tmp_path / "report.html")
     assert info.value.file == str(design / partial)
     assert not (tmp_path / "report.html").exists()
+
+
+@pytest.mark.parametrize("name", ["optimization.json", "analysis_before.json",
+                                  "analysis_after.json"])
+def test_an_optimisation_directory_with_a_corrupt_file_is_refused_naming_it(tmp_path, name,
+                                                                             capsys):
+    # a copy of the bundled optimisation directory, one of its files cut off mid-way (a disk
+    # full, a copy interrupted): an input error naming that file, exit 2, not a traceback
+    from optirotor import cli
+
+    design = shutil.copytree(ROOT / "results" / "aero_hp_rotor_design", tmp_path / "design")
+    corrupt = design / name
+    text = corrupt.read_text()
+    corrupt.write_text(text[:len(text) // 2])
+    with pytest.raises(optirotor.ProblemError, match=r"not an optirotor result file \(.*\); "
+                       r"write the directory again with optirotor optimize --out DIR") as info:
+        write_report(design, tmp_path / "report.html")
+    assert info.value.file == str(corrupt)
+    assert cli.main(["report", str(design), "--out", str(tmp_path / "report.html")]) == 2
+    assert capsys.readouterr().err.startswith(f"error: {corrupt}: not an optirotor result")
+    assert not (tmp_path / "report.html").exists()

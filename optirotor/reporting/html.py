@@ -13,6 +13,7 @@ import base64
 import html
 import io
 import json
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -54,20 +55,32 @@ def load_source(path: str | Path) -> Source:
         optimisation, before, after = needed
         rerun = ("the directory's analyses must be full ones: write it again with optirotor "
                  "optimize --out DIR (it runs the full analysis of both designs)")
-        return Source(_full(AnalysisResult.load(after), after, rerun),
-                      _full(AnalysisResult.load(before), before, rerun),
-                      json.loads(optimisation.read_text(encoding="utf-8")), str(path))
+        again = "write the directory again with optirotor optimize --out DIR"
+        return Source(_full(_read(after, AnalysisResult.load, again), after, rerun),
+                      _full(_read(before, AnalysisResult.load, again), before, rerun),
+                      _read(optimisation, _json, again), str(path))
     if path.suffix == ".toml":
         import optirotor
 
         return Source(optirotor.analyze(optirotor.load_problem(path)), origin=str(path))
-    try:
-        result = AnalysisResult.load(path)
-    except (OSError, ValueError, KeyError) as exc:
-        raise ProblemError(f"not an optirotor result file ({exc}); give a result JSON, an "
-                           "optimisation directory or a problem TOML", str(path)) from None
+    result = _read(path, AnalysisResult.load,
+                   "give a result JSON, an optimisation directory or a problem TOML")
     return Source(_full(result, path, "report from a full result (optirotor analyze --json)"),
                   origin=str(path))
+
+
+def _json(path: Path) -> object:
+    return json.loads(path.read_text(encoding="utf-8"))
+
+
+def _read(path: Path, load: Callable[[Path], object], remedy: str):
+    """``load(path)``; a file that cannot be read or parsed is refused with a ProblemError
+    naming it, ``remedy`` said."""
+    try:
+        return load(path)
+    except (OSError, ValueError, KeyError) as exc:
+        raise ProblemError(f"not an optirotor result file ({exc}); {remedy}",
+                           str(path)) from None
 
 
 def _full(result: AnalysisResult, path: Path, remedy: str) -> AnalysisResult:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import signal
 import sqlite3
 import subprocess
@@ -19,6 +20,7 @@ from optirotor.exploration.samples import design_points
 
 ROOT = Path(__file__).resolve().parent.parent
 DESIGN = ROOT / "problems" / "jeffcott_design.toml"
+EXPLORE = ROOT / "problems" / "jeffcott_explore.toml"
 
 
 def rows(store) -> list[dict]:
@@ -294,3 +296,70 @@ def test_a_keyboard_interrupt_in_a_design_stops_the_run(tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         optirotor.explore(optirotor.load_problem(DESIGN), method="lhs", samples=2,
                           store=tmp_path / "k.sqlite", workers=1)
+
+
+def _forked_pool(monkeypatch) -> None:
+    """The pool's workers forked from this process, so that what a test patches here is
+    patched in them too (the default start method is not "fork" everywhere)."""
+    import functools
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    from optirotor.exploration import run
+
+    if "fork" not in multiprocessing.get_all_start_methods():
+        pytest.skip("the test patches the pool's workers by forking them")
+    monkeypatch.setattr(run, "ProcessPoolExecutor", functools.partial(
+        ProcessPoolExecutor, mp_context=multiprocessing.get_context("fork")))
+
+
+def test_a_design_that_kills_its_worker_is_stored_as_failed_and_the_run_goes_on(
+        tmp_path, monkeypatch):
+    # two designs whose analysis ends the worker process (as a segfault would): the pool
+    # breaks, the chunks in flight are run again narrower; those two are stored as failed
+    # with how the worker died, every other point once, as a serial run stores it
+    from optirotor.exploration import run
+    from optirotor.methods import analysis
+    from optirotor.optimize.design import get_value
+
+    problem = optirotor.load_problem(EXPLORE)
+    serial = rows(optirotor.explore(problem, method="lhs", samples=12, seed=1,
+                                    store=tmp_path / "s.sqlite", workers=1))
+    deadly = {serial[2]["support.S1.mass"], serial[9]["support.S1.mass"]}
+    analyze = analysis.analyze
+
+    def crashing(problem, *args, **kwargs):
+        if get_value(problem, "support.S1.mass") in deadly:
+            os._exit(1)
+        return analyze(problem, *args, **kwargs)
+
+    _forked_pool(monkeypatch)
+    monkeypatch.setattr(analysis, "analyze", crashing)
+    monkeypatch.setattr(run, "TASKS_PER_WORKER", 1)  # chunks of 6 points, not of 1
+    done = []
+    pool = rows(optirotor.explore(problem, method="lhs", samples=12, seed=1,
+                                  store=tmp_path / "p.sqlite", workers=2,
+                                  progress=lambda count, total, rate: done.append(count)))
+    assert done == list(range(1, 13))  # each point stored once
+    reason = "worker process died (exit code 1) while analysing this design"
+    for stored, alone in zip(pool, serial, strict=True):
+        if stored["id"] in (2, 9):
+            assert stored["status"] == "failed" and stored["reason"] == reason
+            assert stored["support.S1.mass"] == alone["support.S1.mass"]
+        else:
+            assert stored == alone
+
+
+def test_a_keyboard_interrupt_in_a_pool_worker_stops_the_run(tmp_path, monkeypatch):
+    from optirotor.methods import analysis
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    _forked_pool(monkeypatch)
+    monkeypatch.setattr(analysis, "analyze", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        optirotor.explore(optirotor.load_problem(DESIGN), method="lhs", samples=4,
+                          store=tmp_path / "k.sqlite", workers=2)
+    with sqlite3.connect(tmp_path / "k.sqlite") as db:
+        assert db.execute("SELECT COUNT(*) FROM designs").fetchone()[0] == 0

@@ -5,7 +5,8 @@ through the pool's initializer, and each task carries only an index and the valu
 distributed (``scheduler`` = "tcp://HOST:PORT", or "local" for a LocalCluster of ``workers``
 processes started for the run; the problem is scattered to the workers once). Each point is
 analysed and checked as `optirotor check` would; a point that cannot be analysed is stored
-as failed with its reason.
+as failed with its reason (with the local pool, so is a point whose analysis kills its worker
+process).
 
 What a worker runs (:func:`evaluate`) imports only the analysis: the sampling (scipy.stats)
 is imported where the points are made, in the client. A LocalCluster starts its worker
@@ -16,9 +17,11 @@ starts ready instead of importing them again (measured in benchmarks/bench_explo
 from __future__ import annotations
 
 import os
+import signal
 import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from contextlib import nullcontext
 
 import numpy as np
@@ -133,17 +136,74 @@ def explore(problem: Problem, method: str = "lhs", samples: int = 16, seed: int 
 
 
 def _pool(problem, targets, points, todo, workers: int, finished: Callable) -> None:
-    """The local process pool: at most 2 x workers chunks in flight, stored as they finish."""
-    with ProcessPoolExecutor(workers, initializer=_init_worker,
+    """The local process pool: at most 2 x workers chunks in flight, stored as they finish.
+
+    A worker process that dies (a crash inside a design's analysis, os._exit, a kill) breaks
+    the pool and loses the chunks it had in flight; they are run again in a fresh pool, point
+    by point, then one point at a time, which finds each point that kills a worker: it is
+    stored as failed, and the run goes on with a fresh pool."""
+    _survive(problem, targets, _chunks(points, todo, workers), workers, 2 * workers, finished)
+
+
+def _survive(problem, targets, tasks: list, workers: int, limit: int,
+             finished: Callable) -> None:
+    """Run ``tasks`` (chunks of (index, values)) in fresh pools, at most ``limit`` in flight,
+    until each of their points is stored; the chunks lost with a pool are run again narrower:
+    single points ``workers`` at a time, then a point alone, whose loss names it."""
+    while tasks:
+        lost, ended = _until_broken(problem, targets, tasks, min(workers, limit), limit,
+                                    finished)
+        if limit == 1 and len(lost) == 1 and len(lost[0]) == 1:
+            finished(lost[0][0][0], {"status": "failed", "reason": f"worker process died "
+                                     f"({ended}) while analysing this design"})
+        elif lost:
+            singles = [[point] for chunk in lost for point in chunk]
+            alone = len(singles) == len(lost)  # the chunks lost were single points already
+            _survive(problem, targets, singles, workers, 1 if alone else workers, finished)
+
+
+def _until_broken(problem, targets, tasks: list, processes: int, limit: int,
+                  finished: Callable) -> tuple[list, str]:
+    """Run ``tasks`` in one pool of ``processes`` workers, taking each from the list as it is
+    submitted, and store each point as its chunk finishes, until the list is done or a worker
+    dies. Returns the chunks lost with the pool (none when it did not break) and how its
+    worker processes ended ("exit code 1", "signal 11: Segmentation fault")."""
+    running: dict = {}
+    with ProcessPoolExecutor(processes, initializer=_init_worker,
                              initargs=(problem, targets)) as pool:
-        queue, running = _chunks(points, todo, workers), set()
-        while queue or running:
-            while queue and len(running) < 2 * workers:
-                running.add(pool.submit(_task, queue.pop(0)))
-            ready, running = wait(running, return_when=FIRST_COMPLETED)
-            for future in ready:
-                for record in future.result():
-                    finished(*record)
+        started = getattr(pool, "_processes", {})  # filled as they start; no public API
+        try:
+            while tasks or running:
+                while tasks and len(running) < limit:
+                    future = pool.submit(_task, tasks[0])  # a broken pool raises here
+                    running[future] = tasks.pop(0)
+                for future in wait(running, return_when=FIRST_COMPLETED).done:
+                    records = future.result()
+                    del running[future]
+                    for record in records:
+                        finished(*record)
+        except BrokenProcessPool:
+            wait(running)  # a broken pool fails every pending future at once
+    lost = []
+    for future, chunk in running.items():  # left only by a break
+        if isinstance(future.exception(), BrokenProcessPool):
+            lost.append(chunk)
+        else:  # finished before the worker died
+            for record in future.result():
+                finished(*record)
+    ended = [_exit_status(p.exitcode) for p in started.values() if p.exitcode is not None]
+    return lost, ", ".join(ended) or "exit status unknown"
+
+
+def _exit_status(code: int) -> str:
+    """A worker process's exit code, said.
+
+    Examples
+    --------
+    >>> _exit_status(1), _exit_status(-11).split(":")[0]  # then the C library's name of it
+    ('exit code 1', 'signal 11')
+    """
+    return f"signal {-code}: {signal.strsignal(-code)}" if code < 0 else f"exit code {code}"
 
 
 WORKER_MODULES = ("optirotor.exploration.run", "optirotor.methods.analysis",

@@ -242,3 +242,20 @@ def test_mass_k_c_on_a_tabulated_support_are_an_added_modification(tmp_path):
 def test_negative_added_stiffness_on_a_tabulated_support_is_refused(tmp_path):
     with pytest.raises(ProblemError, match=r"support\[1\].*'k'.*must be >= 0"):
         problem_pair(tmp_path, extra="\nk = -1.0e7")
+
+
+def test_one_two_column_spline_is_the_two_splines_bit_for_bit():
+    # the table keeps Re and Im K_D as two columns of one CubicSpline (one evaluation):
+    # the same tridiagonal solve per column and the same Horner evaluation, so the values
+    # and derivatives equal those of a spline of each part exactly, which the docstring
+    # claims and the results' reproducibility relies on
+    from scipy.interpolate import CubicSpline
+
+    model = optirotor.assemble(optirotor.load_problem(ROOT / "problems" / "aero_hp_rotor.toml"))
+    for _, (table, _) in model.tabulated:
+        f = np.r_[np.linspace(*table.range_hz, 20001), table.frequency_hz]
+        for derivative in (0, 1, 2):
+            real = CubicSpline(table.frequency_hz, table.dynamic_stiffness.real)(f, derivative)
+            imag = CubicSpline(table.frequency_hz, table.dynamic_stiffness.imag)(f, derivative)
+            value = table.unchecked(f, derivative)
+            assert np.array_equal(value.real, real) and np.array_equal(value.imag, imag)

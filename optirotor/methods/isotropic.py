@@ -97,32 +97,28 @@ def plane_of(model: RotorModel) -> Plane | None:
     x, y, sign = np.concatenate(x), np.concatenate(y), np.concatenate(sign)
     if len(np.union1d(x, y)) != model.dofs.size:
         return None
-    flip = np.outer(sign, sign)
+    n, order, flip = len(x), np.r_[x, y], np.outer(sign, sign)
     blocks = {}
-    for name in ("M", "K", "C"):
-        A = getattr(model, name)
-        if not _small(A[np.ix_(x, x)] - flip * A[np.ix_(y, y)], A) \
-                or not _small(A[np.ix_(x, y)], A) or not _small(A[np.ix_(y, x)], A):
+    for name in ("M", "K", "C", "G"):
+        A = getattr(model, name)[np.ix_(order, order)]  # [[xx, xy], [yx, yy]]
+        xx, xy, yx, yy = A[:n, :n], A[:n, n:], A[n:, :n], A[n:, n:]
+        tolerance = ISOTROPY_TOLERANCE * np.abs(A).max()
+        if name == "G":  # only couples the planes: g = G_XY, G_YX = -g^T, g symmetric
+            g = xy * sign[None, :]
+            parts = (xx, yy, sign[:, None] * yx + g.T, g - g.T)
+        else:  # the same in both planes, no coupling
+            parts = (xx - flip * yy, xy, yx)
+        if any(np.any(np.abs(part) > tolerance) for part in parts):
             return None
-        blocks[name] = A[np.ix_(x, x)]
-    G = model.G
-    g = G[np.ix_(x, y)] * sign[None, :]
-    if not (_small(G[np.ix_(x, x)], G) and _small(G[np.ix_(y, y)], G)
-            and _small(sign[:, None] * G[np.ix_(y, x)] + g.T, G) and _small(g - g.T, G)):
-        return None
+        blocks[name] = g if name == "G" else xx
     position = {int(dof): p for p, dof in enumerate(x)}
     tabulated = []
     for (dof_x, _), (table_x, table_y) in model.tabulated:
         if table_x is not table_y:
             return None  # separate x and y tables: anisotropic (or not known to be equal)
         tabulated.append((position[dof_x], table_x))
-    return Plane(x, y, sign, blocks["M"], blocks["K"], blocks["C"], -1j * g, tabulated,
-                 model.dofs.size)
-
-
-def _small(block: np.ndarray, matrix: np.ndarray) -> bool:
-    """True when every entry of ``block`` is within the isotropy tolerance of ``matrix``."""
-    return bool(np.all(np.abs(block) <= ISOTROPY_TOLERANCE * np.abs(matrix).max()))
+    return Plane(x, y, sign, blocks["M"], blocks["K"], blocks["C"], -1j * blocks["G"],
+                 tabulated, model.dofs.size)
 
 
 def with_kd(K: np.ndarray, C: np.ndarray, rows: list[tuple[int, object]], speed_hz: float,
@@ -182,8 +178,8 @@ class PlaneReducedModel:
         self.tables = [(row[dof], table) for dof, table in plane.tabulated]
         for _, table in self.tables:
             table(np.asarray(range_hz, dtype=float))  # outside its range: the table refuses
-        self.T = plane.lift() @ T
-        self.system, self.basis, self.lift = plane.system(), T, plane.lift()
+        self.lift = plane.lift()
+        self.T, self.system, self.basis = self.lift @ T, plane.system(), T
         self.x_rows, self.y_rows = shaft_rows(model)
         self.template = _StateTemplate(self.M, self.K, self.C, self.G,
                                        [row for row, _ in self.tables])

@@ -42,14 +42,13 @@ class DynamicStiffnessTable:
     """Complex K_D at the nodes, N/m."""
     support: str = ""
     """Support name (for messages)."""
-    _real: CubicSpline = field(init=False, repr=False, compare=False)
-    _imag: CubicSpline = field(init=False, repr=False, compare=False)
+    _spline: CubicSpline = field(init=False, repr=False, compare=False)
+    """Real and imaginary parts as two columns of one spline: the same coefficients and
+    values, bit for bit, as a spline of each, in one evaluation."""
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "_real",
-                           CubicSpline(self.frequency_hz, self.dynamic_stiffness.real))
-        object.__setattr__(self, "_imag",
-                           CubicSpline(self.frequency_hz, self.dynamic_stiffness.imag))
+        parts = np.column_stack([self.dynamic_stiffness.real, self.dynamic_stiffness.imag])
+        object.__setattr__(self, "_spline", CubicSpline(self.frequency_hz, parts))
 
     @property
     def range_hz(self) -> tuple[float, float]:
@@ -83,7 +82,8 @@ class DynamicStiffnessTable:
         """As calling the table, without the range check: for inner loops whose whole
         frequency range was checked once with :meth:`covers` or a call."""
         f = np.clip(frequency_hz, *self.range_hz)
-        return self._real(f, derivative) + 1j * self._imag(f, derivative)
+        parts = self._spline(f, derivative)
+        return parts[..., 0] + 1j * parts[..., 1]
 
 
 def read_table(path: Path, quantity: str | None, support: str = "",

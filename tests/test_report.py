@@ -93,16 +93,18 @@ def test_an_optimisation_directory_with_a_checks_only_analysis_is_refused(tmp_pa
 
 @pytest.mark.parametrize("name", ["optimization.json", "analysis_before.json",
                                   "analysis_after.json"])
+@pytest.mark.parametrize("damage", ["cut", "not an object"])
 def test_an_optimisation_directory_with_a_corrupt_file_is_refused_naming_it(tmp_path, name,
-                                                                             capsys):
+                                                                             damage, capsys):
     # a copy of the bundled optimisation directory, one of its files cut off mid-way (a disk
-    # full, a copy interrupted): an input error naming that file, exit 2, not a traceback
+    # full, a copy interrupted) or valid JSON of the wrong shape: an input error naming that
+    # file, exit 2, not a traceback
     from optirotor import cli
 
     design = shutil.copytree(ROOT / "results" / "aero_hp_rotor_design", tmp_path / "design")
     corrupt = design / name
     text = corrupt.read_text()
-    corrupt.write_text(text[:len(text) // 2])
+    corrupt.write_text(text[:len(text) // 2] if damage == "cut" else "[1, 2]")
     with pytest.raises(optirotor.ProblemError, match=r"not an optirotor result file \(.*\); "
                        r"write the directory again with optirotor optimize --out DIR") as info:
         write_report(design, tmp_path / "report.html")

@@ -69,8 +69,11 @@ def load_source(path: str | Path) -> Source:
                   origin=str(path))
 
 
-def _json(path: Path) -> object:
-    return json.loads(path.read_text(encoding="utf-8"))
+def _json(path: Path) -> dict:
+    value = json.loads(path.read_text(encoding="utf-8"))
+    if not isinstance(value, dict):
+        raise ValueError(f"a JSON {type(value).__name__}, not an object")
+    return value
 
 
 def _read(path: Path, load: Callable[[Path], object], remedy: str):
@@ -78,7 +81,8 @@ def _read(path: Path, load: Callable[[Path], object], remedy: str):
     naming it, ``remedy`` said."""
     try:
         return load(path)
-    except (OSError, ValueError, KeyError) as exc:
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        # TypeError/AttributeError: valid JSON of the wrong shape (e.g. a list)
         raise ProblemError(f"not an optirotor result file ({exc}); {remedy}",
                            str(path)) from None
 

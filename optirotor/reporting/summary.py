@@ -10,8 +10,12 @@ def analysis_summary(result: AnalysisResult) -> str:
     model = result.extras.get("model", {})
     lines = [f"{result.name}: {result.dof} lateral dofs, {model.get('elements', '?')} "
              f"{model.get('element', '')} shaft elements, {len(model.get('nodes_z_m', []))} nodes"]
-    natural = ", ".join(f"{f:.2f}" for f in result.natural_frequencies_hz[:8])
-    lines.append(f"natural frequencies at rest, undamped (Hz): {natural}")
+    if result.natural_frequencies_hz is None:  # a checks-only analysis skips them
+        lines.append(f"natural frequencies at rest: not computed ({result.scope!r}-only "
+                     "analysis)")
+    else:
+        natural = ", ".join(f"{f:.2f}" for f in result.natural_frequencies_hz[:8])
+        lines.append(f"natural frequencies at rest, undamped (Hz): {natural}")
     lo, hi = (result.unbalance_response["frequency_hz"][i] for i in (0, -1))
     detail = result.extras.get("critical_speeds", [])
     if detail:

@@ -1,0 +1,22 @@
+"""The terminal summary of an analysis (reporting/summary), full and checks-only."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import optirotor
+from optirotor.reporting.summary import analysis_summary
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_the_summary_of_a_checks_only_analysis_says_what_it_skipped():
+    # a checks-only analysis has no natural frequencies (it raised TypeError here); its
+    # critical speeds (the Jeffcott rotor's 29.08 Hz, as the critical-speed doctest) and
+    # checks are still summarised
+    problem = optirotor.load_problem(ROOT / "problems" / "jeffcott.toml")
+    text = analysis_summary(optirotor.analyze(problem, scope="checks"))
+    assert "natural frequencies at rest: not computed ('checks'-only analysis)" in text
+    assert "29.08 Hz" in text and "checks:" in text
+    full = analysis_summary(optirotor.analyze(problem))
+    assert "natural frequencies at rest, undamped (Hz):" in full and "29.08 Hz" in full

@@ -52,13 +52,14 @@ class ForwardModes:
         from optirotor.methods.isotropic import plane_of
 
         self.model, self.damped = model, damped
-        # with tabulated supports every speed needs its own state space (K_D at that speed)
-        self.state = None if model.tabulated else StateSpace(model, damped)
         # an isotropic rotor: the complex-coordinate state space (half the size; forward
-        # roots are those with Im > 0, see optirotor.methods.isotropic)
+        # roots are those with Im > 0, see optirotor.methods.isotropic); with tabulated
+        # supports every speed needs its own state space (K_D at that speed)
         plane = None if model.tabulated else plane_of(model)
         self.plane = None if plane is None else StateSpace.of_matrices(
             plane.M, plane.K, plane.C if damped else np.zeros_like(plane.C), plane.G)
+        self.state = None if model.tabulated or plane is not None \
+            else StateSpace(model, damped)
         self.x_rows, self.y_rows = shaft_rows(model)
         self.evaluations = 0
 

@@ -24,6 +24,12 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from optirotor.methods.statespace import (
+    OVERDAMPED_TOLERANCE,
+    StateSpace,
+    condense_static,
+    with_kd,
+)
 from optirotor.model.assembly import RotorModel
 
 ISOTROPY_TOLERANCE = 1e-12
@@ -121,38 +127,30 @@ def plane_of(model: RotorModel) -> Plane | None:
                  tabulated, model.dofs.size)
 
 
-def with_kd(K: np.ndarray, C: np.ndarray, rows: list[tuple[int, object]], speed_hz: float,
-            damped: bool = True) -> tuple[np.ndarray, np.ndarray]:
-    """K and C with K_D at ``speed_hz`` on the table ``rows`` (Re K_D in K, Im K_D / w in
-    C, as :meth:`~optirotor.model.assembly.RotorModel.at_frequency`; without ``damped``
-    no damping at all)."""
-    K = K.copy()
-    C = C.copy() if damped else np.zeros_like(C)
-    w = 2.0 * np.pi * speed_hz
-    for row, table in rows:
-        value = complex(table.unchecked(speed_hz))
-        K[row, row] += value.real
-        if damped and w > 0.0:
-            C[row, row] += value.imag / w
-    return K, C
+def forward_index(values: np.ndarray) -> np.ndarray:
+    """Indices of the forward underdamped roots (Im lambda > the overdamped tolerance times
+    |lambda|) of the complex-coordinate equation, ascending by Im."""
+    keep = np.flatnonzero(values.imag > OVERDAMPED_TOLERANCE * np.abs(values))
+    return keep[np.argsort(values[keep].imag)]
 
 
 def forward(values: np.ndarray) -> np.ndarray:
-    """The forward underdamped roots (Im lambda > the overdamped tolerance times |lambda|)
-    of the complex-coordinate equation, ascending."""
-    from optirotor.methods.statespace import OVERDAMPED_TOLERANCE
+    """The forward underdamped roots of the complex-coordinate equation, ascending."""
+    return values[forward_index(values)]
 
-    values = values[values.imag > OVERDAMPED_TOLERANCE * np.abs(values)]
-    return values[np.argsort(values.imag)]
+
+def underdamped(values: np.ndarray) -> np.ndarray:
+    """Every underdamped root of the complex-coordinate equation, forward (Im > 0) and
+    backward (Im < 0), ascending by |Im|: the real model's roots with Im > 0 are these,
+    a backward one conjugated."""
+    values = values[np.abs(values.imag) > OVERDAMPED_TOLERANCE * np.abs(values)]
+    return values[np.argsort(np.abs(values.imag))]
 
 
 def whirling(values: np.ndarray) -> np.ndarray:
     """Damped frequencies (rad/s) of every underdamped root, forward and backward, ascending:
     the real model's roots with Im > 0."""
-    from optirotor.methods.statespace import OVERDAMPED_TOLERANCE
-
-    return np.sort(np.abs(values.imag[np.abs(values.imag)
-                                      > OVERDAMPED_TOLERANCE * np.abs(values)]))
+    return np.abs(underdamped(values).imag)
 
 
 class PlaneReducedModel:
@@ -164,39 +162,30 @@ class PlaneReducedModel:
     def __init__(self, model: RotorModel, plane: Plane, range_hz: tuple[float, float],
                  cutoff_hz: float) -> None:
         from optirotor.methods.modal import shaft_rows
-        from optirotor.methods.tabulated_critical import _StateTemplate, ritz_basis
+        from optirotor.methods.tabulated_critical import project
 
-        S = np.union1d(plane.massless, np.array([dof for dof, _ in plane.tabulated], int))
-        T = ritz_basis(plane.M, plane.K, S, cutoff_hz)
-        r = T.shape[1] - len(S)
         self.model, self.plane, self.cutoff_hz = model, plane, cutoff_hz
-        self.M, self.K, self.C, self.G = (T.T @ A @ T for A in (plane.M, plane.K, plane.C,
-                                                                  plane.G))
-        massless = r + np.flatnonzero(np.diag(plane.M)[S] == 0.0)
-        self.M[massless, :] = self.M[:, massless] = 0.0  # exactly as in the model
-        row = {int(dof): r + j for j, dof in enumerate(S)}
-        self.tables = [(row[dof], table) for dof, table in plane.tabulated]
-        for _, table in self.tables:
-            table(np.asarray(range_hz, dtype=float))  # outside its range: the table refuses
-        self.lift = plane.lift()
-        self.T, self.system, self.basis = self.lift @ T, plane.system(), T
+        self.basis, (self.M, self.K, self.C, self.G), self.tables, self.template = project(
+            plane.M, plane.K, plane.C, plane.G, plane.tabulated, range_hz, cutoff_hz)
+        self.lift, self.system = plane.lift(), plane.system()
         self.x_rows, self.y_rows = shaft_rows(model)
-        self.template = _StateTemplate(self.M, self.K, self.C, self.G,
-                                       [row for row, _ in self.tables])
         self.evaluations = 0
         self._values: dict[float, np.ndarray] = {}
 
-    def state(self, speed_hz: float, damped: bool = True):
-        """The reduced complex-coordinate state space with K_D at ``speed_hz``."""
-        from optirotor.methods.statespace import StateSpace
+    @property
+    def T(self) -> np.ndarray:
+        """The real model's displacements of the reduced coordinates (lift @ basis)."""
+        return self.lift @ self.basis
 
+    def state(self, speed_hz: float, damped: bool = True) -> StateSpace:
+        """The reduced complex-coordinate state space with K_D at ``speed_hz``."""
         K, C = with_kd(self.K, self.C, self.tables, speed_hz, damped)
         return StateSpace.of_matrices(self.M, K, C, self.G)
 
     def _kd(self, speeds: np.ndarray) -> np.ndarray:
-        unique = {id(table): table for _, table in self.tables}
-        value = {key: np.atleast_1d(table.unchecked(speeds)) for key, table in unique.items()}
-        return np.column_stack([value[id(table)] for _, table in self.tables])
+        from optirotor.methods.tabulated_critical import table_values
+
+        return table_values(self.tables, speeds)
 
     def evaluate(self, speeds_hz: np.ndarray) -> None:
         """Forward roots at every speed not computed yet, the state matrices and their
@@ -236,9 +225,8 @@ class PlaneReducedModel:
             state = self.state(speed)
             lam, vectors = np.linalg.eig(state.S0 + w * state.S1)
             vectors = state.displacements(vectors)
-        keep = forward(lam)
-        index = [int(np.flatnonzero(lam == value)[0]) for value in keep]
-        return keep, vectors[:, index], np.ones(len(keep))
+        index = forward_index(lam)
+        return lam[index], vectors[:, index], np.ones(len(index))
 
     def __call__(self, speed_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(damped frequencies Hz, log decrements, forward fractions) of forward modes."""
@@ -252,8 +240,7 @@ class PlaneReducedModel:
         same frequencies from half the speed up (as
         :func:`~optirotor.methods.tabulated_critical._ends_agree`), and the same number of
         forward ones below 1X (exact here: the sign of Im lambda is the whirl)."""
-        from optirotor.methods.statespace import StateSpace
-        from optirotor.methods.tabulated_critical import AGREEMENT
+        from optirotor.methods.tabulated_critical import frequencies_agree
 
         plane = self.plane
         for speed in (lo, hi):
@@ -269,11 +256,7 @@ class PlaneReducedModel:
                 lam_full = np.linalg.eigvals(full.S0 + w * full.S1)
                 lam_reduced = np.linalg.eigvals(reduced.S0 + w * reduced.S1)
                 a, b = (whirling(lam) / (2.0 * np.pi) for lam in (lam_full, lam_reduced))
-            a, b = a[a <= 1.5 * hi], b[b <= 1.5 * hi]
-            if len(a) != len(b):
-                return False
-            near = a >= 0.5 * speed
-            if np.any(np.abs(a - b)[near] > AGREEMENT * a[near]):
+            if not frequencies_agree(a, b, speed, hi):
                 return False
             below = [int(np.sum(forward(lam).imag < w)) for lam in (lam_full, lam_reduced)]
             if below[0] != below[1]:
@@ -287,8 +270,6 @@ def _rest_frequencies(M: np.ndarray, K: np.ndarray) -> np.ndarray:
     direction (forward and backward), as :func:`whirling` lists the complex equation's
     roots; a non-positive eigenvalue (K not positive definite) is no underdamped root."""
     import scipy.linalg
-
-    from optirotor.methods.statespace import condense_static
 
     massless = np.diag(M) == 0.0
     kept, static = np.flatnonzero(~massless), np.flatnonzero(massless)

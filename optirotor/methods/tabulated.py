@@ -16,7 +16,7 @@ import numpy as np
 
 from optirotor.methods.critical import scan_crossings
 from optirotor.methods.modal import modes_at, tracked_campbell
-from optirotor.methods.statespace import StateSpace
+from optirotor.methods.statespace import StateSpace, with_kd
 from optirotor.model.assembly import RotorModel
 from optirotor.results.modal import CampbellResult, ModalResult
 
@@ -51,8 +51,6 @@ class _ModesWithOwnKD:
         f = float(frequency_hz)
         if f not in self._known:
             if self.plane is not None:
-                from optirotor.methods.isotropic import with_kd
-
                 plane = self.plane
                 K, C = with_kd(plane.K, plane.C, plane.tabulated, f, self.damped)
                 self._known[f] = whirling_roots(
@@ -70,13 +68,10 @@ def whirling_roots(state: StateSpace, speed_hz: float
     complex-coordinate state space, forward and backward, ascending: what the two-plane
     state space lists with Im > 0 (a backward root sigma - i omega there is sigma + i omega).
     """
-    from optirotor.methods.statespace import OVERDAMPED_TOLERANCE
+    from optirotor.methods.isotropic import underdamped
 
-    values = np.linalg.eigvals(state.S0 + TWO_PI * speed_hz * state.S1)
-    values = values[np.abs(values.imag) > OVERDAMPED_TOLERANCE * np.abs(values)]
+    values = underdamped(np.linalg.eigvals(state.S0 + TWO_PI * speed_hz * state.S1))
     omega = np.abs(values.imag)
-    order = np.argsort(omega)
-    values, omega = values[order], omega[order]
     return omega / TWO_PI, -TWO_PI * values.real / omega, np.full(len(values), np.nan)
 
 
@@ -120,10 +115,12 @@ class _ReducedOwnKD:
     (the reduction of :class:`~optirotor.methods.tabulated_critical.ReducedModel`); counted
     as :class:`_ModesWithOwnKD` counts."""
 
-    def __init__(self, reduced, speed_hz: float, damped: bool, plane: bool = False) -> None:
+    def __init__(self, reduced, speed_hz: float, damped: bool) -> None:
+        from optirotor.methods.isotropic import PlaneReducedModel
+
         self.reduced, self.speed_hz, self.damped = reduced, speed_hz, damped
         self.COUNT_FROM_TOP = damped
-        self.plane = plane  # reduced is a PlaneReducedModel (complex coordinates)
+        self.plane = isinstance(reduced, PlaneReducedModel)  # complex coordinates
 
     def __call__(self, frequency_hz: float):
         state = self.reduced.state(frequency_hz, self.damped)
@@ -156,9 +153,8 @@ def _reduced_roots(model: RotorModel, full: _ModesWithOwnKD, span: tuple[float, 
 
     lo, hi = span
     try:
-        reduction = _reduction(model, full.plane, span, CUTOFF_FACTOR * hi)
-        reduced = _ReducedOwnKD(reduction, full.speed_hz, full.damped,
-                                plane=full.plane is not None)
+        reduced = _ReducedOwnKD(_reduction(model, full.plane, span, CUTOFF_FACTOR * hi),
+                                full.speed_hz, full.damped)
         estimates, warnings = scan_crossings(reduced, span, 0.0, grid)
     except (np.linalg.LinAlgError, ValueError):
         return None

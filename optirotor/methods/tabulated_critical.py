@@ -41,7 +41,12 @@ from scipy.optimize import brentq
 
 from optirotor.methods.isotropic import Plane, PlaneReducedModel, plane_of
 from optirotor.methods.modal import shaft_rows
-from optirotor.methods.statespace import OVERDAMPED_TOLERANCE, StateSpace, first_order_form
+from optirotor.methods.statespace import (
+    OVERDAMPED_TOLERANCE,
+    StateSpace,
+    first_order_form,
+    with_kd,
+)
 from optirotor.methods.whirl import DEGENERATE_TOLERANCE, forward_fraction, separate_degenerate
 from optirotor.model.assembly import RotorModel
 
@@ -90,40 +95,22 @@ class ReducedModel:
 
     def __init__(self, model: RotorModel, range_hz: tuple[float, float],
                  cutoff_hz: float) -> None:
-        tabulated = [dof for dofs, _ in model.tabulated for dof in dofs]
-        S = np.union1d(model.massless, np.array(tabulated, dtype=int))
-        T = ritz_basis(model.M, model.K, S, cutoff_hz)
-        r = T.shape[1] - len(S)
-        self.model, self.T, self.cutoff_hz = model, T, cutoff_hz
+        tabulated = [(dof, table) for dofs, tables in model.tabulated
+                     for dof, table in zip(dofs, tables, strict=True)]
+        self.model, self.cutoff_hz = model, cutoff_hz
+        self.T, (self.M, self.K, self.C, self.G), self.tables, self.template = project(
+            model.M, model.K, model.C, model.G, tabulated, range_hz, cutoff_hz)
         # what refine runs on (the full model) and how a reduced vector maps into it
-        self.system, self.basis, self.lift = model, T, np.eye(model.dofs.size)
-        self.M, self.K, self.C, self.G = (T.T @ A @ T for A in (model.M, model.K, model.C,
-                                                                  model.G))
-        massless = r + np.flatnonzero(np.diag(model.M)[S] == 0.0)
-        self.M[massless, :] = self.M[:, massless] = 0.0  # exactly as in the model
-        row = {int(dof): r + j for j, dof in enumerate(S)}
-        self.tables = [(row[dof], table) for dofs, tables in model.tabulated
-                       for dof, table in zip(dofs, tables, strict=True)]
-        for _, table in self.tables:
-            table(np.asarray(range_hz, dtype=float))  # outside its range: the table refuses
+        self.system, self.basis, self.lift = model, self.T, np.eye(model.dofs.size)
         self.x_rows, self.y_rows = shaft_rows(model)
-        self.T_shaft = T[np.r_[self.x_rows, self.y_rows]]
-        self.template = _StateTemplate(self.M, self.K, self.C, self.G,
-                                       [row for row, _ in self.tables])
+        self.T_shaft = self.T[np.r_[self.x_rows, self.y_rows]]
         self.evaluations = 0
         self._roots: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def state(self, speed_hz: float, damped: bool = True) -> StateSpace:
         """The reduced state space with K_D at ``speed_hz`` on the support rows (without
         ``damped``: no damping at all, Re K_D only)."""
-        K = self.K.copy()
-        C = self.C.copy() if damped else np.zeros_like(self.C)
-        w = TWO_PI * speed_hz
-        for row, table in self.tables:
-            value = complex(table.unchecked(speed_hz))
-            K[row, row] += value.real
-            if damped and w > 0.0:
-                C[row, row] += value.imag / w
+        K, C = with_kd(self.K, self.C, self.tables, speed_hz, damped)
         return StateSpace.of_matrices(self.M, K, C, self.G)
 
     def evaluate(self, speeds_hz: np.ndarray) -> None:
@@ -134,9 +121,7 @@ class ReducedModel:
         if not len(speeds):
             return
         self.evaluations += len(speeds)
-        unique = {id(table): table for _, table in self.tables}
-        value = {key: np.atleast_1d(table.unchecked(speeds)) for key, table in unique.items()}
-        kd = np.column_stack([value[id(table)] for _, table in self.tables])
+        kd = table_values(self.tables, speeds)
         fast = self.template.applies(TWO_PI * speeds, kd)
         if fast.any():
             S = self.template.matrices(TWO_PI * speeds[fast], kd[fast])
@@ -191,6 +176,48 @@ class ReducedModel:
         interface :func:`~optirotor.methods.critical.scan_crossings` scans."""
         values, _, fraction = self.roots(speed_hz)
         return values.imag / TWO_PI, -TWO_PI * values.real / values.imag, fraction
+
+
+def project(M: np.ndarray, K: np.ndarray, C: np.ndarray, G: np.ndarray,
+            tabulated: list[tuple[int, object]], range_hz: tuple[float, float],
+            cutoff_hz: float):
+    """The reduction of M q'' + (C + Omega G) q' + K q with K_D tables on the dofs of
+    ``tabulated`` [(dof, table)]: (T of :func:`ritz_basis`, (T^T M T, T^T K T, T^T C T,
+    T^T G T), [(reduced row, table)], the batch's :class:`_StateTemplate`). The massless
+    and tabulated dofs stay physical, a massless one keeps its zero mass exactly; every
+    table is checked once for ``range_hz`` (the scans then evaluate them unchecked)."""
+    S = np.union1d(np.flatnonzero(np.diag(M) == 0.0),
+                   np.array([dof for dof, _ in tabulated], dtype=int))
+    T = ritz_basis(M, K, S, cutoff_hz)
+    r = T.shape[1] - len(S)
+    M_r, K_r, C_r, G_r = (T.T @ A @ T for A in (M, K, C, G))
+    massless = r + np.flatnonzero(np.diag(M)[S] == 0.0)
+    M_r[massless, :] = M_r[:, massless] = 0.0  # exactly as in the model
+    row = {int(dof): r + j for j, dof in enumerate(S)}
+    tables = [(row[dof], table) for dof, table in tabulated]
+    for _, table in tables:
+        table(np.asarray(range_hz, dtype=float))  # outside its range: the table refuses
+    template = _StateTemplate(M_r, K_r, C_r, G_r, [row for row, _ in tables])
+    return T, (M_r, K_r, C_r, G_r), tables, template
+
+
+def table_values(tables: list[tuple[int, object]], speeds_hz: np.ndarray) -> np.ndarray:
+    """K_D of every (row, table) at every speed (speeds x rows), each table evaluated once,
+    unchecked."""
+    unique = {id(table): table for _, table in tables}
+    value = {key: np.atleast_1d(table.unchecked(speeds_hz)) for key, table in unique.items()}
+    return np.column_stack([value[id(table)] for _, table in tables])
+
+
+def frequencies_agree(a: np.ndarray, b: np.ndarray, speed_hz: float, hi: float) -> bool:
+    """The end check's comparison of full (``a``) and reduced (``b``) damped frequencies
+    (Hz, ascending) at ``speed_hz``: the same number up to 1.5 ``hi``, the same values to
+    :data:`AGREEMENT` from half the speed up."""
+    a, b = a[a <= 1.5 * hi], b[b <= 1.5 * hi]
+    if len(a) != len(b):
+        return False
+    near = a >= 0.5 * speed_hz
+    return not np.any(np.abs(a - b)[near] > AGREEMENT * a[near])
 
 
 def ritz_basis(M: np.ndarray, K: np.ndarray, S: np.ndarray, cutoff_hz: float) -> np.ndarray:
@@ -461,12 +488,9 @@ def _ends_agree(model: RotorModel, reduced: ReducedModel, lo: float, hi: float) 
         a = StateSpace(model.at_frequency(speed)).eigenvalues(w).imag / TWO_PI
         roots = reduced.state(speed).roots(w)
         b = roots.eigenvalues.imag / TWO_PI
-        a, b = a[a <= 1.5 * hi], b[b <= 1.5 * hi]
-        if len(a) != len(b):
+        if not frequencies_agree(a, b, speed, hi):
             return False
-        near = a >= 0.5 * speed
-        if np.any(np.abs(a - b)[near] > AGREEMENT * a[near]):
-            return False
+        b = b[b <= 1.5 * hi]
         shaft = reduced.T_shaft @ roots.vectors[:, :len(b)]
         nx = len(reduced.x_rows)
         fraction = forward_fraction(shaft[:nx], shaft[nx:])

@@ -74,10 +74,16 @@ KD_CHANGE = 0.1
 """The scan grid is refined until K_D of every table changes by at most this fraction
 between neighbouring speeds: crossings cluster where K_D dips at a support resonance."""
 DIRECT_SLOPE = 50.0
-"""Above this mean |dh/dW| across a bracket its regula falsi estimate is left to Brent's
-method: next to a support resonance the heavily damped roots have |dh/dW| ~ 1000, and
-their Newton from such an estimate (measured on the literature rotor) left the bracket
-or took 5-6 eigen-solves; elsewhere |dh/dW| is 1.6-36 there."""
+"""Above this mean |dh/dW| across a bracket its regula falsi estimate is replaced by
+Brent's root on the reduced model (to :data:`ESTIMATE_TOLERANCE`): next to a support
+resonance the heavily damped roots have |dh/dW| ~ 1000, and their Newton from the regula
+falsi estimate (measured on the literature rotor) left the bracket for two of three;
+elsewhere |dh/dW| is 1.6-36 there."""
+ESTIMATE_TOLERANCE = 1e-5
+"""Relative tolerance of the Brent estimate of a steep bracket: the reduced roots lie
+1e-5 to 4e-5 from the full model's criticals on the literature rotor (1.6e-5 in the wide
+windows), so a tighter estimate would not start the full model's Newton closer. It took
+16 reduced eigen-solves for the three steep roots there, against 24 at the scan's 1e-10."""
 NEWTON_TOLERANCE = 1e-11
 """Relative step that ends the Newton iterations: in W (:func:`refine`), in lambda
 (:func:`_eigenpair`)."""
@@ -567,11 +573,14 @@ def _brackets(reduced: ReducedModel, range_hz: tuple[float, float], step_hz: flo
 
 def _direct(model: RotorModel, reduced: ReducedModel, a: float, b: float, na: int, nb: int
             ) -> tuple[float, complex, np.ndarray] | None:
-    """A bracket with one crossing refined on the full model straight from the reduced
-    model's regula falsi estimate (no Brent iterations on the reduced model), or None. It
-    counts only if the full model's critical lies inside [a, b]: then the full model has
-    a crossing where the reduced count changes once, Brent's verdict with fewer solves.
-    Not tried where h = f - W is steep across the bracket (:data:`DIRECT_SLOPE`)."""
+    """A bracket with one crossing refined on the full model straight from an estimate on
+    the reduced model, or None: the regula falsi estimate of h = f_k - W across [a, b], or
+    where h is steep across the bracket (:data:`DIRECT_SLOPE`) Brent's root of h to
+    :data:`ESTIMATE_TOLERANCE`. It counts only if the full model's critical lies inside
+    [a, b]: then the full model has a crossing where the reduced count changes once, the
+    verdict of the scan's Brent iterations to 1e-10 and its jump test with fewer solves."""
+    from optirotor.methods.critical import ranked
+
     if abs(nb - na) != 1:
         return None
     k = min(na, nb)
@@ -579,9 +588,13 @@ def _direct(model: RotorModel, reduced: ReducedModel, a: float, b: float, na: in
     if len(fa) <= k or len(fb) <= k:
         return None
     ha, hb = fa[k] - a, fb[k] - b
-    if not ha * hb < 0.0 or abs(hb - ha) > DIRECT_SLOPE * (b - a):
+    if not ha * hb < 0.0:
         return None
-    estimate = a - ha * (b - a) / (hb - ha)
+    if abs(hb - ha) > DIRECT_SLOPE * (b - a):
+        estimate = brentq(lambda speed: ranked(reduced, reduced(speed)[0], k) - speed, a, b,
+                          xtol=ESTIMATE_TOLERANCE * b)
+    else:
+        estimate = a - ha * (b - a) / (hb - ha)
     values, vectors, _ = reduced.roots(estimate)
     if len(values) <= k:
         return None

@@ -46,14 +46,18 @@ class DynamicStiffnessTable:
     """Real and imaginary parts as two columns of one spline: the same coefficients and
     values, bit for bit, as a spline of each, in one evaluation."""
 
+    _range: tuple[float, float] = field(init=False, repr=False, compare=False)
+
     def __post_init__(self) -> None:
         parts = np.column_stack([self.dynamic_stiffness.real, self.dynamic_stiffness.imag])
         object.__setattr__(self, "_spline", CubicSpline(self.frequency_hz, parts))
+        object.__setattr__(self, "_range", (float(self.frequency_hz[0]),
+                                            float(self.frequency_hz[-1])))
 
     @property
     def range_hz(self) -> tuple[float, float]:
         """Lowest and highest frequency the table answers for."""
-        return float(self.frequency_hz[0]), float(self.frequency_hz[-1])
+        return self._range
 
     def resonances_hz(self) -> list[float]:
         """Frequencies of the local minima of |K_D| on the table's nodes (the support
@@ -70,10 +74,14 @@ class DynamicStiffnessTable:
 
     def __call__(self, frequency_hz: float | np.ndarray, derivative: int = 0) -> np.ndarray:
         """K_D (or its ``derivative``-th frequency derivative per Hz) at ``frequency_hz``."""
-        f = np.asarray(frequency_hz, dtype=float)
-        if f.size and not self.covers(float(f.min()), float(f.max())):
+        if isinstance(frequency_hz, float):  # the inner loops' scalars: no array reductions
+            f, lowest, highest = frequency_hz, frequency_hz, frequency_hz
+        else:
+            f = np.asarray(frequency_hz, dtype=float)
+            lowest, highest = (float(f.min()), float(f.max())) if f.size else (None, None)
+        if lowest is not None and not self.covers(lowest, highest):
             a, b = self.range_hz
-            raise ProblemError(f"dynamic stiffness asked at {float(f.min()):g}-{float(f.max()):g} "
+            raise ProblemError(f"dynamic stiffness asked at {lowest:g}-{highest:g} "
                                f"Hz, outside the table's {a:g}-{b:g} Hz (no extrapolation)",
                                self.file, f"support {self.support}" if self.support else None)
         return self.unchecked(f, derivative)
@@ -81,7 +89,11 @@ class DynamicStiffnessTable:
     def unchecked(self, frequency_hz: float | np.ndarray, derivative: int = 0) -> np.ndarray:
         """As calling the table, without the range check: for inner loops whose whole
         frequency range was checked once with :meth:`covers` or a call."""
-        f = np.clip(frequency_hz, *self.range_hz)
+        lo, hi = self._range
+        if isinstance(frequency_hz, float):  # the inner loops' scalars: np.clip costs more
+            f = min(max(frequency_hz, lo), hi)
+        else:
+            f = np.clip(frequency_hz, lo, hi)
         parts = self._spline(f, derivative)
         return parts[..., 0] + 1j * parts[..., 1]
 

@@ -220,6 +220,36 @@ def test_a_root_refined_from_the_regula_falsi_estimate_must_lie_in_its_bracket(l
     assert _direct(literature, reduced, 160.2244, 160.25, 0, 1) is None
 
 
+def test_a_steep_bracket_refined_from_a_loose_brent_estimate_is_brents_critical(literature):
+    # the three crossings next to S1's resonance (334-337 Hz, |dh/dW| ~ 1000) are estimated
+    # by Brent's method on the wide-basis reduction to 1e-5 only (ESTIMATE_TOLERANCE) and
+    # accepted when the full-model Newton lands inside the bracket. The scan's own route,
+    # Brent to 1e-10 with its jump test and then the same Newton, must give the same
+    # critical: both Newtons converge to one root of the full model, to their 1e-11 steps
+    # (1e-10 relative leaves room for the last iterate's rounding)
+    from optirotor.methods.critical import _resolve
+    from optirotor.methods.tabulated_critical import DIRECT_SLOPE, _direct, _estimates, refine
+
+    steep = []
+    for (a, b, na, nb), reduced in _estimates(literature, (0.0, 500.0), 1.0):
+        k = min(na, nb)
+        h = [reduced(s)[0][k] - s for s in (a, b)]
+        if abs(h[1] - h[0]) > DIRECT_SLOPE * (b - a):
+            steep.append((a, b, na, nb, reduced))
+    assert len(steep) == 3 and all(333.0 < a < b < 338.0 for a, b, *_ in steep)
+    for a, b, na, nb, reduced in steep:
+        direct = _direct(literature, reduced, a, b, na, nb)
+        assert direct is not None and a <= direct[0] <= b
+        found, warnings = [], []
+        _resolve(reduced, a, b, na, nb, found, warnings, 500.0)
+        assert warnings == [] and len(found) == 1
+        values, vectors, _ = reduced.roots(found[0].speed_hz)
+        k = int(np.argmin(np.abs(values.imag / TWO_PI - found[0].speed_hz)))
+        speed, _, _ = refine(reduced.system, found[0].speed_hz, values[k],
+                             reduced.basis @ vectors[:, k])
+        assert speed == pytest.approx(direct[0], rel=1e-10)
+
+
 def test_the_batched_reduced_evaluation_equals_one_state_space_per_speed(literature):
     # the scan's batch (block-solved state matrices, displacements and forward fractions
     # of all speeds at once) against StateSpace.of_matrices per speed, on the K_D-refined

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import re
 import signal
 import sqlite3
 import subprocess
@@ -119,6 +120,18 @@ def test_a_store_of_another_exploration_is_refused(tmp_path):
                           workers=1)
 
 
+def test_a_store_written_by_another_optirotor_version_is_not_resumed(tmp_path, monkeypatch):
+    # its designs were analysed by other code: resuming would mix two codes' results
+    problem = optirotor.load_problem(DESIGN)
+    optirotor.explore(problem, method="lhs", samples=2, store=tmp_path / "x.sqlite", workers=1)
+    version = optirotor.__version__
+    monkeypatch.setattr(optirotor, "__version__", "99.0")
+    with pytest.raises(optirotor.ProblemError, match=r"holds another exploration \(optirotor "
+                       rf"{re.escape(version)} there, 99.0 here\)"):
+        optirotor.explore(problem, method="lhs", samples=2, store=tmp_path / "x.sqlite",
+                          workers=1)
+
+
 def test_a_local_cluster_has_the_workers_asked_for(tmp_path, monkeypatch):
     # and they start with the analysis imported, without what a design does not need
     # (the sampling, CasADi, plotting)
@@ -221,8 +234,8 @@ def test_a_store_of_an_older_key_format_is_refused_naming_what_differs(tmp_path)
         db.execute("INSERT INTO exploration VALUES (?)", (json.dumps(
             {"problem": "0123456789abcdef", "method": "lhs", "samples": 2, "seed": 1,
              "spread": 0.2}),))
-    with pytest.raises(optirotor.ProblemError, match=r"format \(none\) there, 2 here; problem "
-                       r".*another optirotor version"):
+    with pytest.raises(optirotor.ProblemError, match=r"format \(none\) there, 3 here; optirotor "
+                       r"\(none\) there, .* here; problem .*another optirotor version"):
         optirotor.explore(optirotor.load_problem(DESIGN), method="lhs", samples=2, store=store,
                           workers=1)
 

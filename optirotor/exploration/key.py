@@ -5,7 +5,9 @@ dataclass in it, the support tables' arrays to the bit) and the sample's setting
 problem *file* is not read: a problem changed in memory gets a new key, and so does one
 reloaded after a referenced data file (a support table) changed, since the table's values
 are in the problem. Provenance (the file a problem or a table was read from) is left out:
-the same problem loaded from another working directory keeps its key.
+the same problem loaded from another working directory keeps its key. The optirotor version
+is in the key too: a store written by another version is not resumed (its designs were
+analysed by other code), the refusal naming both versions.
 
 Examples
 --------
@@ -16,7 +18,7 @@ Examples
 ...                        "lhs", 16, 1, 0.2)
 True
 >>> sorted(key)
-['format', 'method', 'problem', 'samples', 'seed', 'spread']
+['format', 'method', 'optirotor', 'problem', 'samples', 'seed', 'spread']
 """
 
 from __future__ import annotations
@@ -28,8 +30,9 @@ from pathlib import PurePath
 
 import numpy as np
 
-KEY_FORMAT = 2
-"""1: the problem file's bytes (before issue 6's fix); 2: the in-memory problem."""
+KEY_FORMAT = 3
+"""1: the problem file's bytes (before issue 6's fix); 2: the in-memory problem; 3: with the
+optirotor version."""
 PROVENANCE = frozenset({"source", "file"})
 """Field names (and dict keys: a realised support's report) that say where a value came
 from, not what it is."""
@@ -79,9 +82,12 @@ def problem_digest(problem) -> str:
 
 
 def exploration_key(problem, method: str, samples: int, seed: int, spread: float) -> dict:
-    """The key of an exploration's store: the problem's digest and the sample's settings."""
-    return {"format": KEY_FORMAT, "problem": problem_digest(problem), "method": method,
-            "samples": samples, "seed": seed, "spread": spread}
+    """The key of an exploration's store: the problem's digest, the sample's settings and
+    the optirotor version that analyses the designs."""
+    from optirotor import __version__
+
+    return {"format": KEY_FORMAT, "optirotor": __version__, "problem": problem_digest(problem),
+            "method": method, "samples": samples, "seed": seed, "spread": spread}
 
 
 __all__ = ["KEY_FORMAT", "canonical", "exploration_key", "problem_digest"]

@@ -87,6 +87,9 @@ def test_the_table_method_finds_every_physical_critical_and_flags_what_it_adds()
     for s in extra:
         assert _nearest_resonance(problem, s) is not None
         assert found[s].log_dec > 1.0
+    # plain floats whichever route refined them (numpy scalars print as np.float64(...))
+    assert all(type(v) is float for c in found.values()
+               for v in (c.speed_hz, c.log_dec, c.forward_fraction))
 
 
 def test_tables_are_what_the_generator_writes(tmp_path, monkeypatch):

@@ -44,6 +44,10 @@ class CriticalSpeed:
     forward_fraction: float
     """Forward fraction of the critical mode."""
 
+    def __post_init__(self) -> None:  # plain floats, whichever route computed them
+        for name in ("speed_hz", "log_dec", "forward_fraction"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+
 
 class ForwardModes:
     """Forward-dominant damped frequencies of a model as a function of spin speed."""

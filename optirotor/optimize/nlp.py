@@ -53,6 +53,10 @@ IPOPT_OPTIONS = {
     # 20 pairs instead of 6: multi_support (25 variables) 30 -> 27 evaluations at B0 =
     # 0.01 I; the 1-4 variable cases unchanged.
     "ipopt.limited_memory_max_history": 20,
+    # the L-BFGS pairs as extra rows of one factorised system instead of Sherman-Morrison
+    # corrections (2 x 20 extra solves per iteration): the same iterates and evaluations on
+    # every benchmark case, multi_support's NLP 0.23 -> 0.20 s (Ipopt's own time ~60 -> ~30 ms)
+    "ipopt.limited_memory_aug_solver": "extended",
     # mu_strategy is already "adaptive" (Ipopt's default with a limited-memory Hessian);
     # "monotone" took 16-50 iterations, more on jeffcott and multi_support.
     "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",

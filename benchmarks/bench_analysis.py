@@ -72,8 +72,11 @@ def optirotor_times() -> dict[str, float]:
     }
 
 
-TABLE_ROUNDS = 7
-"""Rounds of the tabulated-support comparison (each call once per round)."""
+TABLE_ROUNDS = 21
+"""Rounds of the tabulated-support comparison (each call once per round). The static
+critical speeds (a few large eigen-solves) are slowed more by other jobs than the table
+route (many small ones), so the fastest rounds alone can differ from a typical round: both
+the fastest-round ratio and the median of the rounds' own ratios are printed."""
 
 
 def tabulated_times() -> dict[str, float]:
@@ -101,12 +104,20 @@ def tabulated_times() -> dict[str, float]:
         calls[f"{kind}_sweep_s"] = lambda m=model, g=grid: unbalance_sweep(m, g)
     # the kinds take turns, round after round, so a burst of other load on the shared
     # machine hits all of them alike; the fastest round of each is kept
-    times = dict.fromkeys(calls, float("inf"))
+    rounds: dict[str, list[float]] = {key: [] for key in calls}
     for _ in range(TABLE_ROUNDS):
         for key, call in calls.items():
             start = time.perf_counter()
             call()
-            times[key] = min(times[key], time.perf_counter() - start)
+            rounds[key].append(time.perf_counter() - start)
+    times = {key: min(values) for key, values in rounds.items()}
+    for kind in ("table", "realised"):  # the median of each round's ratio to static
+        for part in ("critical", "sweep"):
+            times[f"{kind}_{part}_median_ratio"] = float(np.median(
+                np.divide(rounds[f"{kind}_{part}_s"], rounds[f"static_{part}_s"])))
+        times[f"{kind}_both_median_ratio"] = float(np.median(
+            np.divide(np.add(rounds[f"{kind}_critical_s"], rounds[f"{kind}_sweep_s"]),
+                      np.add(rounds["static_critical_s"], rounds["static_sweep_s"]))))
     model = optirotor.assemble(problems["table"])  # the direct route: full eigen-solves
     settings = problems["table"].analysis
     start = time.perf_counter()
@@ -161,21 +172,26 @@ def main() -> int:
     tab = tabulated_times()
     lines.append("")
     lines.append("literature rotor, two tabulated supports against static supports "
-                 f"(fastest of {TABLE_ROUNDS} interleaved rounds):")
+                 f"({TABLE_ROUNDS} interleaved rounds: fastest round of each, and in brackets "
+                 "the median of the rounds' own ratios):")
     for key, label in (("critical", "critical speeds"), ("sweep", "500-point sweep + forces")):
         static = tab[f"static_{key}_s"]
         lines.append(f"  {label:<26} static {static:.4f} s | table (K_D at W) "
-                     f"{tab[f'table_{key}_s']:.4f} s = {tab[f'table_{key}_s'] / static:.2f}x | "
+                     f"{tab[f'table_{key}_s']:.4f} s = {tab[f'table_{key}_s'] / static:.2f}x "
+                     f"({tab[f'table_{key}_median_ratio']:.2f}x) | "
                      f"realised table {tab[f'realised_{key}_s']:.4f} s = "
-                     f"{tab[f'realised_{key}_s'] / static:.2f}x")
+                     f"{tab[f'realised_{key}_s'] / static:.2f}x "
+                     f"({tab[f'realised_{key}_median_ratio']:.2f}x)")
     both = {k: tab[f"{k}_critical_s"] + tab[f"{k}_sweep_s"] for k in ("static", "table")}
     lines.append(f"  {'both together':<26} static {both['static']:.4f} s | table (K_D at W) "
-                 f"{both['table']:.4f} s = {both['table'] / both['static']:.2f}x")
-    alone = tab["table_critical_s"] / tab["static_critical_s"]
-    together = both["table"] / both["static"]
-    lines.append(f"  target <= 1.5x: critical speeds alone {alone:.2f}x "
-                 f"({'met' if alone <= 1.5 else 'NOT met'}); critical speeds and sweep together "
-                 f"{together:.2f}x ({'met' if together <= 1.5 else 'NOT met'})")
+                 f"{both['table']:.4f} s = {both['table'] / both['static']:.2f}x "
+                 f"({tab['table_both_median_ratio']:.2f}x)")
+    alone = max(tab["table_critical_s"] / tab["static_critical_s"],
+                tab["table_critical_median_ratio"])
+    together = max(both["table"] / both["static"], tab["table_both_median_ratio"])
+    lines.append(f"  target <= 1.5x (the larger of the two readings): critical speeds alone "
+                 f"{alone:.2f}x ({'met' if alone <= 1.5 else 'NOT met'}); critical speeds and "
+                 f"sweep together {together:.2f}x ({'met' if together <= 1.5 else 'NOT met'})")
     lines.append(f"  table critical speeds by the reduced route (scan of a Ritz reduction, "
                  f"every root refined on the full model) against the direct full-model scan "
                  f"(one run): {tab['table_full_scan_critical_s']:.4f} / "

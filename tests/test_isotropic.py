@@ -241,6 +241,48 @@ def test_own_kd_modes_in_complex_coordinates_are_the_two_plane_ones(literature, 
     assert ours.whirl == theirs.whirl
 
 
+def test_own_kd_roots_from_the_batched_template_equal_one_state_space_per_frequency(
+        literature):
+    # the own-K_D scans take K_D at the root's frequency f and the gyroscopic term at the
+    # spin: the template's batch (K_D added to its table rows, B^-1 by blocks) against the
+    # state space built per f (LU of B), full and reduced complex-coordinate models. The
+    # same eigenproblems by two routes, so the same roots to eig's rounding, which is
+    # relative to the largest root of each matrix (6.8e6 Hz here, see the stiff roots
+    # above): 1e-7 relative bounds the frequencies from 1 Hz up, and Re lambda's rounding
+    # (~1e-8 rad/s absolute) moves a log decrement -2 pi Re/omega by ~1e-8 at 1 Hz: 1e-6
+    # relative or 1e-7 absolute
+    from optirotor.methods.isotropic import PlaneReducedModel, plane_of
+    from optirotor.methods.statespace import StateSpace, with_kd
+    from optirotor.methods.tabulated import _ModesWithOwnKD, templated_roots, whirling_roots
+    from optirotor.methods.tabulated_critical import _StateTemplate
+
+    plane = plane_of(literature)
+    frequencies = np.array([1.0, 150.0, 327.0, 333.6, 391.0, 580.0])
+    full = _StateTemplate(plane.M, plane.K, plane.C, plane.G,
+                          [dof for dof, _ in plane.tabulated])
+    reduced = PlaneReducedModel(literature, plane, (0.0, 600.0), 2400.0)
+    for spin in (0.0, 200.0, 450.0):
+        for template, tables, M, K0, C0, G in (
+                (full, plane.tabulated, plane.M, plane.K, plane.C, plane.G),
+                (reduced.template, reduced.tables, reduced.M, reduced.K, reduced.C,
+                 reduced.G)):
+            batch = templated_roots(template, tables, frequencies, spin)
+            assert sorted(batch) == frequencies.tolist()
+            for f in frequencies:
+                K, C = with_kd(K0, C0, tables, f)
+                damped, log_dec, _ = whirling_roots(StateSpace.of_matrices(M, K, C, G), spin)
+                keep = damped >= 1.0
+                assert len(batch[f][0]) == len(damped)
+                np.testing.assert_allclose(batch[f][0][keep], damped[keep], rtol=1e-7)
+                np.testing.assert_allclose(batch[f][1][keep], log_dec[keep], rtol=1e-6,
+                                           atol=1e-7)
+    # and the full scanner takes that route (damped): its roots at f are the batch's
+    scanner = _ModesWithOwnKD(literature, 200.0, True)
+    assert scanner.template is not None
+    np.testing.assert_array_equal(scanner(333.6)[0], templated_roots(
+        full, plane.tabulated, np.array([333.6]), 200.0)[333.6][0])
+
+
 def test_an_x_y_pair_at_rest_lists_both_members(literature):
     # at rest an isotropic rotor's roots are x/y pairs, each found twice by the own-K_D
     # scan; the two listings are the pair's two members (one backward, one forward whirl

@@ -36,11 +36,16 @@ class _ModesWithOwnKD:
 
     def __init__(self, model: RotorModel, speed_hz: float, damped: bool) -> None:
         from optirotor.methods.isotropic import plane_of
+        from optirotor.methods.tabulated_critical import _StateTemplate
 
         self.model, self.speed_hz, self.damped = model, speed_hz, damped
         self.COUNT_FROM_TOP = damped
         self.plane = plane_of(model)  # an isotropic rotor: solved in complex coordinates
         self._known: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        # damped, the first-order form with K_D added to its table rows per f (assembled once)
+        self.template = None if self.plane is None or not damped else _StateTemplate(
+            self.plane.M, self.plane.K, self.plane.C, self.plane.G,
+            [dof for dof, _ in self.plane.tabulated])
 
     def state(self, frequency_hz: float) -> StateSpace:
         return StateSpace(self.model.at_frequency(frequency_hz), self.damped)
@@ -52,9 +57,14 @@ class _ModesWithOwnKD:
         if f not in self._known:
             if self.plane is not None:
                 plane = self.plane
-                K, C = with_kd(plane.K, plane.C, plane.tabulated, f, self.damped)
-                self._known[f] = whirling_roots(
-                    StateSpace.of_matrices(plane.M, K, C, plane.G), self.speed_hz)
+                fast = templated_roots(self.template, plane.tabulated, np.array([f]),
+                                       self.speed_hz)
+                if fast:
+                    self._known.update(fast)
+                else:
+                    K, C = with_kd(plane.K, plane.C, plane.tabulated, f, self.damped)
+                    self._known[f] = whirling_roots(
+                        StateSpace.of_matrices(plane.M, K, C, plane.G), self.speed_hz)
             else:
                 values = self.state(f).eigenvalues(TWO_PI * self.speed_hz)
                 self._known[f] = (values.imag / TWO_PI, -TWO_PI * values.real / values.imag,
@@ -68,11 +78,37 @@ def whirling_roots(state: StateSpace, speed_hz: float
     complex-coordinate state space, forward and backward, ascending: what the two-plane
     state space lists with Im > 0 (a backward root sigma - i omega there is sigma + i omega).
     """
+    return _whirling(np.linalg.eigvals(state.S0 + TWO_PI * speed_hz * state.S1))
+
+
+def _whirling(eigenvalues: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`whirling_roots` of a complex-coordinate state matrix's eigenvalues."""
     from optirotor.methods.isotropic import underdamped
 
-    values = underdamped(np.linalg.eigvals(state.S0 + TWO_PI * speed_hz * state.S1))
+    values = underdamped(eigenvalues)
     omega = np.abs(values.imag)
     return omega / TWO_PI, -TWO_PI * values.real / omega, np.full(len(values), np.nan)
+
+
+def templated_roots(template, tables: list[tuple[int, object]], frequencies_hz: np.ndarray,
+                    speed_hz: float) -> dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """:func:`whirling_roots` at spin ``speed_hz`` with K_D at each of ``frequencies_hz``,
+    from a complex-coordinate :class:`~optirotor.methods.tabulated_critical._StateTemplate`
+    (``tables``: its [(row, table)]): the state matrices and their eigenvalues as one batch,
+    for the frequencies where the template's layout holds (the others are left out; none
+    without a template)."""
+    from optirotor.methods.tabulated_critical import table_values
+
+    if template is None or not len(frequencies_hz):
+        return {}
+    frequencies = np.asarray(frequencies_hz, dtype=float)
+    w, kd = TWO_PI * frequencies, table_values(tables, frequencies)
+    fast = template.applies(w, kd)
+    if not fast.any():
+        return {}
+    values = np.linalg.eigvals(template.matrices(w[fast], kd[fast],
+                                                 np.full(int(fast.sum()), TWO_PI * speed_hz)))
+    return {float(f): _whirling(lam) for f, lam in zip(frequencies[fast], values, strict=True)}
 
 
 def table_range_hz(model: RotorModel) -> tuple[float, float]:
@@ -121,9 +157,22 @@ class _ReducedOwnKD:
         self.reduced, self.speed_hz, self.damped = reduced, speed_hz, damped
         self.COUNT_FROM_TOP = damped
         self.plane = isinstance(reduced, PlaneReducedModel)  # complex coordinates
+        self._known: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+    def evaluate(self, frequencies_hz: np.ndarray) -> None:
+        """Solve the frequencies not solved yet in one batch (complex coordinates, damped;
+        otherwise each is solved when asked for)."""
+        if self.plane and self.damped:
+            todo = np.array([f for f in dict.fromkeys(map(float, frequencies_hz))
+                             if f not in self._known])
+            self._known.update(templated_roots(self.reduced.template, self.reduced.tables,
+                                               todo, self.speed_hz))
 
     def __call__(self, frequency_hz: float):
-        state = self.reduced.state(frequency_hz, self.damped)
+        f = float(frequency_hz)
+        if f in self._known:
+            return self._known[f]
+        state = self.reduced.state(f, self.damped)
         if self.plane:
             return whirling_roots(state, self.speed_hz)
         values = state.eigenvalues(TWO_PI * self.speed_hz)
@@ -155,6 +204,7 @@ def _reduced_roots(model: RotorModel, full: _ModesWithOwnKD, span: tuple[float, 
     try:
         reduced = _ReducedOwnKD(_reduction(model, full.plane, span, CUTOFF_FACTOR * hi),
                                 full.speed_hz, full.damped)
+        reduced.evaluate(grid)
         estimates, warnings = scan_crossings(reduced, span, 0.0, grid)
     except (np.linalg.LinAlgError, ValueError):
         return None

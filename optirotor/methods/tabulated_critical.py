@@ -291,18 +291,22 @@ class _StateTemplate:
         self.base_damping = np.diag(C)[rows]
 
     def applies(self, w: np.ndarray, kd: np.ndarray) -> np.ndarray:
-        """Per speed (w rad/s, K_D per table row): True where this layout is the state's."""
+        """Per frequency (w rad/s, at which K_D was taken, per table row): True where this
+        layout is the state's."""
         moving = w > 0.0
         damping = self.base_damping + kd.imag / np.where(moving, w, 1.0)[:, None]
         return moving & np.all((damping != 0.0) | ~self.needs_damping, axis=1)
 
-    def matrices(self, w: np.ndarray, kd: np.ndarray) -> np.ndarray:
-        """State matrices B^-1 (A0 + W A1) at speeds w (rad/s) with K_D per table row.
+    def matrices(self, w: np.ndarray, kd: np.ndarray, spin: np.ndarray | None = None
+                 ) -> np.ndarray:
+        """State matrices B^-1 (A0 + Omega A1) with K_D taken at w (rad/s) per table row
+        (Im K_D / w its damping), at spin speeds ``spin`` (rad/s; default w itself, as at a
+        critical speed).
 
         B = [[I, 0, 0], [0, M, C_vq], [0, 0, C_qq]] is block upper triangular, and only its
         C_qq block (the first-order rows) changes with K_D: the q rows are solved with that
         small block, the v rows with M^-1 (once), the displacement rows are A's own."""
-        A = self.A0 + w[:, None, None] * self.A1
+        A = self.A0 + (w if spin is None else spin)[:, None, None] * self.A1
         Cqq = np.repeat(self.B[None, self.q1, self.q1], len(w), axis=0)
         n_m = self.q1.start - self.v.start
         for (i, j), (k, m, first), value in zip(self.stiffness_entries, self.damping_entries,

@@ -154,15 +154,17 @@ def test_a_count_jump_at_a_zero_of_re_kd_gets_brents_verdict(literature):
 
 
 @pytest.mark.parametrize("spin", [0.0, 200.0])
-def test_own_kd_modes_by_the_reduced_route_are_the_full_scans(literature, spin):
+def test_own_kd_modes_by_the_reduced_route_are_the_full_scans(literature, spin, monkeypatch):
     # the Campbell diagram's roots with each K_D at its own frequency: the reduced route
-    # (scan of the reduction, Brent on the full model in brackets and local windows) against
+    # (scan of the reduction; a root alone in a bracket by Newton on the full model, the
+    # others by Brent on the full model in brackets and local windows) against
     # the scan of the full model on the same K_D-refined grid; both refine to 1e-10 of the
     # 600 Hz table range. Spin 0 has the steep, heavily damped pairs next to the support
     # resonance (334.32, 335.46, 337.16 Hz) that the reduction places up to 0.4 Hz off, so
     # the route's local windows are exercised. There the x/y pairs are double roots, which
     # an eigen-solver returns only to ~sqrt(eps) = 1.5e-8 relative (measured: 1.0e-8 at
     # 158.30 Hz), so the two routes are compared to 2 sqrt(eps)
+    from optirotor.methods import tabulated
     from optirotor.methods.tabulated import (
         _ModesWithOwnKD,
         _reduced_roots,
@@ -170,6 +172,10 @@ def test_own_kd_modes_by_the_reduced_route_are_the_full_scans(literature, spin):
     )
     from optirotor.methods.tabulated_critical import kd_grid
 
+    newton = []
+    original = tabulated._newton_root
+    monkeypatch.setattr(tabulated, "_newton_root",
+                        lambda *args: newton.append(original(*args)) or newton[-1])
     full = _ModesWithOwnKD(literature, spin, True)
     lo, hi = table_range_hz(literature)
     span = (max(lo, 1e-6), hi)
@@ -177,6 +183,9 @@ def test_own_kd_modes_by_the_reduced_route_are_the_full_scans(literature, spin):
     fast, _ = _reduced_roots(literature, full, span, grid, 14)
     reference, _ = scan_crossings(full, span, 1.0, grid)
     assert len(fast) == min(14, len(reference)) >= 12
+    # spinning, the roots are simple and most are Newton's; at rest they are x/y pairs
+    # (double roots, left to Brent's bisection)
+    assert (sum(r is not None for r in newton) >= 4) == (spin > 0.0)
     np.testing.assert_allclose([c.speed_hz for c in fast],
                                [c.speed_hz for c in reference[:14]], rtol=3e-8, atol=0)
 

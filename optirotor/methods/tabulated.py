@@ -229,12 +229,51 @@ def _reduced_roots(model: RotorModel, full: _ModesWithOwnKD, span: tuple[float, 
             intervals = count_changes(full, (a, b), 0.0, points)
         if na != n_last:
             return None
-        for interval in intervals:
-            _resolve(full, *interval, found, more, hi)
+        for interval in intervals:  # Newton where one estimate has a one-count bracket
+            p, q, n_p, n_q = interval
+            alone = [speeds[i] for i in inside if p <= speeds[i] <= q]
+            newton = _newton_root(reduced, alone[0], p, q) \
+                if len(alone) == 1 and abs(n_q - n_p) == 1 else None
+            if newton is not None:
+                found.append(newton)
+            else:
+                _resolve(full, *interval, found, more, hi)
         done, last, n_last = inside[-1] + 1, b, nb
     if more or len(found) < modes and n_last != count(hi):
         return None
     return sorted(found, key=lambda c: c.speed_hz)[:max(modes, 0)], []
+
+
+def _newton_root(reduced: _ReducedOwnKD, estimate: float, a: float, b: float):
+    """The full model's own-K_D root in the bracket [a, b] (across which the full model's
+    count changes by one) by Newton on the full complex-coordinate model
+    (:func:`~optirotor.methods.tabulated_critical.refine` at the fixed spin) from the
+    reduced model's root at ``estimate``, or None (then Brent's method on the full model):
+    where it lands inside the bracket it finds what Brent's method would, a root of the full
+    model in a bracket with one count change, with ~5 small linear solves instead of ~8
+    full eigen-solves. Complex coordinates (isotropic rotors), damped, only."""
+    from optirotor.methods.critical import CriticalSpeed
+    from optirotor.methods.tabulated_critical import refine
+
+    if not (reduced.plane and reduced.damped):
+        return None
+    model = reduced.reduced
+    state = model.state(estimate, True)
+    values, vectors = np.linalg.eig(state.S0 + TWO_PI * reduced.speed_hz * state.S1)
+    underdamped = np.abs(values.imag) > 1e-7 * np.abs(values)
+    if not underdamped.any():
+        return None
+    k = int(np.argmin(np.where(underdamped, np.abs(np.abs(values.imag) - TWO_PI * estimate),
+                               np.inf)))
+    try:
+        root, value, _ = refine(model.system, estimate, values[k],
+                                model.basis @ state.displacements(vectors[:, [k]])[:, 0],
+                                spin_hz=reduced.speed_hz)
+    except (ArithmeticError, np.linalg.LinAlgError):
+        return None
+    if not a <= root <= b:
+        return None
+    return CriticalSpeed(root, -TWO_PI * value.real / abs(value.imag), math.nan)
 
 
 LOCAL_WINDOW = 0.01

@@ -435,8 +435,8 @@ def _eigenpair(model: RotorModel, speed_hz: float, value: complex, vector: np.nd
     return lam, x, -(left.conj() @ dZx)
 
 
-def refine(model: RotorModel, speed_hz: float, value: complex, vector: np.ndarray
-           ) -> tuple[float, complex, np.ndarray]:
+def refine(model: RotorModel, speed_hz: float, value: complex, vector: np.ndarray,
+           spin_hz: float | None = None) -> tuple[float, complex, np.ndarray]:
     """The full model's critical speed (Hz) next to a reduced estimate, with its root and
     displacement vector: Newton on (x, lambda, W) together for Z(lambda, W) x = 0,
     c^H x = 1 and Im lambda = W. Each step solves the bordered system once for two
@@ -447,8 +447,14 @@ def refine(model: RotorModel, speed_hz: float, value: complex, vector: np.ndarra
     ArithmeticError (the caller falls back), not the tables' input error. ``model`` may
     also be an isotropic rotor's complex-coordinate system
     (:meth:`~optirotor.methods.isotropic.Plane.system`; ``vector`` then on its dofs): the
-    same equations on half the dofs."""
+    same equations on half the dofs.
+
+    With ``spin_hz`` the spin is fixed and W is the frequency at which K_D is taken: the
+    own-K_D root |Im lambda| = W of :mod:`optirotor.methods.tabulated` (dZ/dW then without
+    the gyroscopic term; a root with Im lambda < 0, a backward one in complex coordinates,
+    is held to -Im lambda = W)."""
     n = len(vector)
+    sign = -1.0 if spin_hz is not None and complex(value).imag < 0.0 else 1.0
     c = vector / np.vdot(vector, vector)
     x, lam, w = vector / np.vdot(c, vector), complex(value), TWO_PI * speed_hz
     J = np.zeros((n + 1, n + 1), dtype=complex)
@@ -462,19 +468,19 @@ def refine(model: RotorModel, speed_hz: float, value: complex, vector: np.ndarra
             raise ArithmeticError("critical-speed Newton left the tables' range")
         dofs, kd, dkd = _support_terms(model, w / TWO_PI)
         K, C = _with_kd(model, dofs, kd, w)
-        D = C + w * model.G
+        D = C + (w if spin_hz is None else TWO_PI * spin_hz) * model.G
         Z = lam**2 * model.M + lam * D + K
         J[:n, :n], J[:n, n] = Z, (2 * lam * model.M + D) @ x
         rhs[:n, 0], rhs[n, 0] = -(Z @ x), 1.0 - np.vdot(c, x)
         # dZ/domega x = lambda (G + dC) x + dK x, dK and dC diagonal on the support dofs
-        rhs[:n, 1] = -lam * (model.G @ x)
+        rhs[:n, 1] = -lam * (model.G @ x) if spin_hz is None else 0.0
         rhs[dofs, 1] -= (lam * (dkd.imag / w - kd.imag / w**2) + dkd.real) * x[dofs]
         (u, v) = scipy.linalg.lu_solve(scipy.linalg.lu_factor(J, check_finite=False), rhs,
                                        check_finite=False).T
-        denominator = 1.0 - v[n].imag
+        denominator = 1.0 - sign * v[n].imag
         if denominator == 0.0:
             raise ArithmeticError("critical-speed Newton: zero slope")
-        step = (lam.imag + u[n].imag - w) / denominator
+        step = (sign * (lam.imag + u[n].imag) - w) / denominator
         change = u[n] + v[n] * step
         x, lam, w = x + u[:n] + v[:n] * step, lam + change, w + step
         if abs(step) <= NEWTON_TOLERANCE * w and abs(change) <= NEWTON_TOLERANCE * abs(lam):

@@ -192,6 +192,53 @@ def test_forward_modes_in_complex_coordinates_are_the_two_plane_ones(name, monke
 
 
 @pytest.mark.parametrize("name", STATIC_ROTORS)
+def test_modal_analysis_in_complex_coordinates_is_the_two_plane_one(name, monkeypatch):
+    # modes_at on the complex-coordinate state space (PlaneStateSpace) against the real
+    # two-plane one, damped and undamped, at rest and spinning: the same roots to the
+    # eigen-solvers' rounding (as above: 1e-7, at rest 1e-6 for the x/y double roots, log
+    # decrements 1e-7 absolute; and absolute rounding eps |lambda_max|, ~4e-10 Hz with the
+    # 1.7e6 Hz roots of jeffcott_support_mass, measured 5.8e-10 Hz on its 0.0054 Hz damped
+    # root: 1e-8 Hz), the same whirl labels, and the same shapes up to their phase: on a
+    # circular orbit |x| = |y| at the peak node, so which of the two the normalisation
+    # makes real is a tie (x in complex coordinates, where the orbits are exactly circular;
+    # whichever rounding favours in the two-plane route). So |x|, |y| are compared (to
+    # 1e-6 of the largest orbit, which is 1; measured <= 1e-7), the x/y pairs at rest
+    # included: the two-plane solver's pair is rotated into its backward and forward
+    # circular modes (separate_degenerate). Modes of one whirl at one frequency (a cluster
+    # within 1e-6: jeffcott_support_mass has two forward modes 1e-8 apart at 15.67 Hz,
+    # spinning, damped) have no individual shapes, only a subspace, which is compared by
+    # its principal angles (cosines above 1 - 1e-9)
+    from optirotor.methods.modal import modal_analysis
+
+    model = optirotor.assemble(optirotor.load_problem(ROOT / "problems" / f"{name}.toml"))
+    hi = model.problem.analysis.speed_range_hz[1]
+    cases = [(speed, damped) for speed in (0.0, 0.37 * hi) for damped in (False, True)]
+    ours = [modal_analysis(model, speed, damped, modes=8) for speed, damped in cases]
+    _two_plane(monkeypatch)
+    for (speed, damped), mine in zip(cases, ours, strict=True):
+        theirs = modal_analysis(model, speed, damped, modes=8)
+        np.testing.assert_allclose(mine.damped_hz, theirs.damped_hz,
+                                   rtol=1e-6 if speed == 0.0 else 1e-7, atol=1e-8)
+        np.testing.assert_allclose(mine.log_dec, theirs.log_dec, rtol=1e-6, atol=1e-7)
+        assert mine.whirl == theirs.whirl
+        np.testing.assert_allclose(mine.forward_fraction, theirs.forward_fraction, atol=1e-9)
+        a = np.hstack([mine.shape_x, mine.shape_y])
+        b = np.hstack([theirs.shape_x, theirs.shape_y])
+        f = np.array(theirs.damped_hz)
+        groups, start = [], 0
+        for k in range(1, len(f) + 1):
+            if k == len(f) or abs(f[k] - f[start]) > 1e-6 * abs(f[start]) \
+                    or theirs.whirl[k] != theirs.whirl[start]:
+                groups.append((start, k))
+                start = k
+        for start, stop in groups:
+            if stop - start == 1:
+                np.testing.assert_allclose(np.abs(a[start]), np.abs(b[start]), atol=1e-6)
+            qa, qb = np.linalg.qr(a[start:stop].T)[0], np.linalg.qr(b[start:stop].T)[0]
+            assert np.linalg.svd(qa.conj().T @ qb, compute_uv=False).min() > 1.0 - 1e-9
+
+
+@pytest.mark.parametrize("name", STATIC_ROTORS)
 def test_static_critical_speeds_in_complex_coordinates_are_the_two_plane_ones(name,
                                                                               monkeypatch):
     # both routes are Newton from the same undamped seeds, each accepting a step below

@@ -26,6 +26,7 @@ import numpy as np
 
 from optirotor.methods.statespace import (
     OVERDAMPED_TOLERANCE,
+    Roots,
     StateSpace,
     condense_static,
     with_kd,
@@ -151,6 +152,49 @@ def whirling(values: np.ndarray) -> np.ndarray:
     """Damped frequencies (rad/s) of every underdamped root, forward and backward, ascending:
     the real model's roots with Im > 0."""
     return np.abs(underdamped(values).imag)
+
+
+class PlaneStateSpace:
+    """The underdamped roots of an isotropic model with their real-model displacement
+    vectors, as :meth:`StateSpace.roots` lists them (Im > 0, ascending), from the state
+    space of the complex-coordinate equation: one eigen-solve of half the size. A forward
+    root lambda (Im > 0) has the real mode q_X = v, q_Y = -i v; a backward one (Im < 0) is
+    the real model's conjugate root with the conjugate mode q_X = conj(v), q_Y = i conj(v).
+    Every mode whirls on circles, exactly forward or backward; at rest the two members of an
+    x/y pair are these two circular modes. At rest the state matrix is real and is solved in
+    real arithmetic: on the near-massless shaft of the closed-form tests (roots up to 2e8 Hz)
+    the complex solver put the 18.398 Hz root 1.9e-7 off the closed form, the real one 7e-8
+    (the two-plane solver 7.5e-9 and 2.6e-7 for the pair's two members)."""
+
+    def __init__(self, plane: Plane, damped: bool = True) -> None:
+        C = plane.C if damped else np.zeros_like(plane.C)
+        self.state = StateSpace.of_matrices(plane.M, plane.K, C, plane.G)
+        self.lift = plane.lift()
+
+    def roots(self, speed_rad_s: float) -> Roots:
+        """Underdamped roots at spin speed ``speed_rad_s`` with displacement vectors on every
+        dof of the real model."""
+        import scipy.linalg
+
+        S = self.state.S0 + speed_rad_s * self.state.S1
+        if not S.imag.any():  # at rest: a real matrix, solved in real arithmetic
+            S = S.real
+        values, vectors = scipy.linalg.eig(S, check_finite=False, overwrite_a=True)
+        keep = np.abs(values.imag) > OVERDAMPED_TOLERANCE * np.abs(values)
+        values, vectors = values[keep], self.state.displacements(vectors[:, keep])
+        q = self.lift @ vectors
+        backward = values.imag < 0.0
+        values = np.where(backward, values.conj(), values)
+        q[:, backward] = q[:, backward].conj()
+        order = np.argsort(values.imag, kind="stable")
+        return Roots(values[order], q[:, order])
+
+
+def modal_state(model: RotorModel, damped: bool = True) -> StateSpace | PlaneStateSpace:
+    """The state space whose roots :func:`~optirotor.methods.modal.modes_at` lists: in
+    complex coordinates when the model is isotropic (:func:`plane_of`), else both planes."""
+    plane = plane_of(model)
+    return StateSpace(model, damped) if plane is None else PlaneStateSpace(plane, damped)
 
 
 class PlaneReducedModel:

@@ -7,7 +7,6 @@ import math
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from optirotor.methods.statespace import StateSpace
 from optirotor.methods.whirl import forward_fraction, separate_degenerate, whirl_label
 from optirotor.model.assembly import RotorModel
 from optirotor.results.modal import CampbellResult, ModalResult
@@ -21,15 +20,18 @@ def shaft_rows(model: RotorModel) -> tuple[np.ndarray, np.ndarray]:
     return 4 * nodes, 4 * nodes + 1
 
 
-def modes_at(state: StateSpace, model: RotorModel, speed_hz: float,
+def modes_at(state, model: RotorModel, speed_hz: float,
              modes: int | None = None) -> ModalResult:
-    """Modes of ``state`` at spin speed ``speed_hz`` (lowest ``modes`` by damped frequency).
+    """Modes of ``state`` (a :class:`~optirotor.methods.statespace.StateSpace` or
+    :class:`~optirotor.methods.isotropic.PlaneStateSpace` of ``model``) at spin speed
+    ``speed_hz`` (lowest ``modes`` by damped frequency).
 
     Examples
     --------
     >>> import optirotor
     >>> model = optirotor.assemble(optirotor.load_problem("problems/jeffcott.toml"))
-    >>> result = modes_at(StateSpace(model, damped=False), model, 0.0, modes=2)
+    >>> from optirotor.methods.isotropic import modal_state
+    >>> result = modes_at(modal_state(model, damped=False), model, 0.0, modes=2)
     >>> result.whirl
     ['backward', 'forward']
     """
@@ -68,8 +70,11 @@ def _normalise(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def modal_analysis(model: RotorModel, speed_hz: float = 0.0, damped: bool = True,
                    modes: int | None = None) -> ModalResult:
-    """Complex modes at one speed (damping removed when ``damped`` is False)."""
-    return modes_at(StateSpace(model, damped), model, speed_hz, modes)
+    """Complex modes at one speed (damping removed when ``damped`` is False); an isotropic
+    model is solved in complex coordinates (:func:`~optirotor.methods.isotropic.modal_state`)."""
+    from optirotor.methods.isotropic import modal_state
+
+    return modes_at(modal_state(model, damped), model, speed_hz, modes)
 
 
 def _mac(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
@@ -87,7 +92,9 @@ def campbell(model: RotorModel, speeds_hz: list[float] | tuple[float, ...], mode
     Tracks are assigned by maximum total MAC (Hungarian assignment), so crossing and
     veering modes keep their identity when their shapes do.
     """
-    state = StateSpace(model, damped)
+    from optirotor.methods.isotropic import modal_state
+
+    state = modal_state(model, damped)
     rows = [modes_at(state, model, s, modes) for s in speeds_hz]
     return tracked_campbell(rows)
 

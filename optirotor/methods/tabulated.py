@@ -47,8 +47,19 @@ class _ModesWithOwnKD:
             self.plane.M, self.plane.K, self.plane.C, self.plane.G,
             [dof for dof, _ in self.plane.tabulated])
 
-    def state(self, frequency_hz: float) -> StateSpace:
-        return StateSpace(self.model.at_frequency(frequency_hz), self.damped)
+    def state(self, frequency_hz: float):
+        """The model with K_D at ``frequency_hz`` as :func:`~optirotor.methods.modal.modes_at`
+        solves it (complex coordinates when isotropic)."""
+        from optirotor.methods.isotropic import PlaneStateSpace
+
+        at = self.model.at_frequency(frequency_hz)
+        if self.plane is None:
+            return StateSpace(at, self.damped)
+        from optirotor.methods.isotropic import plane_of
+
+        plane = plane_of(at)
+        return StateSpace(at, self.damped) if plane is None else PlaneStateSpace(plane,
+                                                                               self.damped)
 
     def __call__(self, frequency_hz: float):
         """Each f solved once: the scans ask again for the points that bound their brackets
@@ -322,5 +333,7 @@ def campbell_own_kd(model: RotorModel, speeds_hz, modes: int) -> tuple[CampbellR
 
 def campbell_running_speed_kd(model: RotorModel, speeds_hz, modes: int) -> CampbellResult:
     """Campbell diagram with K_D evaluated at the running speed (the literature's figure)."""
-    rows = [modes_at(StateSpace(model.at_frequency(s)), model, s, modes) for s in speeds_hz]
+    from optirotor.methods.isotropic import modal_state
+
+    rows = [modes_at(modal_state(model.at_frequency(s)), model, s, modes) for s in speeds_hz]
     return tracked_campbell(rows)

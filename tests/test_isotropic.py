@@ -341,3 +341,48 @@ def test_an_x_y_pair_at_rest_lists_both_members(literature):
     for k in range(0, 8, 2):
         assert rest.natural_hz[k] == pytest.approx(rest.natural_hz[k + 1], rel=1e-8)
         assert sorted(rest.whirl[k:k + 2]) == ["backward", "forward"]
+
+
+@pytest.mark.parametrize("name", ["aero_hp_rotor_design", "jeffcott_design"])
+def test_the_nlp_criticals_in_complex_coordinates_are_the_two_plane_pencils(name,
+                                                                            monkeypatch):
+    # the optimiser's undamped forward criticals and d W / d v: the real pencil
+    # (k - mu (m - g)) of half the size against the two-plane Hermitian pencil
+    # (K - mu (M - iG)) with its forward filter, at the file's design and at two random
+    # ones. The same roots to the eigen-solvers' rounding (measured 3e-11 below 10 kHz;
+    # the MHz roots of jeffcott_design's stiff shaft 1e-8, where the two-plane pencil's
+    # roots are x/y double roots): 1e-9 below 10 kHz; the derivatives to 1e-9 of the
+    # largest (measured 3e-12)
+    from optirotor.optimize import sensitivity
+    from optirotor.optimize.nlp import start_point, transcribe
+
+    statement = transcribe(optirotor.load_problem(ROOT / "problems" / f"{name}.toml"))
+    rng = np.random.default_rng(3)
+    points = [start_point(statement)] + [rng.uniform(0.1, 0.9, len(statement.targets))
+                                         for _ in range(2)]
+    values = [statement.values(z) for z in points]
+    M, K, _, G = statement.model.matrices(values[0])
+    assert sensitivity._plane_roots(statement.model, M, K, G) is not None
+    ours = [sensitivity.forward_criticals(statement.model, v) for v in values]
+    monkeypatch.setattr(sensitivity, "_plane_roots", lambda *args: None)
+    for v, (speeds, slopes) in zip(values, ours, strict=True):
+        expected, expected_slopes = sensitivity.forward_criticals(statement.model, v)
+        low = expected < 1e4
+        assert len(speeds) == len(expected) and low.sum() >= 2
+        np.testing.assert_allclose(speeds[low], expected[low], rtol=1e-9)
+        np.testing.assert_allclose(slopes[low], expected_slopes[low], rtol=0,
+                                   atol=1e-9 * np.abs(expected_slopes[low]).max())
+
+
+def test_an_anisotropic_design_keeps_the_two_plane_pencil():
+    # a design whose matrices differ between x and y (here one node 1 % stiffer in x) has
+    # no complex coordinates: the two-plane pencil and its forward filter solve it
+    from optirotor.optimize import sensitivity
+    from optirotor.optimize.nlp import start_point, transcribe
+
+    statement = transcribe(optirotor.load_problem(ROOT / "problems" / "jeffcott_design.toml"))
+    values = statement.values(start_point(statement))
+    M, K, _, G = statement.model.matrices(values)
+    K = K.copy()
+    K[0, 0] *= 1.01
+    assert sensitivity._plane_roots(statement.model, M, K, G) is None

@@ -38,14 +38,34 @@ def forward_criticals(model, values: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray]:
     """Ascending undamped forward critical speeds (Hz) at the physical ``values`` and their
     derivatives d W / d v (rows: criticals, columns: variables). ``model``: a design model
-    (:class:`~optirotor.optimize.design.AffineModel` interface)."""
+    (:class:`~optirotor.optimize.design.AffineModel` interface).
+
+    An isotropic design (:func:`~optirotor.methods.isotropic.plane_of`) is solved in complex
+    coordinates: forward synchronous whirl z = v e^{iWt} of m z'' - i Omega g z' + k z = 0
+    needs (k - mu (m - g)) v = 0, a real pencil of half the size whose roots are the forward
+    ones only; the mode is lifted to the real dofs (q_X = v, q_Y = -i v), where the
+    derivative formula is applied as for the two-plane pencil (for any variable, isotropic
+    or not: the lifted mode is the two-plane pencil's forward vector)."""
     M, K, _, G = model.matrices(values)
     dM, dK, _, dG = model.derivatives(values)
+    B = M - 1j * G
+    roots = _plane_roots(model, M, K, G)
+    mu, full = roots if roots is not None else _two_plane_roots(model, M, K, B)
+    norm = np.sum(full.conj() * (B @ full), axis=0).real
+    dB_forms = quadratic_forms(full, dM) - 1j * quadratic_forms(full, dG)
+    dmu = (quadratic_forms(full, dK) - mu[:, None] * dB_forms).real / norm[:, None]
+    speeds = np.sqrt(mu) / TWO_PI
+    return speeds, dmu / (2.0 * np.sqrt(mu)[:, None] * TWO_PI)
+
+
+def _pencil_roots(M: np.ndarray, K: np.ndarray, B: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Real positive roots mu (ascending) of (K - mu B) x = 0 with the massless dofs of M
+    condensed statically, and x on every dof."""
     n = M.shape[0]
     massless = np.flatnonzero(np.diag(M) == 0.0)
     kept = np.setdiff1d(np.arange(n), massless)
     K_kept, recovery = condense_static(K, massless.tolist(), kept.tolist())
-    B = M - 1j * G
     mu, vectors = scipy.linalg.eig(K_kept, B[np.ix_(kept, kept)])
     real = np.isfinite(mu) & (np.abs(mu.imag) <= REAL_TOLERANCE * np.abs(mu)) & (mu.real > 0)
     mu, vectors = mu[real].real, vectors[:, real]
@@ -54,18 +74,37 @@ def forward_criticals(model, values: np.ndarray
     if len(massless):
         full[massless] = recovery @ vectors
     order = np.argsort(mu)
-    mu, full = mu[order], full[:, order]
+    return mu[order], full[:, order]
+
+
+def _two_plane_roots(model, M: np.ndarray, K: np.ndarray, B: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """The forward roots of the two-plane pencil (K - mu (M - iG)) with their vectors."""
+    mu, full = _pencil_roots(M, K, B)
     x_rows, y_rows = shaft_rows(model.base)
     # an isotropic rotor without gyroscopic coupling has double roots whose eigenvectors
     # the solver returns in any basis: rotate each pair into its backward and forward whirl
     full = separate_degenerate(1j * mu, full, x_rows, y_rows)
     forward = forward_fraction(full[x_rows], full[y_rows]) > 0.5
-    mu, full = mu[forward], full[:, forward]
-    norm = np.sum(full.conj() * (B @ full), axis=0).real
-    dB_forms = quadratic_forms(full, dM) - 1j * quadratic_forms(full, dG)
-    dmu = (quadratic_forms(full, dK) - mu[:, None] * dB_forms).real / norm[:, None]
-    speeds = np.sqrt(mu) / TWO_PI
-    return speeds, dmu / (2.0 * np.sqrt(mu)[:, None] * TWO_PI)
+    return mu[forward], full[:, forward]
+
+
+def _plane_roots(model, M: np.ndarray, K: np.ndarray, G: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray] | None:
+    """The forward roots of an isotropic design from its complex-coordinate pencil
+    (k - mu (m - g)), the modes lifted to the real dofs; None when it is not isotropic."""
+    from types import SimpleNamespace
+
+    from optirotor.methods.isotropic import plane_of
+
+    base = model.base
+    plane = plane_of(SimpleNamespace(dofs=base.dofs, problem=base.problem, M=M, K=K,
+                                     C=np.zeros_like(M), G=G, tabulated=[]))
+    if plane is None:
+        return None
+    B = plane.M - 1j * plane.G  # m - g: real
+    mu, vectors = _pencil_roots(plane.M, plane.K, B.real)
+    return mu, plane.lift() @ vectors
 
 
 def damped_forward_criticals(model, values: np.ndarray, top_hz: float, step_hz: float

@@ -386,3 +386,27 @@ def test_an_anisotropic_design_keeps_the_two_plane_pencil():
     K = K.copy()
     K[0, 0] *= 1.01
     assert sensitivity._plane_roots(statement.model, M, K, G) is None
+
+
+@pytest.mark.parametrize("name", ["two_disk_rotor", "jeffcott_support_mass", "aero_hp_rotor"])
+def test_the_unbalance_sweep_in_complex_coordinates_is_the_two_plane_one(name, monkeypatch):
+    # every unbalance force whirls forward, so the response is v e^{iWt} in complex
+    # coordinates: one solve of half the size per speed (with K_D per speed on the table
+    # dofs of aero_hp_rotor) against the two-plane solve. The same linear systems, so the
+    # same response to their conditioning: measured 1e-10 of the largest displacement at
+    # each speed and 3e-9 of the largest bearing force (next to the literature rotor's
+    # support resonances); 1e-8 and 1e-7
+    from optirotor.methods.critical import speed_grid
+    from optirotor.methods.unbalance import unbalance_sweep
+
+    problem = optirotor.load_problem(ROOT / "problems" / f"{name}.toml")
+    model = optirotor.assemble(problem)
+    grid = speed_grid(problem.analysis.speed_range_hz, problem.analysis.speed_step_hz)[1:]
+    ours = unbalance_sweep(model, grid)
+    _two_plane(monkeypatch)
+    theirs = unbalance_sweep(model, grid)
+    scale = np.abs(theirs.displacement).max(axis=1, keepdims=True)
+    assert np.all(np.abs(ours.displacement - theirs.displacement) <= 1e-8 * scale)
+    for bearing, force in theirs.bearing_force.items():
+        np.testing.assert_allclose(ours.bearing_force[bearing], force, rtol=0,
+                                   atol=1e-7 * np.abs(force).max())

@@ -79,11 +79,22 @@ def _support_values(model: RotorModel, omega: np.ndarray) -> list[tuple[int, np.
 
 
 def unbalance_sweep(model: RotorModel, frequency_hz: np.ndarray) -> Sweep:
-    """Response to the problem's unbalances at every speed of ``frequency_hz``."""
+    """Response to the problem's unbalances at every speed of ``frequency_hz``.
+
+    An isotropic rotor (:func:`~optirotor.methods.isotropic.plane_of`) is solved in complex
+    coordinates: every unbalance force whirls forward (y = -i x), so the response does too,
+    z = X + iY = v e^{iWt} with (k - W^2 (m - g) + i W c + K_D) v = f, f the x components
+    of the forces: one solve of half the size per speed, lifted to q_X = v, q_Y = -i v."""
+    from optirotor.methods.isotropic import plane_of
+
     frequency_hz = np.asarray(frequency_hz, dtype=float)
     omega = TWO_PI * frequency_hz
-    n = model.dofs.size
     forces = unbalance_forces(model, omega)
+    plane = plane_of(model)
+    if plane is not None:
+        displacement = _plane_sweep(plane, omega, forces)
+        return Sweep(frequency_hz, displacement, bearing_forces(model, omega, displacement))
+    n = model.dofs.size
     displacement = np.empty((len(omega), n), dtype=complex)
     buffer = np.empty((BATCH, n, n), dtype=complex)
     tables = _support_values(model, omega)
@@ -94,6 +105,27 @@ def unbalance_sweep(model: RotorModel, frequency_hz: np.ndarray) -> Sweep:
         displacement[start:start + BATCH] = np.linalg.solve(
             Z, forces[start:start + BATCH, :, None])[:, :, 0]
     return Sweep(frequency_hz, displacement, bearing_forces(model, omega, displacement))
+
+
+def _plane_sweep(plane, omega: np.ndarray, forces: np.ndarray) -> np.ndarray:
+    """Displacements (speeds, real dofs) of an isotropic rotor under the forward forces
+    ``forces`` (speeds, real dofs), solved on its complex-coordinate model ``plane``."""
+    g = (1j * plane.G).real  # G = -i g: i W (W G) = W^2 g
+    frequency_hz = omega / TWO_PI
+    tables = {id(t): t(frequency_hz) for _, t in plane.tabulated}  # range-checked once
+    f = forces[:, plane.x]
+    v = np.empty((len(omega), len(plane.x)), dtype=complex)
+    buffer = np.empty((BATCH,) + plane.K.shape, dtype=complex)
+    for start in range(0, len(omega), BATCH):
+        w = omega[start:start + BATCH][:, None, None]
+        Z = buffer[:len(w)]
+        np.multiply(-w ** 2, plane.M - g, out=Z.real)
+        Z.real += plane.K
+        np.multiply(w, plane.C, out=Z.imag)
+        for dof, table in plane.tabulated:
+            Z[:, dof, dof] += tables[id(table)][start:start + BATCH]
+        v[start:start + BATCH] = np.linalg.solve(Z, f[start:start + BATCH, :, None])[:, :, 0]
+    return v @ plane.lift().T
 
 
 def bearing_forces(model: RotorModel, omega: np.ndarray, displacement: np.ndarray

@@ -410,3 +410,24 @@ def test_the_unbalance_sweep_in_complex_coordinates_is_the_two_plane_one(name, m
     for bearing, force in theirs.bearing_force.items():
         np.testing.assert_allclose(ours.bearing_force[bearing], force, rtol=0,
                                    atol=1e-7 * np.abs(force).max())
+
+
+def test_the_nlp_force_responses_in_complex_coordinates_are_the_two_plane_ones(monkeypatch):
+    # the force rows' unbalance response and its exact derivative in the design variables
+    # (every variable of the literature design sets x and y alike): the half-size solve
+    # against the two-plane one. The same linear systems: measured 9e-12 (response) and
+    # 6e-11 (derivatives) of the largest; 1e-9
+    from optirotor.optimize import forces
+    from optirotor.optimize.nlp import start_point, transcribe
+
+    statement = transcribe(optirotor.load_problem(ROOT / "problems" /
+                                                  "aero_hp_rotor_design.toml"))
+    values = statement.values(start_point(statement))
+    omega = 2 * np.pi * np.linspace(250.0, 350.0, 21)
+    rotor = statement.model.rotor_model(values)
+    assert forces._isotropic(rotor, *statement.model.derivatives(values)) is not None
+    u, du = forces.responses(statement.model, values, omega)
+    monkeypatch.setattr(forces, "_isotropic", lambda *args: None)
+    u_two, du_two = forces.responses(statement.model, values, omega)
+    np.testing.assert_allclose(u, u_two, rtol=0, atol=1e-9 * np.abs(u_two).max())
+    np.testing.assert_allclose(du, du_two, rtol=0, atol=1e-9 * np.abs(du_two).max())

@@ -138,9 +138,16 @@ def _check_local(rotor, name: str, journal: list[int], dK: np.ndarray,
 def responses(model, values: np.ndarray, omega: np.ndarray
               ) -> tuple[np.ndarray, np.ndarray]:
     """Unbalance response u (speeds, dofs) and du / dv (speeds, dofs, variables) at the
-    physical ``values`` for every spin speed in ``omega`` (rad/s)."""
+    physical ``values`` for every spin speed in ``omega`` (rad/s).
+
+    When the rotor and every variable's matrix derivatives are isotropic (each variable
+    sets x and y alike), the response and its derivatives whirl forward and are solved in
+    complex coordinates (:func:`_plane_responses`), half the size."""
     rotor = model.rotor_model(values)
     dM, dK, dC, dG = model.derivatives(values)
+    isotropic = _isotropic(rotor, dM, dK, dC, dG)
+    if isotropic is not None:
+        return _plane_responses(rotor, *isotropic, omega)
     n, nv = rotor.dofs.size, len(dK)
     forces = unbalance_forces(rotor, omega)
     u = np.empty((len(omega), n), dtype=complex)
@@ -155,6 +162,53 @@ def responses(model, values: np.ndarray, omega: np.ndarray
             dZx = (dK @ x - w**2 * (dM @ x) + 1j * w * (dC @ x + w * (dG @ x)))  # (nv, n)
             u[start + k] = x
             du[start + k] = -scipy.linalg.lu_solve(factors, dZx.T, check_finite=False)
+    return u, du
+
+
+def _isotropic(rotor, dM: np.ndarray, dK: np.ndarray, dC: np.ndarray, dG: np.ndarray):
+    """(the rotor's complex-coordinate model, (dk, dm - dg, dc) per variable on it), or
+    None when the rotor or a variable's derivative is not isotropic."""
+    from types import SimpleNamespace
+
+    from optirotor.methods.isotropic import plane_of
+
+    plane = plane_of(rotor)
+    if plane is None:
+        return None
+    parts = []
+    for matrices in zip(dM, dK, dC, dG, strict=True):
+        d = plane_of(SimpleNamespace(dofs=rotor.dofs, problem=rotor.problem, tabulated=[],
+                                     **dict(zip("MKCG", matrices, strict=True))))
+        if d is None:
+            return None
+        parts.append((d.K, d.M - (1j * d.G).real, d.C))  # G = -i g
+    stacked = [np.array([part[i] for part in parts]).reshape((len(parts),) + plane.K.shape)
+               for i in range(3)]
+    return plane, stacked
+
+
+def _plane_responses(rotor, plane, derivatives: list[np.ndarray], omega: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`responses` in complex coordinates: (k - W^2 (m - g) + i W c + K_D) x = f with
+    f the x components of the (forward) unbalance forces, dx/dv = -Z^-1 (dk - W^2 (dm -
+    dg) + i W dc) x, both lifted to the real dofs (q_X = x, q_Y = -i x)."""
+    dk, dmg, dc = derivatives
+    g = (1j * plane.G).real
+    frequency_hz = omega / TWO_PI
+    tables = {id(t): t(frequency_hz) for _, t in plane.tabulated}
+    forces = unbalance_forces(rotor, omega)[:, plane.x]
+    lift = plane.lift()
+    u = np.empty((len(omega), lift.shape[0]), dtype=complex)
+    du = np.empty((len(omega), lift.shape[0], len(dk)), dtype=complex)
+    for s, w in enumerate(omega):
+        Z = plane.K - w**2 * (plane.M - g) + 1j * w * plane.C
+        for dof, table in plane.tabulated:
+            Z[dof, dof] += tables[id(table)][s]
+        factors = scipy.linalg.lu_factor(Z, check_finite=False)
+        x = scipy.linalg.lu_solve(factors, forces[s], check_finite=False)
+        dZx = dk @ x - w**2 * (dmg @ x) + 1j * w * (dc @ x)  # (variables, n)
+        u[s] = lift @ x
+        du[s] = lift @ -scipy.linalg.lu_solve(factors, dZx.T, check_finite=False)
     return u, du
 
 

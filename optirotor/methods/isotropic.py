@@ -92,6 +92,29 @@ def plane_of(model: RotorModel) -> Plane | None:
     >>> plane.M.shape, [dof for dof, _ in plane.tabulated]
     ((42, 42), [40, 41])
     """
+    dofs = plane_dofs(model)
+    if dofs is None:
+        return None
+    x, y, sign = dofs
+    blocks = {}
+    for name in ("M", "K", "C", "G"):
+        block = plane_block(getattr(model, name), x, y, sign, gyroscopic=name == "G")
+        if block is None:
+            return None
+        blocks[name] = block
+    position = {int(dof): p for p, dof in enumerate(x)}
+    tabulated = []
+    for (dof_x, _), (table_x, table_y) in model.tabulated:
+        if table_x is not table_y:
+            return None  # separate x and y tables: anisotropic (or not known to be equal)
+        tabulated.append((position[dof_x], table_x))
+    return Plane(x, y, sign, blocks["M"], blocks["K"], blocks["C"], -1j * blocks["G"],
+                 tabulated, model.dofs.size)
+
+
+def plane_dofs(model) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """(x, y, sign) of :class:`Plane` for ``model``'s dof map (shaft nodes, then every
+    support), or None when those do not cover every dof."""
     nodes = np.arange(model.dofs.n_nodes)
     x = [np.column_stack([4 * nodes, 4 * nodes + 3]).ravel()]
     y = [np.column_stack([4 * nodes + 1, 4 * nodes + 2]).ravel()]
@@ -104,28 +127,28 @@ def plane_of(model: RotorModel) -> Plane | None:
     x, y, sign = np.concatenate(x), np.concatenate(y), np.concatenate(sign)
     if len(np.union1d(x, y)) != model.dofs.size:
         return None
+    return x, y, sign
+
+
+def plane_block(A: np.ndarray, x: np.ndarray, y: np.ndarray, sign: np.ndarray,
+                gyroscopic: bool = False) -> np.ndarray | None:
+    """The complex-coordinate block of the real matrix ``A`` (leading axes allowed: a stack
+    of matrices, each checked to :data:`ISOTROPY_TOLERANCE` of its own largest entry), or
+    None when one is not isotropic: the x-z block of M, K or C, which must equal the y-z
+    block with no coupling; for the gyroscopic matrix (``gyroscopic``) g = G_XY, which must
+    be symmetric, with G_YX = -g^T and no in-plane part."""
     n, order, flip = len(x), np.r_[x, y], np.outer(sign, sign)
-    blocks = {}
-    for name in ("M", "K", "C", "G"):
-        A = getattr(model, name)[np.ix_(order, order)]  # [[xx, xy], [yx, yy]]
-        xx, xy, yx, yy = A[:n, :n], A[:n, n:], A[n:, :n], A[n:, n:]
-        tolerance = ISOTROPY_TOLERANCE * np.abs(A).max()
-        if name == "G":  # only couples the planes: g = G_XY, G_YX = -g^T, g symmetric
-            g = xy * sign[None, :]
-            parts = (xx, yy, sign[:, None] * yx + g.T, g - g.T)
-        else:  # the same in both planes, no coupling
-            parts = (xx - flip * yy, xy, yx)
-        if any(np.any(np.abs(part) > tolerance) for part in parts):
-            return None
-        blocks[name] = g if name == "G" else xx
-    position = {int(dof): p for p, dof in enumerate(x)}
-    tabulated = []
-    for (dof_x, _), (table_x, table_y) in model.tabulated:
-        if table_x is not table_y:
-            return None  # separate x and y tables: anisotropic (or not known to be equal)
-        tabulated.append((position[dof_x], table_x))
-    return Plane(x, y, sign, blocks["M"], blocks["K"], blocks["C"], -1j * blocks["G"],
-                 tabulated, model.dofs.size)
+    A = A[..., order[:, None], order[None, :]]  # [[xx, xy], [yx, yy]]
+    xx, xy, yx, yy = A[..., :n, :n], A[..., :n, n:], A[..., n:, :n], A[..., n:, n:]
+    tolerance = ISOTROPY_TOLERANCE * np.abs(A).max(axis=(-2, -1), keepdims=True)
+    if gyroscopic:
+        g = xy * sign
+        parts = (xx, yy, sign[:, None] * yx + np.swapaxes(g, -1, -2), g - np.swapaxes(g, -1, -2))
+    else:
+        parts = (xx - flip * yy, xy, yx)
+    if any(np.any(np.abs(part) > tolerance) for part in parts):
+        return None
+    return g if gyroscopic else xx
 
 
 def forward_index(values: np.ndarray) -> np.ndarray:

@@ -168,23 +168,17 @@ def responses(model, values: np.ndarray, omega: np.ndarray
 def _isotropic(rotor, dM: np.ndarray, dK: np.ndarray, dC: np.ndarray, dG: np.ndarray):
     """(the rotor's complex-coordinate model, (dk, dm - dg, dc) per variable on it), or
     None when the rotor or a variable's derivative is not isotropic."""
-    from types import SimpleNamespace
-
-    from optirotor.methods.isotropic import plane_of
+    from optirotor.methods.isotropic import plane_block, plane_dofs, plane_of
 
     plane = plane_of(rotor)
     if plane is None:
         return None
-    parts = []
-    for matrices in zip(dM, dK, dC, dG, strict=True):
-        d = plane_of(SimpleNamespace(dofs=rotor.dofs, problem=rotor.problem, tabulated=[],
-                                     **dict(zip("MKCG", matrices, strict=True))))
-        if d is None:
-            return None
-        parts.append((d.K, d.M - (1j * d.G).real, d.C))  # G = -i g
-    stacked = [np.array([part[i] for part in parts]).reshape((len(parts),) + plane.K.shape)
-               for i in range(3)]
-    return plane, stacked
+    x, y, sign = plane_dofs(rotor)
+    dk, dm, dc = (plane_block(d, x, y, sign) for d in (dK, dM, dC))
+    dg = plane_block(dG, x, y, sign, gyroscopic=True)
+    if dk is None or dm is None or dc is None or dg is None:
+        return None
+    return plane, [dk, dm - dg, dc]  # G = -i g, so i W (W G) = W^2 g
 
 
 def _plane_responses(rotor, plane, derivatives: list[np.ndarray], omega: np.ndarray

@@ -5,10 +5,12 @@
 Times (best of 3) the modal analysis at 10000 rpm, the Campbell diagram (11 speeds), the
 critical speeds over the speed range and the 500-point unbalance sweep with bearing forces of
 problems/two_disk_rotor.toml; the bare batched LAPACK solve (numpy.linalg.solve) of the same
-500 dynamic stiffness matrices; and, when a Python with ROSS is given (or OPTIROTOR_ROSS_PYTHON
-is set), the same calls in ROSS (benchmarks/ross_timing.py, run as a subprocess right after).
-Both sides run with one BLAS thread. Prints a table of times and ratios; the committed output
-is results/benchmark_analysis.txt. The machine is shared: read ratios, not absolute times.
+500 dynamic stiffness matrices (the complex-coordinate ones the sweep solves for this
+isotropic rotor, and the two-plane ones for reference); and, when a Python with ROSS is
+given (or OPTIROTOR_ROSS_PYTHON is set), the same calls in ROSS (benchmarks/ross_timing.py,
+run as a subprocess right after). Both sides run with one BLAS thread. Prints a table of
+times and ratios; the committed output is results/benchmark_analysis.txt. The machine is
+shared: read ratios, not absolute times.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ import numpy as np
 
 import optirotor
 from optirotor.methods.critical import critical_speeds, scan_critical_speeds, speed_grid
+from optirotor.methods.isotropic import plane_of
 from optirotor.methods.modal import campbell, modal_analysis
 from optirotor.methods.unbalance import (
     dynamic_stiffness_matrices,
@@ -60,6 +63,10 @@ def optirotor_times() -> dict[str, float]:
     omega = 2 * math.pi * grid
     Z = dynamic_stiffness_matrices(model, omega)
     F = unbalance_forces(model, omega)[:, :, None]
+    plane = plane_of(model)  # what the sweep solves: (k - W^2 (m - g) + i W c) v = f
+    w = omega[:, None, None]
+    Z_plane = plane.K - w**2 * (plane.M - (1j * plane.G).real) + 1j * w * plane.C
+    F_plane = F[:, plane.x]
     return {
         "dof": model.lateral_dof_count, "speeds": len(grid),
         "modal_s": best_time(lambda: modal_analysis(build(), 10000 / 60.0, modes=settings.modes)),
@@ -68,7 +75,9 @@ def optirotor_times() -> dict[str, float]:
         "critical_speeds_s": best_time(lambda: critical_speeds(build(), settings.speed_range_hz,
                                                                settings.speed_step_hz)),
         "unbalance_s": best_time(lambda: unbalance_sweep(build(), grid)),
-        "bare_lapack_solve_s": best_time(lambda: np.linalg.solve(Z, F)),
+        "bare_lapack_solve_s": best_time(lambda: np.linalg.solve(Z_plane, F_plane)),
+        "bare_two_plane_solve_s": best_time(lambda: np.linalg.solve(Z, F)),
+        "plane_dofs": len(plane.x),
     }
 
 
@@ -162,7 +171,9 @@ def main() -> int:
         lines.append(f"{'whole analysis':<34}{total_ours:>12.4f}{total_ross:>12.4f}"
                      f"{total_ross / total_ours:>10.1f}x   (target >= 20x)")
     sweep_ratio = ours["unbalance_s"] / ours["bare_lapack_solve_s"]
-    lines.append(f"unbalance sweep / bare batched LAPACK solve of the same matrices: "
+    lines.append(f"unbalance sweep / bare batched LAPACK solve of the matrices it solves "
+                 f"(complex coordinates, {ours['plane_dofs']} dofs; the two-plane ones, "
+                 f"{ours['dof']} dofs, take {ours['bare_two_plane_solve_s']:.4f} s): "
                  f"{ours['unbalance_s']:.4f} / {ours['bare_lapack_solve_s']:.4f} s = "
                  f"{sweep_ratio:.2f} (target <= 2)")
     if ross:

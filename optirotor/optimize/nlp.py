@@ -355,8 +355,17 @@ class VectorCallback(casadi.Callback):
 
     def __init__(self, name: str, evaluate: Callable, size: int, count: int) -> None:
         casadi.Callback.__init__(self)
-        self.evaluate, self.size, self.count = evaluate, size, count
+        self._evaluate, self.size, self.count = evaluate, size, count
+        self._last: tuple[bytes, tuple] | None = None
         self.construct(name, {})
+
+    def evaluate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(value, Jacobian) at x; Ipopt asks for both at each point, the second is the
+        first's (bit-equal x)."""
+        key = np.asarray(x, dtype=float).tobytes()
+        if self._last is None or self._last[0] != key:
+            self._last = (key, self._evaluate(x))
+        return self._last[1]
 
     def get_n_in(self):
         return 1

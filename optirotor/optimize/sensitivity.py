@@ -92,19 +92,39 @@ def _two_plane_roots(model, M: np.ndarray, K: np.ndarray, B: np.ndarray
 def _plane_roots(model, M: np.ndarray, K: np.ndarray, G: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray] | None:
     """The forward roots of an isotropic design from its complex-coordinate pencil
-    (k - mu (m - g)), the modes lifted to the real dofs; None when it is not isotropic."""
-    from types import SimpleNamespace
+    (k - mu (m - g)), the modes lifted to the real dofs; None when it is not isotropic.
+    The plane dofs and the lift depend on the dof map only: found once per design model."""
+    from optirotor.methods.isotropic import plane_block
 
-    from optirotor.methods.isotropic import plane_of
-
-    base = model.base
-    plane = plane_of(SimpleNamespace(dofs=base.dofs, problem=base.problem, M=M, K=K,
-                                     C=np.zeros_like(M), G=G, tabulated=[]))
-    if plane is None:
+    structure = _plane_structure(model)
+    if structure is None:
         return None
-    B = plane.M - 1j * plane.G  # m - g: real
-    mu, vectors = _pencil_roots(plane.M, plane.K, B.real)
-    return mu, plane.lift() @ vectors
+    x, y, sign, lift = structure
+    m, k = plane_block(M, x, y, sign), plane_block(K, x, y, sign)
+    g = plane_block(G, x, y, sign, gyroscopic=True)
+    if m is None or k is None or g is None:
+        return None
+    mu, vectors = _pencil_roots(m, k, m - g)
+    return mu, lift @ vectors
+
+
+def _plane_structure(model):
+    """(x, y, sign, lift) of the design model's dof map (cached on the model), or None."""
+    cached = model.__dict__.get("_plane_structure", False)
+    if cached is not False:
+        return cached
+    from optirotor.methods.isotropic import plane_dofs
+
+    dofs = plane_dofs(model.base)
+    structure = None
+    if dofs is not None:
+        x, y, sign = dofs
+        lift = np.zeros((model.base.dofs.size, len(x)), dtype=complex)
+        lift[x, np.arange(len(x))] = 1.0
+        lift[y, np.arange(len(x))] = -1j * sign
+        structure = (x, y, sign, lift)
+    object.__setattr__(model, "_plane_structure", structure)  # frozen dataclasses too
+    return structure
 
 
 def damped_forward_criticals(model, values: np.ndarray, top_hz: float, step_hz: float

@@ -221,7 +221,7 @@ def modal_state(model: RotorModel, damped: bool = True) -> StateSpace | PlaneSta
 
 
 class PlaneReducedModel:
-    """:class:`~optirotor.methods.tabulated_critical.ReducedModel` (same basis, same
+    """:class:`~optirotor.methods.reduction.ReducedModel` (same basis, same
     interface) on the complex-coordinate model of an isotropic rotor: the scan's batch
     needs eigenvalues only, of half-size matrices; eigenvectors are computed only where
     :meth:`roots` asks for them (a refinement's starting vector)."""
@@ -229,7 +229,7 @@ class PlaneReducedModel:
     def __init__(self, model: RotorModel, plane: Plane, range_hz: tuple[float, float],
                  cutoff_hz: float) -> None:
         from optirotor.methods.modal import shaft_rows
-        from optirotor.methods.tabulated_critical import project
+        from optirotor.methods.reduction import project
 
         self.model, self.plane, self.cutoff_hz = model, plane, cutoff_hz
         self.basis, (self.M, self.K, self.C, self.G), self.tables, self.template = project(
@@ -250,7 +250,7 @@ class PlaneReducedModel:
         return StateSpace.of_matrices(self.M, K, C, self.G)
 
     def _kd(self, speeds: np.ndarray) -> np.ndarray:
-        from optirotor.methods.tabulated_critical import table_values
+        from optirotor.methods.reduction import table_values
 
         return table_values(self.tables, speeds)
 
@@ -305,9 +305,9 @@ class PlaneReducedModel:
         """At both ends of the range the full and reduced complex-coordinate models have
         the same number of underdamped roots up to 1.5 hi, forward and backward, with the
         same frequencies from half the speed up (as
-        :func:`~optirotor.methods.tabulated_critical._ends_agree`), and the same number of
+        :func:`~optirotor.methods.reduction._ends_agree`), and the same number of
         forward ones below 1X (exact here: the sign of Im lambda is the whirl)."""
-        from optirotor.methods.tabulated_critical import frequencies_agree
+        from optirotor.methods.reduction import frequencies_agree
 
         plane = self.plane
         for speed in (lo, hi):

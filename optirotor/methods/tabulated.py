@@ -36,7 +36,7 @@ class _ModesWithOwnKD:
 
     def __init__(self, model: RotorModel, speed_hz: float, damped: bool) -> None:
         from optirotor.methods.isotropic import plane_of
-        from optirotor.methods.tabulated_critical import _StateTemplate
+        from optirotor.methods.reduction import _StateTemplate
 
         self.model, self.speed_hz, self.damped = model, speed_hz, damped
         self.COUNT_FROM_TOP = damped
@@ -104,11 +104,11 @@ def _whirling(eigenvalues: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
 def templated_roots(template, tables: list[tuple[int, object]], frequencies_hz: np.ndarray,
                     speed_hz: float) -> dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """:func:`whirling_roots` at spin ``speed_hz`` with K_D at each of ``frequencies_hz``,
-    from a complex-coordinate :class:`~optirotor.methods.tabulated_critical._StateTemplate`
+    from a complex-coordinate :class:`~optirotor.methods.reduction._StateTemplate`
     (``tables``: its [(row, table)]): the state matrices and their eigenvalues as one batch,
     for the frequencies where the template's layout holds (the others are left out; none
     without a template)."""
-    from optirotor.methods.tabulated_critical import table_values
+    from optirotor.methods.reduction import table_values
 
     if template is None or not len(frequencies_hz):
         return {}
@@ -159,7 +159,7 @@ def modes_own_kd(model: RotorModel, speed_hz: float, modes: int, damped: bool = 
 
 class _ReducedOwnKD:
     """f -> frequencies of the Ritz-reduced model with K_D(f), at the fixed spin speed
-    (the reduction of :class:`~optirotor.methods.tabulated_critical.ReducedModel`); counted
+    (the reduction of :class:`~optirotor.methods.reduction.ReducedModel`); counted
     as :class:`_ModesWithOwnKD` counts."""
 
     def __init__(self, reduced, speed_hz: float, damped: bool) -> None:

@@ -9,7 +9,8 @@ full model:
    so K_D(W) enters exactly as in the full model. The rotor dofs R are spanned by the
    rotor's modes with S clamped, up to :data:`CUTOFF_FACTOR` times the top of the range,
    and by the static shapes for unit displacements of S (Craig-Bampton constraint modes):
-   q = T p, T = [[V, 0], [0, I]].
+   q = T p, T = [[V, 0], [0, I]] (:mod:`optirotor.methods.reduction`, whose names this
+   module also exports).
 2. The scan (:func:`~optirotor.methods.critical.count_changes`, as in
    :func:`~optirotor.methods.critical.scan_crossings`) on the reduced model brackets
    every crossing, with the same count bookkeeping and curvature guard. Its grid is
@@ -18,17 +19,17 @@ full model:
    instead of by bisecting to it.
 3. Each bracket is refined on the full model: Newton on the quadratic eigenproblem
    Z(lambda, W) x = 0 and Im lambda = W together (:func:`refine`), dZ/dW including
-   dK_D/dW, from the reduced model's regula falsi estimate in the bracket, or from
-   Brent's root on the reduced model where h is steep or that estimate leaves the bracket.
+   dK_D/dW, from the reduced model's regula falsi estimate in the bracket, or where h is
+   steep from Brent's root on the reduced model to :data:`ESTIMATE_TOLERANCE`; where the
+   refined root leaves its bracket, Brent's method to 1e-10 with the scan's jump test.
 4. Verification: at both ends of the range the full and reduced forward frequencies below
    1X agree (count and values); every refined root is forward and lies in its bracket (from
    the regula falsi estimate) or next to Brent's estimate.
    Any failure returns None and the caller scans the full model.
 
-An isotropic rotor (:mod:`optirotor.methods.isotropic`) is reduced and scanned in complex
-coordinates instead: the same basis on one plane, half the size, and the forward roots are
-those with Im lambda > 0, so the batch needs eigenvalues only. The refinement stays on the
-full real model.
+An isotropic rotor (:mod:`optirotor.methods.isotropic`) is reduced, scanned and refined in
+complex coordinates instead: the same basis on one plane, half the size, and the forward
+roots are those with Im lambda > 0, so the batch needs eigenvalues only.
 """
 
 from __future__ import annotations
@@ -40,14 +41,19 @@ import scipy.linalg
 from scipy.optimize import brentq
 
 from optirotor.methods.isotropic import Plane, PlaneReducedModel, plane_of
-from optirotor.methods.modal import shaft_rows
-from optirotor.methods.statespace import (
-    OVERDAMPED_TOLERANCE,
-    StateSpace,
-    first_order_form,
-    with_kd,
+from optirotor.methods.reduction import (  # noqa: F401 (the reduction's names, as before)
+    AGREEMENT,
+    WHIRL_MARGIN,
+    ReducedModel,
+    _ends_agree,
+    _has_cluster,
+    _StateTemplate,
+    frequencies_agree,
+    project,
+    ritz_basis,
+    table_values,
 )
-from optirotor.methods.whirl import DEGENERATE_TOLERANCE, forward_fraction, separate_degenerate
+from optirotor.methods.whirl import forward_fraction
 from optirotor.model.assembly import RotorModel
 
 TWO_PI = 2.0 * math.pi
@@ -55,11 +61,6 @@ CUTOFF_FACTOR = 4.0
 """Rotor modes (supports clamped) below this times the top speed span the reduced basis;
 around a crossing root with |lambda| above the top speed a window is rescanned with modes
 up to :data:`WIDE_FACTOR` times |lambda|."""
-AGREEMENT = 1e-3
-"""Reduced and full forward frequencies at the range ends must agree to this (relative)."""
-WHIRL_MARGIN = 0.2
-"""A reduced root whose forward fraction lies within this of 0.5 at a range end has its
-whirl checked on the full model (see :func:`_ends_agree`)."""
 WINDOW = 0.01
 """Half-width (relative) of the window rescanned with a wider basis."""
 WIDE_FACTOR = 2.0
@@ -88,256 +89,6 @@ NEWTON_TOLERANCE = 1e-11
 """Relative step that ends the Newton iterations: in W (:func:`refine`), in lambda
 (:func:`_eigenpair`)."""
 NEWTON_ITERATIONS = 30
-
-
-class ReducedModel:
-    """The Ritz reduction T^T (M, K, C, G) T of a model, with K_D(W) added on the S block.
-
-    ``cutoff_hz``: rotor modes (S clamped) below it span the rotor part of the basis. The
-    tables are checked once for ``range_hz`` (the scan then evaluates them unchecked).
-    Roots are kept per speed (the scan asks for some speeds more than once), and
-    :meth:`evaluate` computes many speeds in one batch of eigen-solves.
-    """
-
-    def __init__(self, model: RotorModel, range_hz: tuple[float, float],
-                 cutoff_hz: float) -> None:
-        tabulated = [(dof, table) for dofs, tables in model.tabulated
-                     for dof, table in zip(dofs, tables, strict=True)]
-        self.model, self.cutoff_hz = model, cutoff_hz
-        self.T, (self.M, self.K, self.C, self.G), self.tables, self.template = project(
-            model.M, model.K, model.C, model.G, tabulated, range_hz, cutoff_hz)
-        # what refine runs on (the full model) and how a reduced vector maps into it
-        self.system, self.basis, self.lift = model, self.T, np.eye(model.dofs.size)
-        self.x_rows, self.y_rows = shaft_rows(model)
-        self.T_shaft = self.T[np.r_[self.x_rows, self.y_rows]]
-        self.evaluations = 0
-        self._roots: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-
-    def state(self, speed_hz: float, damped: bool = True) -> StateSpace:
-        """The reduced state space with K_D at ``speed_hz`` on the support rows (without
-        ``damped``: no damping at all, Re K_D only)."""
-        K, C = with_kd(self.K, self.C, self.tables, speed_hz, damped)
-        return StateSpace.of_matrices(self.M, K, C, self.G)
-
-    def evaluate(self, speeds_hz: np.ndarray) -> None:
-        """Compute the forward roots (see :meth:`roots`) at every speed not computed yet:
-        the state matrices and their eigen-solves as one batch."""
-        speeds = np.array([s for s in dict.fromkeys(map(float, speeds_hz))
-                           if s not in self._roots])
-        if not len(speeds):
-            return
-        self.evaluations += len(speeds)
-        kd = table_values(self.tables, speeds)
-        fast = self.template.applies(TWO_PI * speeds, kd)
-        if fast.any():
-            S = self.template.matrices(TWO_PI * speeds[fast], kd[fast])
-            eigenvalues, vectors = np.linalg.eig(S)
-            displacements = self.template.displacements(vectors)
-            nx = len(self.x_rows)
-            shaft = self.T_shaft @ displacements
-            fractions = forward_fraction(shaft[:, :nx], shaft[:, nx:])
-            for speed, lam, q, fraction in zip(speeds[fast], eigenvalues, displacements,
-                                               fractions, strict=True):
-                keep = np.flatnonzero(lam.imag > OVERDAMPED_TOLERANCE * np.abs(lam))
-                keep = keep[np.argsort(lam[keep].imag)]
-                if _has_cluster(lam[keep]):  # whirl of a degenerate pair: see _forward
-                    self._roots[float(speed)] = self._forward(lam[keep], q[:, keep])
-                    continue
-                forward = keep[fraction[keep] > 0.5]
-                self._roots[float(speed)] = lam[forward], q[:, forward], fraction[forward]
-        for speed in speeds[~fast]:  # at rest, or a table without damping there
-            roots = self.state(speed).roots(TWO_PI * speed)
-            self._roots[float(speed)] = self._forward(roots.eigenvalues, roots.vectors)
-
-    def _forward(self, eigenvalues: np.ndarray, vectors: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The forward ones of roots ascending by Im with their reduced displacements."""
-        nx = len(self.x_rows)
-        stacked = np.vstack([self.T_shaft @ vectors, vectors])
-        if _has_cluster(eigenvalues):
-            stacked = separate_degenerate(eigenvalues, stacked, np.arange(nx), nx + np.arange(nx))
-        x, y, vectors = stacked[:nx], stacked[nx:2 * nx], stacked[2 * nx:]
-        fraction = forward_fraction(x, y)
-        forward = fraction > 0.5
-        return eigenvalues[forward], vectors[:, forward], fraction[forward]
-
-    def values(self, speed_hz: float) -> np.ndarray:
-        """Forward damped roots (rad/s) at ``speed_hz``, ascending (shared)."""
-        return self.roots(speed_hz)[0]
-
-    def ends_agree(self, lo: float, hi: float) -> bool:
-        """See :func:`_ends_agree`."""
-        return _ends_agree(self.model, self, lo, hi)
-
-    def roots(self, speed_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Forward damped roots (rad/s) at ``speed_hz``, ascending, with their reduced
-        displacement vectors and forward fractions (shared: do not modify them)."""
-        speed = float(speed_hz)
-        if speed not in self._roots:
-            self.evaluate(np.array([speed]))
-        return self._roots[speed]
-
-    def __call__(self, speed_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(damped frequencies Hz, log decrements, forward fractions) of forward modes: the
-        interface :func:`~optirotor.methods.critical.scan_crossings` scans."""
-        values, _, fraction = self.roots(speed_hz)
-        return values.imag / TWO_PI, -TWO_PI * values.real / values.imag, fraction
-
-
-def project(M: np.ndarray, K: np.ndarray, C: np.ndarray, G: np.ndarray,
-            tabulated: list[tuple[int, object]], range_hz: tuple[float, float],
-            cutoff_hz: float):
-    """The reduction of M q'' + (C + Omega G) q' + K q with K_D tables on the dofs of
-    ``tabulated`` [(dof, table)]: (T of :func:`ritz_basis`, (T^T M T, T^T K T, T^T C T,
-    T^T G T), [(reduced row, table)], the batch's :class:`_StateTemplate`). The massless
-    and tabulated dofs stay physical, a massless one keeps its zero mass exactly; every
-    table is checked once for ``range_hz`` (the scans then evaluate them unchecked)."""
-    S = np.union1d(np.flatnonzero(np.diag(M) == 0.0),
-                   np.array([dof for dof, _ in tabulated], dtype=int))
-    T = ritz_basis(M, K, S, cutoff_hz)
-    r = T.shape[1] - len(S)
-    M_r, K_r, C_r, G_r = (T.T @ A @ T for A in (M, K, C, G))
-    massless = r + np.flatnonzero(np.diag(M)[S] == 0.0)
-    M_r[massless, :] = M_r[:, massless] = 0.0  # exactly as in the model
-    row = {int(dof): r + j for j, dof in enumerate(S)}
-    tables = [(row[dof], table) for dof, table in tabulated]
-    for _, table in tables:
-        table(np.asarray(range_hz, dtype=float))  # outside its range: the table refuses
-    template = _StateTemplate(M_r, K_r, C_r, G_r, [row for row, _ in tables])
-    return T, (M_r, K_r, C_r, G_r), tables, template
-
-
-def table_values(tables: list[tuple[int, object]], speeds_hz: np.ndarray) -> np.ndarray:
-    """K_D of every (row, table) at every speed (speeds x rows), each table evaluated once,
-    unchecked."""
-    unique = {id(table): table for _, table in tables}
-    value = {key: np.atleast_1d(table.unchecked(speeds_hz)) for key, table in unique.items()}
-    return np.column_stack([value[id(table)] for _, table in tables])
-
-
-def frequencies_agree(a: np.ndarray, b: np.ndarray, speed_hz: float, hi: float) -> bool:
-    """The end check's comparison of full (``a``) and reduced (``b``) damped frequencies
-    (Hz, ascending) at ``speed_hz``: the same number up to 1.5 ``hi``, the same values to
-    :data:`AGREEMENT` from half the speed up."""
-    a, b = a[a <= 1.5 * hi], b[b <= 1.5 * hi]
-    if len(a) != len(b):
-        return False
-    near = a >= 0.5 * speed_hz
-    return not np.any(np.abs(a - b)[near] > AGREEMENT * a[near])
-
-
-def ritz_basis(M: np.ndarray, K: np.ndarray, S: np.ndarray, cutoff_hz: float) -> np.ndarray:
-    """T = [[V, 0], [0, I]] of the module's reduction: the dofs S kept physical (last
-    columns), the others spanned by their modes with S clamped below ``cutoff_hz`` and by
-    the static shapes for unit displacements of S."""
-    n = M.shape[0]
-    R = np.setdiff1d(np.arange(n), S)
-    K_rr, M_rr = K[np.ix_(R, R)], M[np.ix_(R, R)]
-    values, modes = scipy.linalg.eigh(K_rr, M_rr)
-    keep = values < (TWO_PI * cutoff_hz) ** 2
-    constraint = -np.linalg.solve(K_rr, K[np.ix_(R, S)])
-    basis = scipy.linalg.orth(np.column_stack([modes[:, keep], constraint]))
-    r = basis.shape[1]
-    T = np.zeros((n, r + len(S)))
-    T[R, :r] = basis
-    T[S, r:] = np.eye(len(S))
-    return T
-
-
-class _StateTemplate:
-    """The first-order form B z' = (A0 + W A1) z that
-    :class:`~optirotor.methods.statespace.StateSpace` builds from the reduced matrices (same
-    state, same layout), assembled once: with K_D(W) only the diagonal entries of the table
-    rows change (Re K_D in K, Im K_D / w in C), so each speed adds those and solves for
-    B^-1 (A0 + W A1), many speeds in one batch. It holds wherever every massless table row
-    is damped (w > 0 and Im K_D / w does not cancel its damping): which massless dofs are
-    first-order states and which are condensed is then the same at every speed.
-    """
-
-    def __init__(self, M: np.ndarray, K: np.ndarray, C: np.ndarray, G: np.ndarray,
-                 rows: list[int]) -> None:
-        n = M.shape[0]
-        massless = np.diag(M) == 0.0
-        off = C - np.diag(np.diag(C))
-        off_diagonal = off.any(axis=0) | off.any(axis=1)
-        damped = off_diagonal | (np.diag(C) != 0.0)
-        damped[rows] = True  # K_D adds Im K_D / w there
-        static = np.flatnonzero(massless & ~damped)
-        first = np.flatnonzero(massless & damped)
-        massive = np.flatnonzero(~massless)
-        B, A0, A1, kept, self.recovery = first_order_form(M, K, C, G, static.tolist(),
-                                                          first.tolist())
-        kept = np.array(kept, dtype=int)
-        nm, n1 = len(massive), len(first)
-        v, q1 = slice(nm, 2 * nm), slice(2 * nm, 2 * nm + n1)
-        self.B, self.A0, self.A1 = B, A0, A1
-        self.v, self.q1 = v, q1
-        self.M_inverse = np.linalg.inv(M[np.ix_(massive, massive)])
-        position = {int(dof): p for p, dof in enumerate(kept)}
-        # per table row: the entry of A0 that takes -Re K_D, and of A0 (massive row: -Im/w)
-        # or B (first-order row: +Im/w) that takes the damping
-        self.stiffness_entries, self.damping_entries = [], []
-        for row in rows:
-            p = position[row]
-            if p < nm:
-                self.stiffness_entries.append((nm + p, p))
-                self.damping_entries.append((nm + p, nm + p, False))
-            else:
-                self.stiffness_entries.append((nm + p, nm + p))
-                self.damping_entries.append((nm + p, nm + p, True))
-        self.n, self.kept, self.static = n, kept, static
-        self.displacement_rows = np.r_[np.arange(nm), 2 * nm + np.arange(n1)]
-        self.needs_damping = massless[rows] & ~off_diagonal[rows]
-        self.base_damping = np.diag(C)[rows]
-
-    def applies(self, w: np.ndarray, kd: np.ndarray) -> np.ndarray:
-        """Per frequency (w rad/s, at which K_D was taken, per table row): True where this
-        layout is the state's."""
-        moving = w > 0.0
-        damping = self.base_damping + kd.imag / np.where(moving, w, 1.0)[:, None]
-        return moving & np.all((damping != 0.0) | ~self.needs_damping, axis=1)
-
-    def matrices(self, w: np.ndarray, kd: np.ndarray, spin: np.ndarray | None = None
-                 ) -> np.ndarray:
-        """State matrices B^-1 (A0 + Omega A1) with K_D taken at w (rad/s) per table row
-        (Im K_D / w its damping), at spin speeds ``spin`` (rad/s; default w itself, as at a
-        critical speed).
-
-        B = [[I, 0, 0], [0, M, C_vq], [0, 0, C_qq]] is block upper triangular, and only its
-        C_qq block (the first-order rows) changes with K_D: the q rows are solved with that
-        small block, the v rows with M^-1 (once), the displacement rows are A's own."""
-        A = self.A0 + (w if spin is None else spin)[:, None, None] * self.A1
-        Cqq = np.repeat(self.B[None, self.q1, self.q1], len(w), axis=0)
-        n_m = self.q1.start - self.v.start
-        for (i, j), (k, m, first), value in zip(self.stiffness_entries, self.damping_entries,
-                                                kd.T, strict=True):
-            A[:, i, j] -= value.real
-            if first:
-                Cqq[:, k - 2 * n_m, m - 2 * n_m] += value.imag / w
-            else:
-                A[:, k, m] -= value.imag / w
-        S = A.copy()
-        if Cqq.shape[1]:
-            S[:, self.q1] = np.linalg.solve(Cqq, A[:, self.q1])
-        S[:, self.v] = self.M_inverse @ (A[:, self.v] - self.B[self.v, self.q1] @ S[:, self.q1])
-        return S
-
-    def displacements(self, state_vectors: np.ndarray) -> np.ndarray:
-        """Displacements on every reduced dof of state eigenvectors (columns; a leading
-        batch axis allowed)."""
-        q_kept = state_vectors[..., self.displacement_rows, :]
-        full = np.zeros(q_kept.shape[:-2] + (self.n, q_kept.shape[-1]), dtype=complex)
-        full[..., self.kept, :] = q_kept
-        if len(self.static):
-            full[..., self.static, :] = self.recovery @ q_kept
-        return full
-
-
-def _has_cluster(eigenvalues: np.ndarray) -> bool:
-    """True when two neighbouring roots (sorted by Im) are one cluster in the sense of
-    :func:`~optirotor.methods.whirl.clusters` (the only roots separate_degenerate rotates)."""
-    scale = np.maximum(np.abs(eigenvalues[:-1]), 1.0)
-    return bool(np.any(np.abs(np.diff(eigenvalues)) < DEGENERATE_TOLERANCE * scale))
 
 
 def kd_grid(model: RotorModel, range_hz: tuple[float, float], step_hz: float) -> np.ndarray:
@@ -486,36 +237,6 @@ def refine(model: RotorModel, speed_hz: float, value: complex, vector: np.ndarra
         if abs(step) <= NEWTON_TOLERANCE * w and abs(change) <= NEWTON_TOLERANCE * abs(lam):
             return w / TWO_PI, lam, x
     raise ArithmeticError("critical-speed Newton did not converge")
-
-
-def _ends_agree(model: RotorModel, reduced: ReducedModel, lo: float, hi: float) -> bool:
-    """At both ends of the range the full and reduced models have the same number of
-    underdamped roots (forward and backward) up to 1.5 hi, with the same frequencies from
-    half the speed up (below, a table's negative Re K_D can make a slow mode whose value is
-    ill-conditioned and irrelevant to crossings of 1X: only its presence is compared), and
-    the same number of forward ones below 1X. The last needs the full model's eigenvectors
-    only where a reduced root's whirl is not clear-cut (forward fraction within
-    :data:`WHIRL_MARGIN` of 0.5, or a near-double root): elsewhere roots that agree this
-    closely whirl alike."""
-    from optirotor.methods.critical import ForwardModes
-
-    for speed in (lo, hi):
-        w = TWO_PI * speed
-        a = StateSpace(model.at_frequency(speed)).eigenvalues(w).imag / TWO_PI
-        roots = reduced.state(speed).roots(w)
-        b = roots.eigenvalues.imag / TWO_PI
-        if not frequencies_agree(a, b, speed, hi):
-            return False
-        b = b[b <= 1.5 * hi]
-        shaft = reduced.T_shaft @ roots.vectors[:, :len(b)]
-        nx = len(reduced.x_rows)
-        fraction = forward_fraction(shaft[:nx], shaft[nx:])
-        if speed > 0.0 and (np.any(np.abs(fraction - 0.5) < WHIRL_MARGIN)
-                            or _has_cluster(roots.eigenvalues[:len(b)])):
-            full = ForwardModes(model)(speed)[0]
-            if int(np.sum(full < speed)) != int(np.sum(reduced(speed)[0] < speed)):
-                return False
-    return True
 
 
 def _estimates(model: RotorModel, range_hz: tuple[float, float], step_hz: float):

@@ -64,8 +64,7 @@ def optirotor_times() -> dict[str, float]:
     Z = dynamic_stiffness_matrices(model, omega)
     F = unbalance_forces(model, omega)[:, :, None]
     plane = plane_of(model)  # what the sweep solves: (k - W^2 (m - g) + i W c) v = f
-    w = omega[:, None, None]
-    Z_plane = plane.K - w**2 * (plane.M - (1j * plane.G).real) + 1j * w * plane.C
+    Z_plane = dynamic_stiffness_matrices(plane.synchronous(), omega)
     F_plane = F[:, plane.x]
     return {
         "dof": model.lateral_dof_count, "speeds": len(grid),

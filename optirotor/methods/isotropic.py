@@ -74,11 +74,26 @@ class Plane:
 
     def lift(self) -> np.ndarray:
         """L with q = L v: the real model's eigenvector of a complex-coordinate mode v."""
-        L = np.zeros((self.size, len(self.x)), dtype=complex)
-        columns = np.arange(len(self.x))
-        L[self.x, columns] = 1.0
-        L[self.y, columns] = -1j * self.sign
-        return L
+        return lift_matrix(self.x, self.y, self.sign, self.size)
+
+    def synchronous(self) -> SimpleNamespace:
+        """The model whose dynamic stiffness K - W^2 M + i W (C + W G) is the complex
+        equation's under forward synchronous excitation, k - W^2 (m - g) + i W c: what
+        :func:`~optirotor.methods.unbalance.dynamic_stiffness_matrices` builds from (M, K,
+        C, G, ``tabulated`` as [(dofs, tables)])."""
+        g = (1j * self.G).real  # G = -i g: i W (W G) = W^2 g
+        return SimpleNamespace(M=self.M - g, K=self.K, C=self.C, G=np.zeros_like(g),
+                               tabulated=self.system().tabulated)
+
+
+def lift_matrix(x: np.ndarray, y: np.ndarray, sign: np.ndarray, size: int) -> np.ndarray:
+    """L (size x len(x)) with q = L v: q_X = v on the dofs ``x``, q_Y = -i v on their
+    partners ``y`` (q_y = sign Y)."""
+    L = np.zeros((size, len(x)), dtype=complex)
+    columns = np.arange(len(x))
+    L[x, columns] = 1.0
+    L[y, columns] = -1j * sign
+    return L
 
 
 def plane_of(model: RotorModel) -> Plane | None:

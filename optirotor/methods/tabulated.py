@@ -50,16 +50,11 @@ class _ModesWithOwnKD:
     def state(self, frequency_hz: float):
         """The model with K_D at ``frequency_hz`` as :func:`~optirotor.methods.modal.modes_at`
         solves it (complex coordinates when isotropic)."""
-        from optirotor.methods.isotropic import PlaneStateSpace
+        from optirotor.methods.isotropic import modal_state
 
         at = self.model.at_frequency(frequency_hz)
-        if self.plane is None:
-            return StateSpace(at, self.damped)
-        from optirotor.methods.isotropic import plane_of
-
-        plane = plane_of(at)
-        return StateSpace(at, self.damped) if plane is None else PlaneStateSpace(plane,
-                                                                               self.damped)
+        return StateSpace(at, self.damped) if self.plane is None else modal_state(at,
+                                                                                self.damped)
 
     def __call__(self, frequency_hz: float):
         """Each f solved once: the scans ask again for the points that bound their brackets

@@ -110,20 +110,15 @@ def unbalance_sweep(model: RotorModel, frequency_hz: np.ndarray) -> Sweep:
 def _plane_sweep(plane, omega: np.ndarray, forces: np.ndarray) -> np.ndarray:
     """Displacements (speeds, real dofs) of an isotropic rotor under the forward forces
     ``forces`` (speeds, real dofs), solved on its complex-coordinate model ``plane``."""
-    g = (1j * plane.G).real  # G = -i g: i W (W G) = W^2 g
-    frequency_hz = omega / TWO_PI
-    tables = {id(t): t(frequency_hz) for _, t in plane.tabulated}  # range-checked once
+    synchronous = plane.synchronous()
+    tables = _support_values(synchronous, omega)
     f = forces[:, plane.x]
     v = np.empty((len(omega), len(plane.x)), dtype=complex)
     buffer = np.empty((BATCH,) + plane.K.shape, dtype=complex)
     for start in range(0, len(omega), BATCH):
-        w = omega[start:start + BATCH][:, None, None]
-        Z = buffer[:len(w)]
-        np.multiply(-w ** 2, plane.M - g, out=Z.real)
-        Z.real += plane.K
-        np.multiply(w, plane.C, out=Z.imag)
-        for dof, table in plane.tabulated:
-            Z[:, dof, dof] += tables[id(table)][start:start + BATCH]
+        chunk = omega[start:start + BATCH]
+        Z = dynamic_stiffness_matrices(synchronous, chunk, buffer[:len(chunk)],
+                                       [(dof, kd[start:start + BATCH]) for dof, kd in tables])
         v[start:start + BATCH] = np.linalg.solve(Z, f[start:start + BATCH, :, None])[:, :, 0]
     return v @ plane.lift().T
 

@@ -168,12 +168,12 @@ def responses(model, values: np.ndarray, omega: np.ndarray
 def _isotropic(rotor, dM: np.ndarray, dK: np.ndarray, dC: np.ndarray, dG: np.ndarray):
     """(the rotor's complex-coordinate model, (dk, dm - dg, dc) per variable on it), or
     None when the rotor or a variable's derivative is not isotropic."""
-    from optirotor.methods.isotropic import plane_block, plane_dofs, plane_of
+    from optirotor.methods.isotropic import plane_block, plane_of
 
     plane = plane_of(rotor)
     if plane is None:
         return None
-    x, y, sign = plane_dofs(rotor)
+    x, y, sign = plane.x, plane.y, plane.sign
     dk, dm, dc = (plane_block(d, x, y, sign) for d in (dK, dM, dC))
     dg = plane_block(dG, x, y, sign, gyroscopic=True)
     if dk is None or dm is None or dc is None or dg is None:
@@ -187,22 +187,21 @@ def _plane_responses(rotor, plane, derivatives: list[np.ndarray], omega: np.ndar
     f the x components of the (forward) unbalance forces, dx/dv = -Z^-1 (dk - W^2 (dm -
     dg) + i W dc) x, both lifted to the real dofs (q_X = x, q_Y = -i x)."""
     dk, dmg, dc = derivatives
-    g = (1j * plane.G).real
-    frequency_hz = omega / TWO_PI
-    tables = {id(t): t(frequency_hz) for _, t in plane.tabulated}
     forces = unbalance_forces(rotor, omega)[:, plane.x]
     lift = plane.lift()
     u = np.empty((len(omega), lift.shape[0]), dtype=complex)
     du = np.empty((len(omega), lift.shape[0], len(dk)), dtype=complex)
-    for s, w in enumerate(omega):
-        Z = plane.K - w**2 * (plane.M - g) + 1j * w * plane.C
-        for dof, table in plane.tabulated:
-            Z[dof, dof] += tables[id(table)][s]
-        factors = scipy.linalg.lu_factor(Z, check_finite=False)
-        x = scipy.linalg.lu_solve(factors, forces[s], check_finite=False)
-        dZx = dk @ x - w**2 * (dmg @ x) + 1j * w * (dc @ x)  # (variables, n)
-        u[s] = lift @ x
-        du[s] = lift @ -scipy.linalg.lu_solve(factors, dZx.T, check_finite=False)
+    buffer = np.empty((BATCH,) + plane.K.shape, dtype=complex)
+    synchronous = plane.synchronous()
+    for start in range(0, len(omega), BATCH):
+        chunk = omega[start:start + BATCH]
+        Z = dynamic_stiffness_matrices(synchronous, chunk, buffer[:len(chunk)])
+        for k, (w, z) in enumerate(zip(chunk, Z, strict=True)):
+            factors = scipy.linalg.lu_factor(z, check_finite=False)
+            x = scipy.linalg.lu_solve(factors, forces[start + k], check_finite=False)
+            dZx = dk @ x - w**2 * (dmg @ x) + 1j * w * (dc @ x)  # (variables, n)
+            u[start + k] = lift @ x
+            du[start + k] = lift @ -scipy.linalg.lu_solve(factors, dZx.T, check_finite=False)
     return u, du
 
 

@@ -113,16 +113,12 @@ def _plane_structure(model):
     cached = model.__dict__.get("_plane_structure", False)
     if cached is not False:
         return cached
-    from optirotor.methods.isotropic import plane_dofs
+    from optirotor.methods.isotropic import lift_matrix, plane_dofs
 
     dofs = plane_dofs(model.base)
     structure = None
     if dofs is not None:
-        x, y, sign = dofs
-        lift = np.zeros((model.base.dofs.size, len(x)), dtype=complex)
-        lift[x, np.arange(len(x))] = 1.0
-        lift[y, np.arange(len(x))] = -1j * sign
-        structure = (x, y, sign, lift)
+        structure = (*dofs, lift_matrix(*dofs, model.base.dofs.size))
     object.__setattr__(model, "_plane_structure", structure)  # frozen dataclasses too
     return structure
 

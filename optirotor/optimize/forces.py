@@ -148,14 +148,21 @@ def responses(model, values: np.ndarray, omega: np.ndarray
     isotropic = _isotropic(rotor, dM, dK, dC, dG)
     if isotropic is not None:
         return _plane_responses(rotor, *isotropic, omega)
-    n, nv = rotor.dofs.size, len(dK)
-    forces = unbalance_forces(rotor, omega)
+    return _solve(rotor, unbalance_forces(rotor, omega), omega, dM, dK, dC, dG)
+
+
+def _solve(model, forces: np.ndarray, omega: np.ndarray, dM: np.ndarray, dK: np.ndarray,
+           dC: np.ndarray, dG: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """x (speeds, dofs) of Z(W) x = ``forces`` and dx / dv = -Z^-1 dZ/dv x (speeds, dofs,
+    variables), Z = K - W^2 M + i W (C + W G) of ``model`` (with its tables), one LU per
+    speed for both."""
+    n, nv = model.K.shape[0], len(dK)
     u = np.empty((len(omega), n), dtype=complex)
     du = np.empty((len(omega), n, nv), dtype=complex)
     buffer = np.empty((BATCH, n, n), dtype=complex)
     for start in range(0, len(omega), BATCH):
         chunk = omega[start:start + BATCH]
-        Z = dynamic_stiffness_matrices(rotor, chunk, buffer[:len(chunk)])
+        Z = dynamic_stiffness_matrices(model, chunk, buffer[:len(chunk)])
         for k, (w, z) in enumerate(zip(chunk, Z, strict=True)):
             factors = scipy.linalg.lu_factor(z, check_finite=False)
             x = scipy.linalg.lu_solve(factors, forces[start + k], check_finite=False)
@@ -187,22 +194,10 @@ def _plane_responses(rotor, plane, derivatives: list[np.ndarray], omega: np.ndar
     f the x components of the (forward) unbalance forces, dx/dv = -Z^-1 (dk - W^2 (dm -
     dg) + i W dc) x, both lifted to the real dofs (q_X = x, q_Y = -i x)."""
     dk, dmg, dc = derivatives
-    forces = unbalance_forces(rotor, omega)[:, plane.x]
+    x, dx = _solve(plane.synchronous(), unbalance_forces(rotor, omega)[:, plane.x], omega,
+                   dmg, dk, dc, np.zeros_like(dk))
     lift = plane.lift()
-    u = np.empty((len(omega), lift.shape[0]), dtype=complex)
-    du = np.empty((len(omega), lift.shape[0], len(dk)), dtype=complex)
-    buffer = np.empty((BATCH,) + plane.K.shape, dtype=complex)
-    synchronous = plane.synchronous()
-    for start in range(0, len(omega), BATCH):
-        chunk = omega[start:start + BATCH]
-        Z = dynamic_stiffness_matrices(synchronous, chunk, buffer[:len(chunk)])
-        for k, (w, z) in enumerate(zip(chunk, Z, strict=True)):
-            factors = scipy.linalg.lu_factor(z, check_finite=False)
-            x = scipy.linalg.lu_solve(factors, forces[start + k], check_finite=False)
-            dZx = dk @ x - w**2 * (dmg @ x) + 1j * w * (dc @ x)  # (variables, n)
-            u[start + k] = lift @ x
-            du[start + k] = lift @ -scipy.linalg.lu_solve(factors, dZx.T, check_finite=False)
-    return u, du
+    return x @ lift.T, np.einsum("rp,spv->srv", lift, dx)
 
 
 def amplitude_derivative(component: np.ndarray, derivative: np.ndarray,

@@ -156,8 +156,8 @@ def crossing_count(modes, frequencies: np.ndarray, speed: float) -> int:
     recognised by :func:`_mode_enters_far_below` and not reported.
     """
     if getattr(modes, "COUNT_FROM_TOP", False):
-        return int(np.sum(frequencies >= speed))
-    return int(np.sum(frequencies < speed))
+        return int(np.count_nonzero(frequencies >= speed))
+    return int(np.count_nonzero(frequencies < speed))
 
 
 def ranked(modes, frequencies: np.ndarray, k: int) -> float:

@@ -170,12 +170,22 @@ def forward_index(values: np.ndarray) -> np.ndarray:
     """Indices of the forward underdamped roots (Im lambda > the overdamped tolerance times
     |lambda|) of the complex-coordinate equation, ascending by Im."""
     keep = np.flatnonzero(values.imag > OVERDAMPED_TOLERANCE * np.abs(values))
-    return keep[np.argsort(values[keep].imag)]
+    return keep[np.argsort(values[keep].imag, kind="stable")]
 
 
 def forward(values: np.ndarray) -> np.ndarray:
     """The forward underdamped roots of the complex-coordinate equation, ascending."""
     return values[forward_index(values)]
+
+
+def forward_rows(values: np.ndarray) -> tuple[np.ndarray, list[int]]:
+    """:func:`forward` of each row of a batch of roots (speeds x roots), sorted in one call:
+    the rows with their forward roots first, ascending (the others sorted last), and how
+    many each has; row i cut at its count is forward(values[i]), the same values in the
+    same order."""
+    keep = values.imag > OVERDAMPED_TOLERANCE * np.abs(values)
+    order = np.argsort(np.where(keep, values.imag, np.inf), axis=-1, kind="stable")
+    return np.take_along_axis(values, order, axis=-1), keep.sum(axis=-1).tolist()
 
 
 def underdamped(values: np.ndarray) -> np.ndarray:
@@ -253,6 +263,7 @@ class PlaneReducedModel:
         self.x_rows, self.y_rows = shaft_rows(model)
         self.evaluations = 0
         self._values: dict[float, np.ndarray] = {}
+        self._calls: dict[float, tuple] = {}
 
     @property
     def T(self) -> np.ndarray:
@@ -280,9 +291,13 @@ class PlaneReducedModel:
         kd, w = self._kd(speeds), 2.0 * np.pi * speeds
         fast = self.template.applies(w, kd)
         if fast.any():
-            values = np.linalg.eigvals(self.template.matrices(w[fast], kd[fast]))
-            for speed, lam in zip(speeds[fast], values, strict=True):
-                self._values[float(speed)] = forward(lam)
+            values, counts = forward_rows(
+                np.linalg.eigvals(self.template.matrices(w[fast], kd[fast])))
+            with np.errstate(divide="ignore", invalid="ignore"):  # the cut-off roots
+                calls = (values.imag / (2.0 * np.pi), -2.0 * np.pi * values.real / values.imag)
+            for i, (speed, count) in enumerate(zip(speeds[fast].tolist(), counts, strict=True)):
+                self._values[speed] = values[i, :count]
+                self._calls[speed] = (calls[0][i, :count], calls[1][i, :count], np.ones(count))
         for speed in speeds[~fast]:  # at rest, or a table without damping there
             state = self.state(speed)
             self._values[float(speed)] = forward(
@@ -311,10 +326,16 @@ class PlaneReducedModel:
         return lam[index], vectors[:, index], np.ones(len(index))
 
     def __call__(self, speed_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(damped frequencies Hz, log decrements, forward fractions) of forward modes."""
-        values = self.values(speed_hz)
-        return (values.imag / (2.0 * np.pi), -2.0 * np.pi * values.real / values.imag,
-                np.ones(len(values)))
+        """(damped frequencies Hz, log decrements, forward fractions) of forward modes
+        (kept per speed: the scan's bookkeeping asks for the same speeds again)."""
+        speed = float(speed_hz)
+        known = self._calls.get(speed)
+        if known is None:
+            values = self.values(speed)
+            known = self._calls[speed] = (values.imag / (2.0 * np.pi),
+                                          -2.0 * np.pi * values.real / values.imag,
+                                          np.ones(len(values)))
+        return known
 
     def ends_agree(self, lo: float, hi: float) -> bool:
         """At both ends of the range the full and reduced complex-coordinate models have

@@ -130,8 +130,8 @@ def _support_terms(model: RotorModel, speed_hz: float
     for support_dofs, tables in model.tabulated:
         for dof, table in zip(support_dofs, tables, strict=True):
             if id(table) not in known:
-                known[id(table)] = (complex(table(speed_hz)),
-                                    complex(table(speed_hz, 1)) / TWO_PI)
+                value, slope = table.at(speed_hz)
+                known[id(table)] = (value, slope / TWO_PI)
             dofs.append(dof)
             values.append(known[id(table)][0])
             slopes.append(known[id(table)][1])
@@ -254,7 +254,7 @@ def _estimates(model: RotorModel, range_hz: tuple[float, float], step_hz: float)
         return None
     grid = kd_grid(model, range_hz, step_hz)
     zeros = stiffness_zeros(model, range_hz)
-    reduced.evaluate(grid)
+    reduced.evaluate(np.r_[grid, _beside(zeros, range_hz)])  # one batch: see _jump_at_zero
     brackets = _brackets(reduced, range_hz, step_hz, grid, zeros)
     windows, wide = [], 0.0  # brackets whose root is too large for the basis
     for a, b, na, nb in brackets:
@@ -360,9 +360,20 @@ def stiffness_zeros(model: RotorModel, range_hz: tuple[float, float]) -> np.ndar
         stiffness = table.unchecked(fine).real
         zeros += fine[stiffness == 0.0].tolist()
         for i in np.flatnonzero(np.sign(stiffness[:-1]) * np.sign(stiffness[1:]) < 0):
-            zeros.append(brentq(lambda f, t=table: float(t.unchecked(f).real), fine[i],
+            zeros.append(brentq(lambda f, t=table: t.at(f, checked=False)[0].real, fine[i],
                                 fine[i + 1], xtol=1e-12 * max(hi, 1.0)))
     return np.sort(np.array(zeros, dtype=float))
+
+
+def _beside(zeros: np.ndarray, range_hz: tuple[float, float]) -> np.ndarray:
+    """The speeds just below and above each zero of Re K_D at which :func:`_jump_at_zero`
+    (and :func:`~optirotor.methods.critical._mode_enters_far_below`) compare the counts,
+    the same floats, inside the range."""
+    from optirotor.methods.critical import JUMP_STEP
+
+    step = JUMP_STEP * np.maximum(zeros, 1.0)
+    points = np.r_[zeros - step, zeros + step]
+    return points[(points > range_hz[0]) & (points < range_hz[1])]
 
 
 def _jump_at_zero(reduced: ReducedModel, a: float, b: float, na: int, nb: int,

@@ -10,6 +10,7 @@ row by the same spline. Evaluating outside the table's range is refused.
 
 from __future__ import annotations
 
+import bisect
 import csv
 import math
 from dataclasses import dataclass, field
@@ -47,12 +48,17 @@ class DynamicStiffnessTable:
     values, bit for bit, as a spline of each, in one evaluation."""
 
     _range: tuple[float, float] = field(init=False, repr=False, compare=False)
+    _pieces: tuple[list, list] = field(init=False, repr=False, compare=False)
+    """The nodes and each piece's cubic coefficients as Python floats (for :meth:`at`)."""
 
     def __post_init__(self) -> None:
         parts = np.column_stack([self.dynamic_stiffness.real, self.dynamic_stiffness.imag])
         object.__setattr__(self, "_spline", CubicSpline(self.frequency_hz, parts))
         object.__setattr__(self, "_range", (float(self.frequency_hz[0]),
                                             float(self.frequency_hz[-1])))
+        coefficients = self._spline.c  # (4, pieces, 2): s^3 ... s^0, real and imag
+        object.__setattr__(self, "_pieces", (self.frequency_hz.tolist(),
+                                             coefficients.transpose(1, 0, 2).tolist()))
 
     @property
     def range_hz(self) -> tuple[float, float]:
@@ -85,6 +91,29 @@ class DynamicStiffnessTable:
                                f"Hz, outside the table's {a:g}-{b:g} Hz (no extrapolation)",
                                self.file, f"support {self.support}" if self.support else None)
         return self.unchecked(f, derivative)
+
+    def at(self, frequency_hz: float, checked: bool = True) -> tuple[complex, complex]:
+        """K_D and its frequency derivative (per Hz) at one frequency, range-checked as a
+        call (``checked=False``: as :meth:`unchecked`): the refinements' inner loops ask for
+        both at a scalar, where the spline's array call costs ~30 times the arithmetic. The same cubic pieces evaluated the way
+        scipy's PPoly does (the interval x_k <= f < x_k+1, the last one at the top end;
+        powers of f - x_k summed from the constant term), so the values are its own bit
+        for bit."""
+        f = float(frequency_hz)
+        if checked and not self.covers(f, f):
+            self(np.array([f]))  # raises the call's own message
+        lo, hi = self._range
+        f = min(max(f, lo), hi)
+        nodes, pieces = self._pieces
+        k = min(max(bisect.bisect_right(nodes, f) - 1, 0), len(nodes) - 2)
+        s = f - nodes[k]
+        (a3, b3), (a2, b2), (a1, b1), (a0, b0) = pieces[k]  # coefficients of s^3 ... s^0
+        s2 = s * s
+        s3 = s2 * s
+        value = complex(((a0 + a1 * s) + a2 * s2) + a3 * s3, ((b0 + b1 * s) + b2 * s2) + b3 * s3)
+        slope = complex((a1 + (a2 * s) * 2.0) + (a3 * s2) * 3.0,
+                        (b1 + (b2 * s) * 2.0) + (b3 * s2) * 3.0)
+        return value, slope
 
     def unchecked(self, frequency_hz: float | np.ndarray, derivative: int = 0) -> np.ndarray:
         """As calling the table, without the range check: for inner loops whose whole

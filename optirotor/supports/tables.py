@@ -95,10 +95,10 @@ class DynamicStiffnessTable:
     def at(self, frequency_hz: float, checked: bool = True) -> tuple[complex, complex]:
         """K_D and its frequency derivative (per Hz) at one frequency, range-checked as a
         call (``checked=False``: as :meth:`unchecked`): the refinements' inner loops ask for
-        both at a scalar, where the spline's array call costs ~30 times the arithmetic. The same cubic pieces evaluated the way
-        scipy's PPoly does (the interval x_k <= f < x_k+1, the last one at the top end;
-        powers of f - x_k summed from the constant term), so the values are its own bit
-        for bit."""
+        both at a scalar, where the spline's array call costs ~30 times the arithmetic.
+        The same cubic pieces evaluated the way scipy's PPoly does (the interval
+        x_k <= f < x_k+1, the last one at the top end; powers of f - x_k summed from the
+        constant term), so the values are its own bit for bit."""
         f = float(frequency_hz)
         if checked and not self.covers(f, f):
             self(np.array([f]))  # raises the call's own message

@@ -91,10 +91,23 @@ NEWTON_TOLERANCE = 1e-11
 NEWTON_ITERATIONS = 30
 
 
-def kd_grid(model: RotorModel, range_hz: tuple[float, float], step_hz: float) -> np.ndarray:
+def sampled_tables(model: RotorModel, range_hz: tuple[float, float]
+                   ) -> tuple[np.ndarray, list, list[np.ndarray]]:
+    """The finest grid of :func:`kd_grid` and :func:`stiffness_zeros` (10 001 speeds, 1e-4
+    of the range apart), the model's distinct tables and each one's K_D there, unchecked:
+    both functions start from these values, so a caller of both evaluates them once."""
+    lo, hi = range_hz
+    fine = np.linspace(lo, hi, 10_001)
+    tables = list({id(t): t for _, pair in model.tabulated for t in pair}.values())
+    return fine, tables, [t.unchecked(fine) for t in tables]
+
+
+def kd_grid(model: RotorModel, range_hz: tuple[float, float], step_hz: float,
+            sampled: tuple | None = None) -> np.ndarray:
     """Scan speeds: steps of the default grid's width (at most SCAN_INTERVALS intervals, or
     ``step_hz``), shortened wherever a table's K_D changes by more than :data:`KD_CHANGE`
-    per interval (down to 1e-4 of the range).
+    per interval (down to 1e-4 of the range). ``sampled``: :func:`sampled_tables` of the
+    same model and range, when the caller has them.
 
     Examples
     --------
@@ -109,10 +122,10 @@ def kd_grid(model: RotorModel, range_hz: tuple[float, float], step_hz: float) ->
     lo, hi = range_hz
     widest = max(step_hz, (hi - lo) / SCAN_INTERVALS)
     finest = 1e-4 * (hi - lo)
-    fine = np.linspace(lo, hi, int(round((hi - lo) / finest)) + 1)
-    tables = list({id(t): t for _, pair in model.tabulated for t in pair}.values())
-    scale = np.min([np.abs(t.unchecked(fine)) / np.maximum(np.abs(t.unchecked(fine, 1)), 1e-300)
-                    for t in tables], axis=0)  # f-distance over which K_D changes by 100 %
+    fine, tables, values = sampled or sampled_tables(model, range_hz)
+    scale = np.min([np.abs(value) / np.maximum(np.abs(t.unchecked(fine, 1)), 1e-300)
+                    for t, value in zip(tables, values, strict=True)],
+                   axis=0)  # f-distance over which K_D changes by 100 %
     steps = np.clip(KD_CHANGE * scale, finest, widest)
     points, speed = [lo], lo
     while speed < hi:
@@ -252,8 +265,9 @@ def _estimates(model: RotorModel, range_hz: tuple[float, float], step_hz: float)
     reduced = _reduction(model, plane, range_hz, CUTOFF_FACTOR * hi)
     if not reduced.ends_agree(lo, hi):
         return None
-    grid = kd_grid(model, range_hz, step_hz)
-    zeros = stiffness_zeros(model, range_hz)
+    sampled = sampled_tables(model, range_hz)
+    grid = kd_grid(model, range_hz, step_hz, sampled)
+    zeros = stiffness_zeros(model, range_hz, sampled)
     reduced.evaluate(np.r_[grid, _beside(zeros, range_hz)])  # one batch: see _jump_at_zero
     brackets = _brackets(reduced, range_hz, step_hz, grid, zeros)
     windows, wide = [], 0.0  # brackets whose root is too large for the basis
@@ -337,14 +351,15 @@ def _direct(model: RotorModel, reduced: ReducedModel, a: float, b: float, na: in
     return (speed, value, reduced.lift @ vector) if a <= speed <= b else None
 
 
-def stiffness_zeros(model: RotorModel, range_hz: tuple[float, float]) -> np.ndarray:
+def stiffness_zeros(model: RotorModel, range_hz: tuple[float, float],
+                    sampled: tuple | None = None) -> np.ndarray:
     """Speeds in ``range_hz`` where Re K_D of a table is zero, ascending.
 
     There the model at W gains or loses a near-zero-frequency mode (the rotor on a support
     of vanishing stiffness), so the count of forward modes below 1X jumps without a
     crossing (:func:`~optirotor.methods.critical._mode_enters_far_below`). Sign changes on
-    the finest spacing of :func:`kd_grid` (1e-4 of the range), refined by Brent's method
-    on the spline.
+    the finest spacing of :func:`kd_grid` (1e-4 of the range; ``sampled`` as there),
+    refined by Brent's method on the spline.
 
     Examples
     --------
@@ -354,10 +369,10 @@ def stiffness_zeros(model: RotorModel, range_hz: tuple[float, float]) -> np.ndar
     [327.678647, 333.532208]
     """
     lo, hi = range_hz
-    fine = np.linspace(lo, hi, 10_001)
+    fine, tables, values = sampled or sampled_tables(model, range_hz)
     zeros = []
-    for table in {id(t): t for _, pair in model.tabulated for t in pair}.values():
-        stiffness = table.unchecked(fine).real
+    for table, value in zip(tables, values, strict=True):
+        stiffness = value.real
         zeros += fine[stiffness == 0.0].tolist()
         for i in np.flatnonzero(np.sign(stiffness[:-1]) * np.sign(stiffness[1:]) < 0):
             zeros.append(brentq(lambda f, t=table: t.at(f, checked=False)[0].real, fine[i],

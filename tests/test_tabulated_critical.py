@@ -229,10 +229,11 @@ def test_a_root_refined_from_the_regula_falsi_estimate_must_lie_in_its_bracket(l
     assert _direct(literature, reduced, 160.2244, 160.25, 0, 1) is None
 
 
-def test_a_steep_bracket_refined_from_a_loose_brent_estimate_is_brents_critical(literature):
+def test_a_steep_bracket_refined_from_its_sampled_estimate_is_brents_critical(literature):
     # the three crossings next to S1's resonance (334-337 Hz, |dh/dW| ~ 1000) are estimated
-    # by Brent's method on the wide-basis reduction to 1e-5 only (ESTIMATE_TOLERANCE) and
-    # accepted when the full-model Newton lands inside the bracket. The scan's own route,
+    # by regula falsi between the two of the bracket's STEEP_SAMPLES (on the wide-basis
+    # reduction) where the count steps, and accepted when the full-model Newton lands
+    # inside the bracket. The scan's own route,
     # Brent to 1e-10 with its jump test and then the same Newton, must give the same
     # critical: both Newtons converge to one root of the full model, to their 1e-11 steps
     # (1e-10 relative leaves room for the last iterate's rounding)
@@ -257,6 +258,26 @@ def test_a_steep_bracket_refined_from_a_loose_brent_estimate_is_brents_critical(
         speed, _, _ = refine(reduced.system, found[0].speed_hz, values[k],
                              reduced.basis @ vectors[:, k])
         assert speed == pytest.approx(direct[0], rel=1e-10)
+
+
+def test_a_steep_bracket_whose_samples_count_more_crossings_is_refused():
+    # a bracket's ends differ by one count, but h = f - W (steep: |dh/dW| = 1000 here)
+    # changes sign three times among its samples: the scan's bracket hid two crossings, so
+    # the direct route must not refine one and call it done; it raises ArithmeticError,
+    # which makes tabulated_critical_speeds hand the range to the full scan
+    from optirotor.methods.tabulated_critical import STEEP_SAMPLES, _direct
+
+    class Sampled:  # one forward frequency f(W), the reduced model's interface
+        def evaluate(self, speeds):
+            pass
+
+        def __call__(self, speed):
+            h = np.interp(speed, [0.0, 0.2, 0.4, 0.6, 1.0], [-100.0, 100.0, -100.0, 100.0, 100.0])
+            return np.array([speed + h]), np.zeros(1), np.ones(1)
+
+    assert STEEP_SAMPLES == 4  # the samples 0.2, 0.4, 0.6, 0.8: signs - + - + + + with the ends
+    with pytest.raises(ArithmeticError, match="count 3 crossings"):
+        _direct(None, Sampled(), 0.0, 1.0, 1, 0)
 
 
 def test_the_batched_reduced_evaluation_equals_one_state_space_per_speed(literature):

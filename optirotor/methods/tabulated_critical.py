@@ -20,11 +20,13 @@ full model:
 3. Each bracket is refined on the full model: Newton on the quadratic eigenproblem
    Z(lambda, W) x = 0 and Im lambda = W together (:func:`refine`), dZ/dW including
    dK_D/dW, from the reduced model's regula falsi estimate in the bracket, or where h is
-   steep from Brent's root on the reduced model to :data:`ESTIMATE_TOLERANCE`; where the
+   steep from regula falsi in the part of the bracket where the count steps among
+   :data:`STEEP_SAMPLES` reduced samples (every steep bracket's in one batch); where the
    refined root leaves its bracket, Brent's method to 1e-10 with the scan's jump test.
 4. Verification: at both ends of the range the full and reduced forward frequencies below
    1X agree (count and values); every refined root is forward and lies in its bracket (from
-   the regula falsi estimate) or next to Brent's estimate.
+   a regula falsi estimate) or next to Brent's estimate; a steep bracket whose samples
+   count more than one crossing hands the range to the full scan.
    Any failure returns None and the caller scans the full model.
 
 An isotropic rotor (:mod:`optirotor.methods.isotropic`) is reduced, scanned and refined in
@@ -75,16 +77,19 @@ KD_CHANGE = 0.1
 """The scan grid is refined until K_D of every table changes by at most this fraction
 between neighbouring speeds: crossings cluster where K_D dips at a support resonance."""
 DIRECT_SLOPE = 50.0
-"""Above this mean |dh/dW| across a bracket its regula falsi estimate is replaced by
-Brent's root on the reduced model (to :data:`ESTIMATE_TOLERANCE`): next to a support
-resonance the heavily damped roots have |dh/dW| ~ 1000, and their Newton from the regula
-falsi estimate (measured on the literature rotor) left the bracket for two of three;
-elsewhere |dh/dW| is 1.6-36 there."""
-ESTIMATE_TOLERANCE = 1e-5
-"""Relative tolerance of the Brent estimate of a steep bracket: the reduced roots lie
-1e-5 to 4e-5 from the full model's criticals on the literature rotor (1.6e-5 in the wide
-windows), so a tighter estimate would not start the full model's Newton closer. It took
-16 reduced eigen-solves for the three steep roots there, against 24 at the scan's 1e-10."""
+"""Above this mean |dh/dW| across a bracket its regula falsi estimate is replaced by one
+on a sampled part of it (:data:`STEEP_SAMPLES`): next to a support resonance the heavily
+damped roots have |dh/dW| ~ 1000, and their Newton from the regula falsi estimate across
+the whole bracket (2e-4 off; measured on the literature rotor) left the bracket for two of
+three, converging 47-48 Hz away; elsewhere |dh/dW| is 1.6-36 there."""
+STEEP_SAMPLES = 4
+"""Equally spaced interior speeds at which a steep bracket (:data:`DIRECT_SLOPE`) is
+evaluated on its reduced model, every steep bracket's in one batch; regula falsi in the
+sample interval where the count steps starts the full model's Newton. On the literature
+rotor the three steep crossings (334-337 Hz) are then estimated within 1.7e-5 (1 sample:
+5.8e-5, 2: 5.1e-5; the reduced roots themselves lie 1e-5 to 4e-5 from the full model's)
+and all three Newtons converge in their brackets, to the criticals of Brent's route;
+12 reduced eigen-solves in one batch where Brent's method to 1e-5 took 16 one by one."""
 NEWTON_TOLERANCE = 1e-11
 """Relative step that ends the Newton iterations: in W (:func:`refine`), in lambda
 (:func:`_eigenpair`)."""
@@ -320,26 +325,34 @@ def _direct(model: RotorModel, reduced: ReducedModel, a: float, b: float, na: in
             ) -> tuple[float, complex, np.ndarray] | None:
     """A bracket with one crossing refined on the full model straight from an estimate on
     the reduced model, or None: the regula falsi estimate of h = f_k - W across [a, b], or
-    where h is steep across the bracket (:data:`DIRECT_SLOPE`) Brent's root of h to
-    :data:`ESTIMATE_TOLERANCE`. It counts only if the full model's critical lies inside
-    [a, b]: then the full model has a crossing where the reduced count changes once, the
-    verdict of the scan's Brent iterations to 1e-10 and its jump test with fewer solves."""
-    from optirotor.methods.critical import ranked
+    where h is steep across the bracket (:data:`DIRECT_SLOPE`) across the interval of its
+    :data:`STEEP_SAMPLES` where the count steps (samples that count more than one
+    crossing raise ArithmeticError: the scan's bracket hid some). It counts only if the
+    full model's critical lies inside [a, b]: then the full model has a crossing where the
+    reduced count changes once, the verdict of the scan's Brent iterations to 1e-10 and
+    its jump test with fewer solves."""
+    from optirotor.methods.critical import crossing_count
 
-    if abs(nb - na) != 1:
+    h = _sign_change(reduced, a, b, na, nb)
+    if h is None:
         return None
-    k = min(na, nb)
-    fa, fb = reduced(a)[0], reduced(b)[0]
-    if len(fa) <= k or len(fb) <= k:
-        return None
-    ha, hb = fa[k] - a, fb[k] - b
-    if not ha * hb < 0.0:
-        return None
+    k, ha, hb = h
     if abs(hb - ha) > DIRECT_SLOPE * (b - a):
-        estimate = brentq(lambda speed: ranked(reduced, reduced(speed)[0], k) - speed, a, b,
-                          xtol=ESTIMATE_TOLERANCE * b)
+        speeds = np.r_[a, _samples(a, b), b].tolist()
+        reduced.evaluate(np.array(speeds))  # one batch (already done by _refined)
+        counts = [crossing_count(reduced, reduced(s)[0], s) for s in speeds]
+        steps = np.flatnonzero(np.diff(counts))
+        if len(steps) != 1:
+            raise ArithmeticError(f"the samples of {a:g}-{b:g} Hz count {len(steps)} crossings")
+        a, b = speeds[steps[0]], speeds[steps[0] + 1]
+        fa, fb = reduced(a)[0], reduced(b)[0]
+        if len(fa) <= k or len(fb) <= k or not (fa[k] - a) * (fb[k] - b) < 0.0:
+            return None
+        ha, hb = fa[k] - a, fb[k] - b
+        bracket = speeds[0], speeds[-1]
     else:
-        estimate = a - ha * (b - a) / (hb - ha)
+        bracket = a, b
+    estimate = a - ha * (b - a) / (hb - ha)
     values, vectors, _ = reduced.roots(estimate)
     if len(values) <= k:
         return None
@@ -348,7 +361,38 @@ def _direct(model: RotorModel, reduced: ReducedModel, a: float, b: float, na: in
                                       reduced.basis @ vectors[:, k])
     except (ArithmeticError, np.linalg.LinAlgError):
         return None
-    return (speed, value, reduced.lift @ vector) if a <= speed <= b else None
+    inside = bracket[0] <= speed <= bracket[1]
+    return (speed, value, reduced.lift @ vector) if inside else None
+
+
+def _sign_change(reduced: ReducedModel, a: float, b: float, na: int, nb: int
+                 ) -> tuple[int, float, float] | None:
+    """(k, h_k(a), h_k(b)) of a bracket whose count changes by one and whose h_k = f_k - W
+    changes sign across it (k the lower count), else None."""
+    if abs(nb - na) != 1:
+        return None
+    k = min(na, nb)
+    fa, fb = reduced(a)[0], reduced(b)[0]
+    if len(fa) <= k or len(fb) <= k:
+        return None
+    ha, hb = fa[k] - a, fb[k] - b
+    return (k, ha, hb) if ha * hb < 0.0 else None
+
+
+def _samples(a: float, b: float) -> np.ndarray:
+    """The :data:`STEEP_SAMPLES` interior speeds of a steep bracket."""
+    return np.linspace(a, b, STEEP_SAMPLES + 2)[1:-1]
+
+
+def _sample_steep(estimates: list) -> None:
+    """Every steep bracket's :func:`_samples` evaluated, one batch per reduced model."""
+    batches: dict[int, tuple] = {}
+    for (a, b, na, nb), reduced in estimates:
+        h = _sign_change(reduced, a, b, na, nb)
+        if h is not None and abs(h[2] - h[1]) > DIRECT_SLOPE * (b - a):
+            batches.setdefault(id(reduced), (reduced, []))[1].append(_samples(a, b))
+    for reduced, samples in batches.values():
+        reduced.evaluate(np.concatenate(samples))
 
 
 def stiffness_zeros(model: RotorModel, range_hz: tuple[float, float],
@@ -474,6 +518,7 @@ def _refined(model: RotorModel, range_hz: tuple[float, float], estimates: list):
 
     lo, hi = range_hz
     found: list[CriticalSpeed] = []
+    _sample_steep(estimates)
     for (a, b, na, nb), reduced in estimates:
         direct = _direct(model, reduced, a, b, na, nb)
         if direct is not None and any(abs(direct[0] - c.speed_hz) <= 1e-8 * hi for c in found):

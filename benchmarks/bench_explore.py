@@ -1,7 +1,7 @@
 """Exploration benchmark (issue 6): designs per second of the serial, local-pool and Dask
 backends of `optirotor explore` on the same exploration, in one run.
 
-    python benchmarks/bench_explore.py [--samples 256] [--large-samples 1024] [--rounds 3]
+    python benchmarks/bench_explore.py [--samples 256] [--large-samples 1024 4096] [--rounds 3]
                                        [--out results/benchmark_explore.txt]
 
 The exploration: a Sobol sample (seed 1) of problems/jeffcott_explore.toml's two support
@@ -17,8 +17,9 @@ shown, with the worst/best spread):
   (``scheduler="local"``: worker start-up included), and Dask on a LocalCluster already
   running, 2 workers of 1 thread (``scheduler=address``: what a user of
   ``--scheduler tcp://HOST:PORT`` sees);
-- the LocalCluster started per run once more on ``--large-samples`` designs (realistic
-  explorations are hundreds of designs; 0 leaves the row out).
+- the LocalCluster started per run once more on each of ``--large-samples`` designs
+  (realistic explorations are hundreds to thousands of designs; the start-up is a fixed cost,
+  so whether it meets the targets depends on how many designs share it; none: no rows).
 
 Each LocalCluster-per-run exploration runs in a fresh interpreter, as `optirotor explore
 --scheduler local` does (in this process, later rounds would reuse the forkserver the first
@@ -66,8 +67,9 @@ WORKERS = 2
 LABELS = {"serial": ("serial (workers=1)", 1),
           "pool": (f"local pool, {WORKERS} workers", WORKERS),
           "dask_local": (f"Dask, LocalCluster started, {WORKERS} w.", WORKERS),
-          "dask_running": (f"Dask, cluster running, {WORKERS} w.", WORKERS),
-          "dask_local_large": (f"Dask, LocalCluster started, {WORKERS} w.", WORKERS)}
+          "dask_running": (f"Dask, cluster running, {WORKERS} w.", WORKERS)}
+LARGE = "dask_local_"
+"""Key prefix of the LocalCluster-per-run rows on a larger sample (the number follows)."""
 HEAVY = ("casadi", "matplotlib", "scipy.stats")
 """Modules a worker has no need of for a design (checked on the LocalCluster's workers)."""
 
@@ -276,7 +278,19 @@ def store_commit_s(rows: list[dict], folder: Path) -> float:
     return (time.perf_counter() - start) / len(rows)
 
 
-def measure(samples: int, rounds: int, large: int) -> dict:
+def _label(key: str) -> tuple[str, int]:
+    """A row's label and worker count."""
+    return LABELS.get(key) or LABELS["dask_local"]
+
+
+def _rows(results: dict) -> list[str]:
+    """The measured backends' keys in table order (the larger samples last, ascending)."""
+    large = sorted((k for k in results if k.startswith(LARGE) and k[len(LARGE):].isdigit()),
+                   key=lambda k: int(k[len(LARGE):]))
+    return [k for k in LABELS if k in results] + large
+
+
+def measure(samples: int, rounds: int, large: list[int]) -> dict:
     """Every backend ``rounds`` times (the order rotated each round); per backend the round
     with the least wall time, the serial analysis time of that round and the worst/best
     wall-time ratio."""
@@ -286,7 +300,8 @@ def measure(samples: int, rounds: int, large: int) -> dict:
 
     problem = optirotor.load_problem(PROBLEM)
     points = design_points(problem, "sobol", samples, seed=1)
-    labels = [key for key in LABELS if key != "dask_local_large" or large]
+    sizes = {f"{LARGE}{n}": n for n in sorted(set(large)) if n}
+    labels = [*LABELS, *sizes]
     runs: dict[str, list[dict]] = {key: [] for key in ("analysis", *labels)}
     with tempfile.TemporaryDirectory() as directory, \
             LocalCluster(n_workers=WORKERS, threads_per_worker=1, processes=True,
@@ -301,7 +316,8 @@ def measure(samples: int, rounds: int, large: int) -> dict:
             "dask_running": lambda: run_backend(problem, samples, folder, "dask_running",
                                                 client=client,
                                                 scheduler=cluster.scheduler_address),
-            "dask_local_large": lambda: run_local_cluster(large, folder, "dask_local_large")}
+            **{key: (lambda key=key, n=n: run_local_cluster(n, folder, key))
+               for key, n in sizes.items()}}
         keys = ["analysis", *labels]
         for r in range(rounds):
             for key in keys[r % len(keys):] + keys[:r % len(keys)]:
@@ -335,9 +351,8 @@ def table(results: dict, samples: int) -> list[str]:
              f"{'(a) overhead/design':>21}{'analysis in run':>16}{'(b) overhead/design':>21}"
              f"{'free cores':>11}{'others':>7}{'worst/best':>11}"]
     verdicts = []
-    for key, (label, workers) in LABELS.items():
-        if key not in results:
-            continue
+    for key in _rows(results):
+        label, workers = _label(key)
         r = results[key]
         designs = r["designs"]
         if designs != samples:
@@ -388,9 +403,8 @@ def startup_lines(results: dict, samples: int) -> list[str]:
         results["analysis"]["wall_s"] / samples
     lines = ["", "LocalCluster started per run (scheduler=\"local\"), each run in a fresh "
              "interpreter, as the CLI runs it:"]
-    for key in ("dask_local", "dask_local_large"):
-        if key not in results:
-            continue
+    started = [k for k in _rows(results) if k == "dask_local" or k.startswith(LARGE)]
+    for key in started:
         r = results[key]
         fixed = r["wall_s"] - r["designs"] * (results["dask_running"]["wall_s"] / samples)
         lines.append(
@@ -400,8 +414,7 @@ def startup_lines(results: dict, samples: int) -> list[str]:
             f"{fixed:.2f} s (start-up, shut-down, the client's Dask import); "
             f"imported on its workers of {', '.join(HEAVY)}: "
             f"{', '.join(r['heavy_on_workers']) or 'none'}")
-    startup = min(results[k]["startup_s"] for k in ("dask_local", "dask_local_large")
-                  if k in results)
+    startup = min(results[k]["startup_s"] for k in started)
     fixed = results["dask_local"]["wall_s"] - results["dask_running"]["wall_s"]
     lines.append(
         f"  break-even (start-up under 10 % of the design time, N x {inside:.3f} s of analysis "
@@ -459,8 +472,8 @@ def scaling_note(results: dict, samples: int) -> list[str]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=256)
-    parser.add_argument("--large-samples", type=int, default=1024,
-                        help="designs of the extra LocalCluster-per-run row (0: none)")
+    parser.add_argument("--large-samples", type=int, nargs="*", default=[1024, 4096],
+                        help="designs of the extra LocalCluster-per-run rows (none: no rows)")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--child", nargs=3, metavar=("SAMPLES", "STORE", "LOG"),
                         help=argparse.SUPPRESS)  # one LocalCluster run, in a fresh interpreter

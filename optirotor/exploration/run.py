@@ -3,7 +3,9 @@
 Backends: ``serial``; the local process pool (default; the problem goes to each worker once,
 through the pool's initializer, and each task carries only an index and the values); Dask
 distributed (``scheduler`` = "tcp://HOST:PORT", or "local" for a LocalCluster of ``workers``
-processes started for the run; the problem is scattered to the workers once). Each point is
+processes started for the run, its forkserver booted while the points are drawn, its
+monitoring for a dashboard it does not have turned down: :data:`QUIET`; the problem is
+scattered to the workers once). Each point is
 analysed and checked as `optirotor check` would; a point that cannot be analysed is stored
 as failed with its reason (with the local pool, so is a point whose analysis kills its worker
 process).
@@ -105,6 +107,8 @@ def explore(problem: Problem, method: str = "lhs", samples: int = 16, seed: int 
     address. ``progress(done, total, rate)`` is called as points finish.
     The store is keyed on the in-memory problem (:mod:`optirotor.exploration.key`).
     """
+    if scheduler == "local":  # the workers' forkserver imports while the points are drawn
+        start_forkserver()
     from optirotor.exploration.samples import design_points, variables
 
     targets, _ = variables(problem)
@@ -215,6 +219,16 @@ process, safe to fork, unlike this one with Dask's event loop thread; it stays u
 this process ends, and serves later LocalClusters of this process)."""
 
 
+QUIET = {"distributed.worker.profile.enabled": False,
+         "distributed.admin.tick.interval": "1s",
+         "distributed.admin.system-monitor.interval": "5s"}
+"""Dask settings of the LocalCluster a run starts (a user's own cluster keeps its own): no
+statistical profiler sampling each worker's stack every 10 ms, the event-loop health check
+every second instead of every 20 ms, the system monitor every 5 s instead of 0.5 s. They
+serve a dashboard, which this cluster does not have; on 2 cores shared by 2 workers and the
+client, they cost the client ~0.55 s of CPU over 1024 designs (measured, ~16 s runs)."""
+
+
 def _dask(problem, targets, points, todo, scheduler: str, workers: int,
           finished: Callable) -> None:
     """Dask distributed: the problem scattered once, one task per chunk of points."""
@@ -224,7 +238,7 @@ def _dask(problem, targets, points, todo, scheduler: str, workers: int,
     except ImportError:
         raise OptirotorError("--scheduler needs Dask: pip install 'optirotor[dask]'") from None
     local = scheduler == "local"
-    with dask.config.set(_start_method() if local else {}), \
+    with dask.config.set({**_start_method(), **QUIET} if local else {}), \
             local_cluster(workers) if local else nullcontext(scheduler) as cluster, \
             Client(cluster) as client:
         shared = client.scatter((problem, targets), broadcast=True)
@@ -243,9 +257,31 @@ def _start_method() -> dict:
 
     import dask
 
-    configured = dask.config.get("distributed.worker.multiprocessing-method")
+    # Dask's default is "spawn"; before distributed is imported only a user's own setting
+    # (its YAML files or environment, read by `import dask`) is in the config
+    configured = dask.config.get("distributed.worker.multiprocessing-method", "spawn")
     usable = "forkserver" in multiprocessing.get_all_start_methods()
     return FORKSERVER if configured == "spawn" and usable else {}
+
+
+def start_forkserver() -> None:
+    """Start the forkserver a LocalCluster's workers will come from (:data:`FORKSERVER`),
+    importing :data:`WORKER_MODULES`, without waiting for it: it boots in its own process
+    while this one samples the points and imports Dask's distributed part (~1.2 s of the
+    run's start-up, measured in benchmarks/bench_explore.py). Nothing happens when the
+    start method will not be the forkserver, or when one is running already."""
+    import multiprocessing
+    from multiprocessing import forkserver
+
+    try:
+        import dask
+    except ImportError:
+        return  # _dask says what to install
+    with dask.config.set(_start_method()):
+        if dask.config.get("distributed.worker.multiprocessing-method", "spawn") != "forkserver":
+            return
+    multiprocessing.get_context("forkserver").set_forkserver_preload(list(WORKER_MODULES))
+    forkserver.ensure_running()
 
 
 def local_cluster(workers: int):

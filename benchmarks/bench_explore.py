@@ -28,7 +28,9 @@ import of Dask and the cluster's start-up and shut-down are in it. Inside that r
 start-up is also timed on its own (``LocalCluster(...)`` until its workers are ready), and
 the number of designs at which the start-up falls under 10 % of the design time is given.
 
-Per backend: wall time W, designs per second, speed-up over the serial backend, and the
+Per backend: wall time W, designs per second, speed-up over the serial backend (the
+fastest rounds' walls, and the median of each round's own ratio: the rows of one round run
+minutes apart at most, so the median is the steadier reading on a shared machine), and the
 per-design overhead of the backend, W x workers / designs - analysis time per design, with
 the analysis time taken two ways: (a) from the serial measurement (the issue's definition);
 (b) in the same run, inside the workers: ``evaluate`` is wrapped (in this process before the
@@ -53,6 +55,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 import optirotor
 from optirotor.exploration.run import evaluate
@@ -329,6 +333,9 @@ def measure(samples: int, rounds: int, large: list[int]) -> dict:
                      min(m["wall_s"] for m in found)} for key, found in runs.items()}
     for key in labels:  # (a) compares a run with the serial analysis of its own round
         results[key]["analysis_s"] = runs["analysis"][results[key]["round"]]["wall_s"] / samples
+        results[key]["median_speedup"] = float(np.median(  # each round against its own serial
+            [s["wall_s"] / samples * m["designs"] / m["wall_s"]
+             for s, m in zip(runs["serial"], runs[key], strict=True)]))
     reference = runs["serial"][0]["rows"]  # a larger Sobol sample begins with the same points
     results["same_rows"] = all(m["rows"][:samples] == reference
                                for key in labels for m in runs[key])
@@ -347,7 +354,7 @@ def table(results: dict, samples: int) -> list[str]:
              f"analysis time of one design, serially in this process without a store: "
              f"{serial_analysis:.4f} s, fastest round (other jobs held "
              f"{100 * results['analysis']['others']:.0f} % of the machine meanwhile)",
-             f"{'backend':<48}{'wall s':>7}{'designs/s':>10}{'speed-up':>9}"
+             f"{'backend':<48}{'wall s':>7}{'designs/s':>10}{'speed-up':>9}{'median':>8}"
              f"{'(a) overhead/design':>21}{'analysis in run':>16}{'(b) overhead/design':>21}"
              f"{'free cores':>11}{'others':>7}{'worst/best':>11}"]
     verdicts = []
@@ -366,6 +373,7 @@ def table(results: dict, samples: int) -> list[str]:
         free = workers * inside / per_design / efficiency_serial if inside else None
         lines.append(
             f"{label:<48}{r['wall_s']:>7.2f}{designs / r['wall_s']:>10.2f}{speedup:>8.2f}x"
+            f"{r['median_speedup']:>7.2f}x"
             f"{a * 1e3:>10.1f} ms {100 * a / own_round:>6.1f}%"
             + (f"{inside:>14.4f} s{b * 1e3:>10.1f} ms {100 * b / inside:>6.1f}%"
                f"{free:>10.2f}x" if inside else f"{'not logged':>16}{'-':>21}{'-':>11}")
@@ -373,6 +381,8 @@ def table(results: dict, samples: int) -> list[str]:
         if workers > 1:
             verdicts.append(
                 f"  {label}: speed-up {speedup:.2f}x ({'met' if speedup >= 1.8 else 'NOT met'}"
+                f"; median of the rounds' own {r['median_speedup']:.2f}x, "
+                f"{'met' if r['median_speedup'] >= 1.8 else 'NOT met'}"
                 + (f"; {free:.2f}x on free cores" if inside else "")
                 + f"), overhead (a) {100 * a / own_round:.1f} % "
                 f"({'met' if a <= 0.1 * own_round else 'NOT met'})"
@@ -384,6 +394,7 @@ def table(results: dict, samples: int) -> list[str]:
         "designs measured inside this run's workers; free cores: workers x the run's "
         "efficiency / the serial backend's (efficiency = analysis in run / (wall x workers / "
         "designs)); others: share of the machine's cores other jobs used during the run; "
+        "median: of each round's wall of the serial backend over its own; "
         "worst/best: wall-time spread over the rounds; *: a larger Sobol sample, its "
         f"speed-up against the serial backend's time per design on the {samples})",
         f"stores of every run identical row for row (same seed; a larger sample's first "

@@ -262,16 +262,18 @@ def test_one_two_column_spline_is_the_two_splines_bit_for_bit():
 
 
 def test_scalar_value_and_slope_are_the_splines_bit_for_bit_and_range_checked():
-    # DynamicStiffnessTable.at (the refinements' scalar path) evaluates the same cubic
-    # pieces as scipy's PPoly in the same order of operations, so it must equal the array
-    # call exactly, nodes and both ends included; outside the range it refuses as a call
+    # DynamicStiffnessTable.at (the refinements' scalar path, and unchecked's for a float)
+    # evaluates the same cubic pieces as scipy's PPoly in the same order of operations, so
+    # it must equal the spline's array call exactly, nodes and both ends included; outside
+    # the range it refuses as a call
     model = optirotor.assemble(optirotor.load_problem(ROOT / "problems" / "aero_hp_rotor.toml"))
     rng = np.random.default_rng(7)
     for _, (table, _) in model.tabulated:
         lo, hi = table.range_hz
         for f in np.r_[lo, hi, table.frequency_hz, rng.uniform(lo, hi, 2000)].tolist():
             value, slope = table.at(f)
-            assert value == complex(table.unchecked(f)) and slope == complex(table.unchecked(f, 1))
+            spline = [complex(table.unchecked(np.array([f]), d)[0]) for d in (0, 1)]
+            assert value == spline[0] and slope == spline[1]
         with pytest.raises(ProblemError, match="outside the table"):
             table.at(1.01 * hi)
         assert table.at(1.01 * hi, checked=False) == table.at(hi)  # unchecked: clipped

@@ -277,9 +277,9 @@ def start_forkserver() -> None:
         import dask
     except ImportError:
         return  # _dask says what to install
-    with dask.config.set(_start_method()):
-        if dask.config.get("distributed.worker.multiprocessing-method", "spawn") != "forkserver":
-            return
+    configured = dask.config.get("distributed.worker.multiprocessing-method", "spawn")
+    if configured != "forkserver" and not _start_method():
+        return
     multiprocessing.get_context("forkserver").set_forkserver_preload(list(WORKER_MODULES))
     forkserver.ensure_running()
 

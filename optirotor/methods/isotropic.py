@@ -166,11 +166,20 @@ def plane_block(A: np.ndarray, x: np.ndarray, y: np.ndarray, sign: np.ndarray,
     return g if gyroscopic else xx
 
 
+def _forward_order(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per row of roots (last axis): the order that puts its forward underdamped roots (Im
+    lambda > the overdamped tolerance times |lambda|) first, ascending by Im (stable), and
+    how many there are."""
+    keep = values.imag > OVERDAMPED_TOLERANCE * np.abs(values)
+    order = np.argsort(np.where(keep, values.imag, np.inf), axis=-1, kind="stable")
+    return order, keep.sum(axis=-1)
+
+
 def forward_index(values: np.ndarray) -> np.ndarray:
-    """Indices of the forward underdamped roots (Im lambda > the overdamped tolerance times
-    |lambda|) of the complex-coordinate equation, ascending by Im."""
-    keep = np.flatnonzero(values.imag > OVERDAMPED_TOLERANCE * np.abs(values))
-    return keep[np.argsort(values[keep].imag, kind="stable")]
+    """Indices of the forward underdamped roots of the complex-coordinate equation,
+    ascending by Im."""
+    order, count = _forward_order(values)
+    return order[:count]
 
 
 def forward(values: np.ndarray) -> np.ndarray:
@@ -181,11 +190,9 @@ def forward(values: np.ndarray) -> np.ndarray:
 def forward_rows(values: np.ndarray) -> tuple[np.ndarray, list[int]]:
     """:func:`forward` of each row of a batch of roots (speeds x roots), sorted in one call:
     the rows with their forward roots first, ascending (the others sorted last), and how
-    many each has; row i cut at its count is forward(values[i]), the same values in the
-    same order."""
-    keep = values.imag > OVERDAMPED_TOLERANCE * np.abs(values)
-    order = np.argsort(np.where(keep, values.imag, np.inf), axis=-1, kind="stable")
-    return np.take_along_axis(values, order, axis=-1), keep.sum(axis=-1).tolist()
+    many each has; row i cut at its count is forward(values[i])."""
+    order, counts = _forward_order(values)
+    return np.take_along_axis(values, order, axis=-1), counts.tolist()
 
 
 def underdamped(values: np.ndarray) -> np.ndarray:
@@ -294,10 +301,11 @@ class PlaneReducedModel:
             values, counts = forward_rows(
                 np.linalg.eigvals(self.template.matrices(w[fast], kd[fast])))
             with np.errstate(divide="ignore", invalid="ignore"):  # the cut-off roots
-                calls = (values.imag / (2.0 * np.pi), -2.0 * np.pi * values.real / values.imag)
+                frequencies, log_decs = _damped(values)
             for i, (speed, count) in enumerate(zip(speeds[fast].tolist(), counts, strict=True)):
                 self._values[speed] = values[i, :count]
-                self._calls[speed] = (calls[0][i, :count], calls[1][i, :count], np.ones(count))
+                self._calls[speed] = (frequencies[i, :count], log_decs[i, :count],
+                                      np.ones(count))
         for speed in speeds[~fast]:  # at rest, or a table without damping there
             state = self.state(speed)
             self._values[float(speed)] = forward(
@@ -332,9 +340,7 @@ class PlaneReducedModel:
         known = self._calls.get(speed)
         if known is None:
             values = self.values(speed)
-            known = self._calls[speed] = (values.imag / (2.0 * np.pi),
-                                          -2.0 * np.pi * values.real / values.imag,
-                                          np.ones(len(values)))
+            known = self._calls[speed] = (*_damped(values), np.ones(len(values)))
         return known
 
     def ends_agree(self, lo: float, hi: float) -> bool:
@@ -365,6 +371,11 @@ class PlaneReducedModel:
             if below[0] != below[1]:
                 return False
         return True
+
+
+def _damped(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Damped frequencies (Hz) and log decrements of roots (rad/s), elementwise."""
+    return values.imag / (2.0 * np.pi), -2.0 * np.pi * values.real / values.imag
 
 
 def _rest_frequencies(M: np.ndarray, K: np.ndarray) -> np.ndarray:

@@ -160,8 +160,7 @@ def table_values(tables: list[tuple[int, object]], speeds_hz: np.ndarray) -> np.
     unique = {id(table): table for _, table in tables}
     if len(speeds_hz) == 1:  # one speed (a root finder's step): the scalar path
         speed = float(speeds_hz[0])
-        value = {key: np.array([table.at(speed, checked=False)[0]])
-                 for key, table in unique.items()}
+        value = {key: np.array([table.unchecked(speed)]) for key, table in unique.items()}
     else:
         value = {key: np.atleast_1d(table.unchecked(speeds_hz)) for key, table in unique.items()}
     return np.column_stack([value[id(table)] for _, table in tables])

@@ -39,7 +39,7 @@ def with_kd(K: np.ndarray, C: np.ndarray, rows: list[tuple[int, object]], speed_
     C = C.copy() if damped else np.zeros_like(C)
     w = 2.0 * np.pi * speed_hz
     for row, table in rows:
-        value = table.at(float(speed_hz), checked=False)[0]
+        value = complex(table.unchecked(float(speed_hz)))
         K[row, row] += value.real
         if damped and w > 0.0:
             C[row, row] += value.imag / w

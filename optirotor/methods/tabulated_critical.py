@@ -336,22 +336,20 @@ def _direct(model: RotorModel, reduced: ReducedModel, a: float, b: float, na: in
     h = _sign_change(reduced, a, b, na, nb)
     if h is None:
         return None
-    k, ha, hb = h
-    if abs(hb - ha) > DIRECT_SLOPE * (b - a):
+    bracket = a, b
+    if _steep(h, a, b):
         speeds = np.r_[a, _samples(a, b), b].tolist()
         reduced.evaluate(np.array(speeds))  # one batch (already done by _refined)
         counts = [crossing_count(reduced, reduced(s)[0], s) for s in speeds]
         steps = np.flatnonzero(np.diff(counts))
         if len(steps) != 1:
             raise ArithmeticError(f"the samples of {a:g}-{b:g} Hz count {len(steps)} crossings")
-        a, b = speeds[steps[0]], speeds[steps[0] + 1]
-        fa, fb = reduced(a)[0], reduced(b)[0]
-        if len(fa) <= k or len(fb) <= k or not (fa[k] - a) * (fb[k] - b) < 0.0:
+        j = int(steps[0])
+        a, b = speeds[j], speeds[j + 1]
+        h = _sign_change(reduced, a, b, counts[j], counts[j + 1])  # the same k: one step
+        if h is None:
             return None
-        ha, hb = fa[k] - a, fb[k] - b
-        bracket = speeds[0], speeds[-1]
-    else:
-        bracket = a, b
+    k, ha, hb = h
     estimate = a - ha * (b - a) / (hb - ha)
     values, vectors, _ = reduced.roots(estimate)
     if len(values) <= k:
@@ -379,6 +377,12 @@ def _sign_change(reduced: ReducedModel, a: float, b: float, na: int, nb: int
     return (k, ha, hb) if ha * hb < 0.0 else None
 
 
+def _steep(h: tuple[int, float, float], a: float, b: float) -> bool:
+    """True when the mean |dh/dW| of :func:`_sign_change`'s ``h`` across [a, b] exceeds
+    :data:`DIRECT_SLOPE`."""
+    return abs(h[2] - h[1]) > DIRECT_SLOPE * (b - a)
+
+
 def _samples(a: float, b: float) -> np.ndarray:
     """The :data:`STEEP_SAMPLES` interior speeds of a steep bracket."""
     return np.linspace(a, b, STEEP_SAMPLES + 2)[1:-1]
@@ -389,7 +393,7 @@ def _sample_steep(estimates: list) -> None:
     batches: dict[int, tuple] = {}
     for (a, b, na, nb), reduced in estimates:
         h = _sign_change(reduced, a, b, na, nb)
-        if h is not None and abs(h[2] - h[1]) > DIRECT_SLOPE * (b - a):
+        if h is not None and _steep(h, a, b):
             batches.setdefault(id(reduced), (reduced, []))[1].append(_samples(a, b))
     for reduced, samples in batches.values():
         reduced.evaluate(np.concatenate(samples))
@@ -419,7 +423,7 @@ def stiffness_zeros(model: RotorModel, range_hz: tuple[float, float],
         stiffness = value.real
         zeros += fine[stiffness == 0.0].tolist()
         for i in np.flatnonzero(np.sign(stiffness[:-1]) * np.sign(stiffness[1:]) < 0):
-            zeros.append(brentq(lambda f, t=table: t.at(f, checked=False)[0].real, fine[i],
+            zeros.append(brentq(lambda f, t=table: t.unchecked(f).real, fine[i],
                                 fine[i + 1], xtol=1e-12 * max(hi, 1.0)))
     return np.sort(np.array(zeros, dtype=float))
 

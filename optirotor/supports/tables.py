@@ -94,8 +94,9 @@ class DynamicStiffnessTable:
 
     def at(self, frequency_hz: float, checked: bool = True) -> tuple[complex, complex]:
         """K_D and its frequency derivative (per Hz) at one frequency, range-checked as a
-        call (``checked=False``: as :meth:`unchecked`): the refinements' inner loops ask for
-        both at a scalar, where the spline's array call costs ~30 times the arithmetic.
+        call (``checked=False``: as :meth:`unchecked`, whose scalar calls come here): the
+        refinements' inner loops ask for both at a scalar, where the spline's array call
+        costs ~30 times the arithmetic.
         The same cubic pieces evaluated the way scipy's PPoly does (the interval
         x_k <= f < x_k+1, the last one at the top end; powers of f - x_k summed from the
         constant term), so the values are its own bit for bit."""
@@ -119,7 +120,9 @@ class DynamicStiffnessTable:
         """As calling the table, without the range check: for inner loops whose whole
         frequency range was checked once with :meth:`covers` or a call."""
         lo, hi = self._range
-        if isinstance(frequency_hz, float):  # the inner loops' scalars: np.clip costs more
+        if isinstance(frequency_hz, float):  # the inner loops' scalars: no array call
+            if derivative < 2:
+                return self.at(frequency_hz, checked=False)[derivative]
             f = min(max(frequency_hz, lo), hi)
         else:
             f = np.clip(frequency_hz, lo, hi)

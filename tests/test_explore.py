@@ -91,7 +91,7 @@ def test_killed_run_resumes_without_loss_or_duplicates(tmp_path):
     deadline = time.time() + 120
     count = 0
     while time.time() < deadline and process.poll() is None:
-        time.sleep(0.2)
+        time.sleep(0.02)  # a design takes ~20 ms: polling every 0.2 s once missed all 12
         try:
             with sqlite3.connect(store, timeout=5) as db:
                 count = db.execute("SELECT COUNT(*) FROM designs").fetchone()[0]

@@ -109,9 +109,9 @@ def _install_timing(log: str) -> None:
 
     original = getattr(run, "untimed_evaluate", run.evaluate)
 
-    def timed(problem, targets, values):
+    def timed(problem, targets, values, optimize=False):
         start = time.perf_counter()
-        record = original(problem, targets, values)
+        record = original(problem, targets, values, optimize)
         with open(log, "a", encoding="ascii") as handle:
             handle.write(f"{time.perf_counter() - start!r}\n")
         return record

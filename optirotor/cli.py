@@ -132,26 +132,53 @@ def cmd_explore(args: argparse.Namespace) -> int:
     import optirotor
 
     live = sys.stderr.isatty() and not args.quiet
+    unit = "starts" if args.optimize else "designs"
 
     def progress(done: int, total: int, rate: float) -> None:
         left = (total - done) / rate if rate > 0 else float("nan")
-        print(f"\r  {done}/{total} designs, {rate:.2f}/s, about {left:.0f} s left  ",
+        print(f"\r  {done}/{total} {unit}, {rate:.2f}/s, about {left:.0f} s left  ",
               end="" if done < total else "\n", file=sys.stderr, flush=True)
 
     store = optirotor.explore(optirotor.load_problem(args.problem), method=args.method,
                               samples=args.samples, seed=args.seed, store=args.store,
                               workers=args.workers, scheduler=args.scheduler,
-                              spread=args.spread, progress=progress if live else None)
+                              spread=args.spread, progress=progress if live else None,
+                              optimize=args.optimize)
     rows = store.rows()
     failed = sum(r["status"] == "failed" for r in rows)
     passing = sum(r["status"] == "done" and r["passed"] for r in rows)
-    print(f"{args.store}: {len(rows)} designs ({passing} pass every check, "
-          f"{len(rows) - failed - passing} fail one, {failed} could not be analysed)")
+    if args.optimize:
+        _print_optima(rows, store.targets, failed, passing, args.store)
+    else:
+        print(f"{args.store}: {len(rows)} designs ({passing} pass every check, "
+              f"{len(rows) - failed - passing} fail one, {failed} could not be analysed)")
     if args.csv:
         store.export_csv(args.csv)
         print(f"CSV written to {args.csv}")
     store.close()
     return EXIT_OK
+
+
+def _print_optima(rows: list[dict], targets: list[str], failed: int, verified: int,
+                  store: str) -> None:
+    """The summary of a store of searches: counts, then each distinct verified optimum: its
+    objective, how many starts reached it, the id of the lowest of them and its variables."""
+    from optirotor.optimize.driver import distinct_optima, same_optimum
+
+    runs = [{"id": r["id"], "verified": r["status"] == "done" and bool(r["passed"]),
+             "objective": r["objective"], "values": [r[f"optimum.{t}"] for t in targets]}
+            for r in rows]
+    optima = distinct_optima(runs)
+    print(f"{store}: {len(rows)} starts ({verified} ended in a verified design, "
+          f"{len(rows) - failed - verified} did not, {failed} could not be searched); "
+          f"{len(optima)} distinct local optima")
+    if optima:
+        reached = [sum(1 for r in runs if r["verified"] and same_optimum(r, o)) for o in optima]
+        print(f"  {'objective':>14}  {'starts':>6}  {'id':>5}  "
+              + "".join(f"{t:>22}" for t in targets))
+        for o, count in zip(optima, reached, strict=True):
+            print(f"  {o['objective']:>14.8g}  {count:>6}  {o['id']:>5}  "
+                  + "".join(f"{v:>22.6g}" for v in o["values"]))
 
 
 def cmd_report(args: argparse.Namespace) -> int:
@@ -226,6 +253,9 @@ def build_parser() -> argparse.ArgumentParser:
                          help="a Dask scheduler ('local' starts a LocalCluster of --workers "
                          "processes)")
     explore.add_argument("--csv", metavar="FILE", help="also export the store as CSV")
+    explore.add_argument("--optimize", action="store_true",
+                         help="start a verified Ipopt search from each point (as optirotor "
+                         "optimize from one start); the store holds each search's design")
     explore.add_argument("--quiet", action="store_true", help="no progress line")
     explore.set_defaults(run=cmd_explore)
     report = sub.add_parser(

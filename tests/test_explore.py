@@ -166,7 +166,8 @@ def test_the_cli_passes_workers_to_the_local_cluster(monkeypatch, tmp_path):
     from optirotor.exploration import run
 
     asked = []
-    monkeypatch.setattr(run, "_dask", lambda *args: asked.append(args[5]))
+    monkeypatch.setattr(run, "_dask", lambda job, points, todo, scheduler, workers, finished:
+                        asked.append(workers))
     assert cli.main(["explore", str(DESIGN), "--samples", "2", "--scheduler", "local",
                      "--workers", "3", "--store", str(tmp_path / "c.sqlite"), "--quiet"]) == 0
     assert asked == [3]
@@ -234,8 +235,9 @@ def test_a_store_of_an_older_key_format_is_refused_naming_what_differs(tmp_path)
         db.execute("INSERT INTO exploration VALUES (?)", (json.dumps(
             {"problem": "0123456789abcdef", "method": "lhs", "samples": 2, "seed": 1,
              "spread": 0.2}),))
-    with pytest.raises(optirotor.ProblemError, match=r"format \(none\) there, 3 here; optirotor "
-                       r"\(none\) there, .* here; problem .*another optirotor version"):
+    with pytest.raises(optirotor.ProblemError, match=r"format \(none\) there, 4 here; optimize "
+                       r"\(none\) there, False here; optirotor \(none\) there, .* here; "
+                       r"problem .*another optirotor version"):
         optirotor.explore(optirotor.load_problem(DESIGN), method="lhs", samples=2, store=store,
                           workers=1)
 
@@ -292,8 +294,8 @@ def test_a_chunk_with_an_unexpected_error_returns_every_point(monkeypatch):
     chunk = [(4, [2.0]), (5, [3.0]), (6, [5.0])]
     _raising_for(monkeypatch, "support.S1.mass", 3.0)
     monkeypatch.setattr(run, "_WORKER", {})
-    run._init_worker(problem, targets)
-    for records in (run._task(chunk), run._dask_task((problem, targets), chunk)):
+    run._init_worker(problem, targets, False)
+    for records in (run._task(chunk), run._dask_task((problem, targets, False), chunk)):
         assert [i for i, _ in records] == [4, 5, 6]
         assert [r["status"] for _, r in records] == ["done", "failed", "done"]
         assert records[1][1]["reason"] == "unexpected RuntimeError: singular by a bug"
@@ -376,3 +378,85 @@ def test_a_keyboard_interrupt_in_a_pool_worker_stops_the_run(tmp_path, monkeypat
                           store=tmp_path / "k.sqlite", workers=2)
     with sqlite3.connect(tmp_path / "k.sqlite") as db:
         assert db.execute("SELECT COUNT(*) FROM designs").fetchone()[0] == 0
+
+
+# Multi-start from each sample (explore --optimize): each point starts a verified search.
+
+def test_a_search_from_every_sample_reaches_the_optimum_of_optimize(tmp_path):
+    # problems/jeffcott_design.toml has one local optimum (its header: the lightest support
+    # mass that keeps the support critical 10 % below the band). Every start, from 0.5 to
+    # 40 kg, must end verified on the design optirotor.optimize finds from the file's own
+    # start. 1e-6 relative: the verified optimum sits on a margin tightened by the damped
+    # shortfall plus TIGHTENING_SLACK (1e-6 of margin), reached from each start to Ipopt's
+    # tol 1e-10, so starts differ by the tightening's last digits (measured 7e-8), far below
+    # a different optimum (the infeasible other split ends at 0.5 kg).
+    from optirotor.optimize.driver import optimize
+
+    problem = optirotor.load_problem(DESIGN)
+    best = optimize(problem)["best"]
+    serial = rows(optirotor.explore(problem, method="lhs", samples=4, store=tmp_path / "s.sqlite",
+                                    workers=1, optimize=True))
+    assert len(serial) == 4 and len({r["support.S1.mass"] for r in serial}) == 4
+    for r in serial:
+        assert r["status"] == "done" and r["passed"] == 1, r
+        assert r["ipopt_status"] == "Solve_Succeeded" and r["iterations"] > 0
+        assert r["optimum.support.S1.mass"] == pytest.approx(best["values"][0], rel=1e-6)
+        assert r["objective"] == pytest.approx(best["objective"], rel=1e-6)
+        assert all(c["passed"] for c in json.loads(r["checks"]))
+    pool = rows(optirotor.explore(problem, method="lhs", samples=4, store=tmp_path / "p.sqlite",
+                                  workers=2, optimize=True))
+    assert pool == serial  # to the bit
+
+
+def test_searches_on_a_dask_local_cluster_give_the_same_store(tmp_path):
+    pytest.importorskip("dask.distributed", reason="the dask extra is not installed "
+                        "(pip install 'optirotor[dask]')")
+    problem = optirotor.load_problem(DESIGN)
+    serial = optirotor.explore(problem, method="sobol", samples=2, store=tmp_path / "s.sqlite",
+                               workers=1, optimize=True)
+    dask = optirotor.explore(problem, method="sobol", samples=2, store=tmp_path / "d.sqlite",
+                             scheduler="local", optimize=True)
+    assert rows(serial) == rows(dask) and all(r["passed"] == 1 for r in rows(dask))
+
+
+def test_a_store_of_analyses_is_not_resumed_as_one_of_searches(tmp_path):
+    problem = optirotor.load_problem(DESIGN)
+    optirotor.explore(problem, method="lhs", samples=2, store=tmp_path / "x.sqlite", workers=1)
+    with pytest.raises(optirotor.ProblemError, match="optimize False there, True here"):
+        optirotor.explore(problem, method="lhs", samples=2, store=tmp_path / "x.sqlite",
+                          workers=1, optimize=True)
+
+
+def test_a_start_whose_search_fails_is_stored_as_failed(tmp_path, monkeypatch):
+    from optirotor.optimize import driver
+
+    original = driver.search
+
+    def failing(statement, start, *args, **kwargs):
+        if start[0] < 0.5:  # the lower half of the (scaled) mass range
+            raise ArithmeticError("no convergence by a bug")
+        return original(statement, start, *args, **kwargs)
+
+    monkeypatch.setattr(driver, "search", failing)
+    stored = rows(optirotor.explore(optirotor.load_problem(DESIGN), method="lhs", samples=4,
+                                    store=tmp_path / "f.sqlite", workers=1, optimize=True))
+    failed = [r for r in stored if r["status"] == "failed"]
+    assert 0 < len(failed) < 4
+    for r in failed:
+        assert r["reason"] == "ArithmeticError: no convergence by a bug"
+        assert r["optimum.support.S1.mass"] is None and r["objective"] is None
+    assert all(r["passed"] == 1 for r in stored if r["status"] == "done")
+
+
+def test_the_cli_lists_the_distinct_optima_of_a_store_of_searches(tmp_path, capsys):
+    from optirotor import cli
+
+    store = tmp_path / "o.sqlite"
+    assert cli.main(["explore", str(DESIGN), "--samples", "3", "--optimize", "--workers", "1",
+                     "--store", str(store), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "3 starts (3 ended in a verified design, 0 did not, 0 could not be searched); " \
+           "1 distinct local optima" in out
+    mass = rows(optirotor.explore(optirotor.load_problem(DESIGN), method="lhs", samples=3,
+                                  store=store, optimize=True))[0]["optimum.support.S1.mass"]
+    assert re.search(rf"\s3\s+\d\s+{mass:.6g}\n", out), out

@@ -18,7 +18,7 @@ Examples
 ...                        "lhs", 16, 1, 0.2)
 True
 >>> sorted(key)
-['format', 'method', 'optirotor', 'problem', 'samples', 'seed', 'spread']
+['format', 'method', 'optimize', 'optirotor', 'problem', 'samples', 'seed', 'spread']
 """
 
 from __future__ import annotations
@@ -30,9 +30,9 @@ from pathlib import PurePath
 
 import numpy as np
 
-KEY_FORMAT = 3
+KEY_FORMAT = 4
 """1: the problem file's bytes (before issue 6's fix); 2: the in-memory problem; 3: with the
-optirotor version."""
+optirotor version; 4: with ``optimize`` (points analysed, or searched from)."""
 PROVENANCE = frozenset({"source", "file"})
 """Field names (and dict keys: a realised support's report) that say where a value came
 from, not what it is."""
@@ -81,13 +81,16 @@ def problem_digest(problem) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def exploration_key(problem, method: str, samples: int, seed: int, spread: float) -> dict:
-    """The key of an exploration's store: the problem's digest, the sample's settings and
-    the optirotor version that analyses the designs."""
+def exploration_key(problem, method: str, samples: int, seed: int, spread: float,
+                    optimize: bool = False) -> dict:
+    """The key of an exploration's store: the problem's digest, the sample's settings,
+    whether each point is analysed or the start of a search (``optimize``), and the
+    optirotor version that analyses the designs."""
     from optirotor import __version__
 
     return {"format": KEY_FORMAT, "optirotor": __version__, "problem": problem_digest(problem),
-            "method": method, "samples": samples, "seed": seed, "spread": spread}
+            "method": method, "samples": samples, "seed": seed, "spread": spread,
+            "optimize": bool(optimize)}
 
 
 __all__ = ["KEY_FORMAT", "canonical", "exploration_key", "problem_digest"]

@@ -36,9 +36,11 @@ from optirotor.spec.problem import Problem
 _WORKER: dict = {}
 
 
-def evaluate(problem: Problem, targets: list[str], values) -> dict:
+def evaluate(problem: Problem, targets: list[str], values, optimize: bool = False) -> dict:
     """The analysis and checks of one design point, as a store record: the checks-only
     analysis `optirotor check` runs (criticals, sweep, forces, checks; no maps, no Campbell).
+    With ``optimize``, the point is a start instead: the record is its verified search's
+    (:func:`optimum`).
 
     A design that cannot be analysed is a failed record with its reason; so is any other
     exception (Exception, not KeyboardInterrupt or SystemExit), its reason starting
@@ -48,6 +50,8 @@ def evaluate(problem: Problem, targets: list[str], values) -> dict:
     from optirotor.optimize.design import with_values
 
     try:
+        if optimize:
+            return optimum(problem, targets, values)
         result = analyze(with_values(problem, targets, np.asarray(values, dtype=float)),
                          scope="checks")
         return _record(result)
@@ -67,12 +71,55 @@ def _record(result) -> dict:
             "critical_speeds_hz": result.critical_speeds_hz, "checks": result.checks}
 
 
-def _init_worker(problem: Problem, targets: list[str]) -> None:
-    _WORKER.update(problem=problem, targets=targets)
+_STATEMENT: dict = {}
+"""This process's NLP of the problem it optimises from (:func:`_statement`)."""
+
+
+def _statement(problem: Problem):
+    """The problem's NLP, transcribed (its CasADi functions built) once per process, not per
+    start; a new problem object replaces it."""
+    if _STATEMENT.get("problem") is not problem:
+        from optirotor.optimize.nlp import transcribe
+
+        _STATEMENT.clear()  # first, so that a failed transcription leaves no stale entry
+        _STATEMENT.update(statement=transcribe(problem), problem=problem)
+    return _STATEMENT["statement"]
+
+
+def optimum(problem: Problem, targets: list[str], values) -> dict:
+    """The store record of a verified search from the point ``values`` (clipped to the
+    bounds), as one start of `optirotor optimize` (:func:`optirotor.optimize.driver.optimize`):
+    every split of the start's criticals in a band's margin zone searched, the best verified
+    design kept (else the one that falls shortest of its checks). The record is that design's
+    checks-only analysis (its verification), ``passed`` being whether the search verified
+    it, with the NLP ``objective``, ``optimum`` (the design's variables), Ipopt's status and
+    the iterations of all its searches."""
+    from optirotor.optimize.driver import best_run, search
+    from optirotor.optimize.nlp import split_candidates
+
+    statement = _statement(problem)
+    if list(statement.targets) != list(targets):
+        raise ValueError(f"the NLP's variables {statement.targets} are not the points' {targets}")
+    start = np.clip([s.z(float(v)) for s, v in zip(statement.scalings, values, strict=True)],
+                    0.0, 1.0)
+    runs = [search(statement, start, splits=splits)
+            for splits in split_candidates(statement, start)]
+    best = best_run(runs)
+    record = _record(best["result"])
+    record.update(passed=int(best["verified"]), objective=float(best["objective"]),
+                  optimum=[float(v) for v in best["values"]],
+                  ipopt_status=best["ipopt_status"],
+                  iterations=sum(r["iterations"] for r in runs))
+    return record
+
+
+def _init_worker(problem: Problem, targets: list[str], optimize: bool) -> None:
+    _WORKER.update(problem=problem, targets=targets, optimize=optimize)
 
 
 def _task(chunk: list[tuple[int, list[float]]]) -> list[tuple[int, dict]]:
-    return [(i, evaluate(_WORKER["problem"], _WORKER["targets"], values)) for i, values in chunk]
+    return [(i, evaluate(_WORKER["problem"], _WORKER["targets"], values, _WORKER["optimize"]))
+            for i, values in chunk]
 
 
 TASKS_PER_WORKER = 8
@@ -99,8 +146,12 @@ def _chunks(points: np.ndarray, todo: list[int], workers: int) -> list[list[tupl
 def explore(problem: Problem, method: str = "lhs", samples: int = 16, seed: int = 1,
             store: str = "exploration.sqlite", workers: int | None = None,
             scheduler: str | None = None, spread: float = 0.2,
-            progress: Callable | None = None) -> Store:
+            progress: Callable | None = None, optimize: bool = False) -> Store:
     """Evaluate every point not yet in ``store``; returns the store (open).
+
+    ``optimize``: each point is the start of a verified Ipopt search (:func:`optimum`), and
+    its row holds the search's design (the ``optimum.*`` columns, ``objective``,
+    ``ipopt_status``, ``iterations``) instead of the point's analysis.
 
     ``workers``: local pool size, or the LocalCluster's with ``scheduler="local"`` (default
     all cores; 1 without a scheduler = serial, in this process); not used with a scheduler
@@ -113,7 +164,10 @@ def explore(problem: Problem, method: str = "lhs", samples: int = 16, seed: int 
 
     targets, _ = variables(problem)
     points = design_points(problem, method, samples, seed, spread)
-    db = Store(store, exploration_key(problem, method, samples, seed, spread), targets)
+    if optimize:
+        _statement(problem)  # a problem that has no NLP fails here, before any backend
+    db = Store(store, exploration_key(problem, method, samples, seed, spread, optimize),
+               targets, optimize)
     todo = [i for i in range(len(points)) if i not in db.finished()]
     total, start = len(points), time.perf_counter()
     done = total - len(todo)
@@ -129,52 +183,50 @@ def explore(problem: Problem, method: str = "lhs", samples: int = 16, seed: int 
     workers = workers or os.cpu_count() or 1
     if not todo:  # resumed with every point stored: no backend to start
         return db
+    job = (problem, targets, optimize)  # what every worker receives once
     if scheduler:
-        _dask(problem, targets, points, todo, scheduler, workers, finished)
+        _dask(job, points, todo, scheduler, workers, finished)
     elif workers <= 1:
         for i in todo:
-            finished(i, evaluate(problem, targets, points[i]))
+            finished(i, evaluate(problem, targets, points[i], optimize))
     else:
-        _pool(problem, targets, points, todo, workers, finished)
+        _pool(job, points, todo, workers, finished)
     return db
 
 
-def _pool(problem, targets, points, todo, workers: int, finished: Callable) -> None:
+def _pool(job: tuple, points, todo, workers: int, finished: Callable) -> None:
     """The local process pool: at most 2 x workers chunks in flight, stored as they finish.
 
     A worker process that dies (a crash inside a design's analysis, os._exit, a kill) breaks
     the pool and loses the chunks it had in flight; they are run again in a fresh pool, point
     by point, then one point at a time, which finds each point that kills a worker: it is
     stored as failed, and the run goes on with a fresh pool."""
-    _survive(problem, targets, _chunks(points, todo, workers), workers, 2 * workers, finished)
+    _survive(job, _chunks(points, todo, workers), workers, 2 * workers, finished)
 
 
-def _survive(problem, targets, tasks: list, workers: int, limit: int,
-             finished: Callable) -> None:
+def _survive(job: tuple, tasks: list, workers: int, limit: int, finished: Callable) -> None:
     """Run ``tasks`` (chunks of (index, values)) in fresh pools, at most ``limit`` in flight,
     until each of their points is stored; the chunks lost with a pool are run again narrower:
     single points ``workers`` at a time, then a point alone, whose loss names it."""
     while tasks:
-        lost, ended = _until_broken(problem, targets, tasks, min(workers, limit), limit,
-                                    finished)
+        lost, ended = _until_broken(job, tasks, min(workers, limit), limit, finished)
         if limit == 1 and len(lost) == 1 and len(lost[0]) == 1:
             finished(lost[0][0][0], {"status": "failed", "reason": f"worker process died "
                                      f"({ended}) while analysing this design"})
         elif lost:
             singles = [[point] for chunk in lost for point in chunk]
             alone = len(singles) == len(lost)  # the chunks lost were single points already
-            _survive(problem, targets, singles, workers, 1 if alone else workers, finished)
+            _survive(job, singles, workers, 1 if alone else workers, finished)
 
 
-def _until_broken(problem, targets, tasks: list, processes: int, limit: int,
+def _until_broken(job: tuple, tasks: list, processes: int, limit: int,
                   finished: Callable) -> tuple[list, str]:
     """Run ``tasks`` in one pool of ``processes`` workers, taking each from the list as it is
     submitted, and store each point as its chunk finishes, until the list is done or a worker
     dies. Returns the chunks lost with the pool (none when it did not break) and how its
     worker processes ended ("exit code 1", "signal 11: Segmentation fault")."""
     running: dict = {}
-    with ProcessPoolExecutor(processes, initializer=_init_worker,
-                             initargs=(problem, targets)) as pool:
+    with ProcessPoolExecutor(processes, initializer=_init_worker, initargs=job) as pool:
         started = getattr(pool, "_processes", {})  # filled as they start; no public API
         try:
             while tasks or running:
@@ -229,8 +281,7 @@ serve a dashboard, which this cluster does not have; on 2 cores shared by 2 work
 client, they cost the client ~0.55 s of CPU over 1024 designs (measured, ~16 s runs)."""
 
 
-def _dask(problem, targets, points, todo, scheduler: str, workers: int,
-          finished: Callable) -> None:
+def _dask(job: tuple, points, todo, scheduler: str, workers: int, finished: Callable) -> None:
     """Dask distributed: the problem scattered once, one task per chunk of points."""
     try:
         import dask
@@ -241,7 +292,7 @@ def _dask(problem, targets, points, todo, scheduler: str, workers: int,
     with dask.config.set({**_start_method(), **QUIET} if local else {}), \
             local_cluster(workers) if local else nullcontext(scheduler) as cluster, \
             Client(cluster) as client:
-        shared = client.scatter((problem, targets), broadcast=True)
+        shared = client.scatter(job, broadcast=True)
         size = len(client.nthreads()) or workers  # a remote cluster's own worker count
         futures = [client.submit(_dask_task, shared, chunk, pure=False)
                    for chunk in _chunks(points, todo, size)]
@@ -299,6 +350,6 @@ def local_cluster(workers: int):
                         dashboard_address=None)
 
 
-def _dask_task(shared, chunk: list[tuple[int, list[float]]]) -> list[tuple[int, dict]]:
-    problem, targets = shared
-    return [(i, evaluate(problem, targets, values)) for i, values in chunk]
+def _dask_task(shared: tuple, chunk: list[tuple[int, list[float]]]) -> list[tuple[int, dict]]:
+    problem, targets, optimize = shared
+    return [(i, evaluate(problem, targets, values, optimize)) for i, values in chunk]

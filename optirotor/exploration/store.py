@@ -3,7 +3,11 @@
 Table ``designs`` (CONTRACT): ``id`` (the point's index in the sample), one REAL column per
 design target (named by the target), ``status`` (done | failed), ``reason`` (why it failed),
 ``passed``, ``min_margin`` (smallest separation margin), ``peak_force_n`` (largest bearing
-force), ``critical_speeds_hz`` and ``checks`` (JSON). Table ``exploration`` holds what the
+force), ``critical_speeds_hz`` and ``checks`` (JSON). A store of searches (``optirotor
+explore --optimize``: each point a start) has these of the search's design (``passed``:
+verified), and also ``optimum.TARGET`` (one REAL column per target: the design's variables;
+the target columns hold the start), ``objective`` (the NLP's), ``ipopt_status`` and
+``iterations``. Table ``exploration`` holds what the
 points are (key format, problem digest, method, samples, seed, spread; see
 :mod:`optirotor.exploration.key`): a store answers one exploration, so running the same
 command again resumes it, and a different one is refused with a ProblemError naming the store
@@ -22,6 +26,8 @@ from optirotor.spec.errors import ProblemError
 RESULT_COLUMNS = (("status", "TEXT"), ("reason", "TEXT"), ("passed", "INTEGER"),
                   ("min_margin", "REAL"), ("peak_force_n", "REAL"),
                   ("critical_speeds_hz", "TEXT"), ("checks", "TEXT"))
+SEARCH_COLUMNS = (("objective", "REAL"), ("ipopt_status", "TEXT"), ("iterations", "INTEGER"))
+"""Columns of a store of searches, after the ``optimum.TARGET`` ones."""
 
 
 def _quote(name: str) -> str:
@@ -47,8 +53,9 @@ def _differences(stored_text: str, key: dict) -> str:
 class Store:
     """One exploration's SQLite file."""
 
-    def __init__(self, path: str | Path, key: dict, targets: list[str]) -> None:
-        self.path, self.targets = Path(path), targets
+    def __init__(self, path: str | Path, key: dict, targets: list[str],
+                 optimize: bool = False) -> None:
+        self.path, self.targets, self.optimize = Path(path), targets, optimize
         self.db = sqlite3.connect(self.path, timeout=60)
         self.db.execute("PRAGMA journal_mode=WAL")
         self.db.execute("PRAGMA synchronous=NORMAL")
@@ -63,9 +70,15 @@ class Store:
                                "not mixed with this one's: use a new --store file, or delete "
                                "this one to start over", str(self.path))
         columns = ", ".join([f"{_quote(t)} REAL" for t in targets]
-                            + [f"{n} {kind}" for n, kind in RESULT_COLUMNS])
+                            + [f"{n} {kind}" for n, kind in RESULT_COLUMNS]
+                            + [f"{_quote(n)} {kind}" for n, kind in self._search_columns()])
         self.db.execute(f"CREATE TABLE IF NOT EXISTS designs (id INTEGER PRIMARY KEY, {columns})")
         self.db.commit()
+
+    def _search_columns(self) -> list[tuple[str, str]]:
+        if not self.optimize:
+            return []
+        return [(f"optimum.{t}", "REAL") for t in self.targets] + list(SEARCH_COLUMNS)
 
     def finished(self) -> set[int]:
         """Ids of the points already stored (done or failed)."""
@@ -73,11 +86,15 @@ class Store:
 
     def add(self, index: int, values, record: dict) -> None:
         """Commit one finished point (a point is never stored twice: id is the key)."""
-        names = ["id"] + [_quote(t) for t in self.targets] + [n for n, _ in RESULT_COLUMNS]
+        names = (["id"] + [_quote(t) for t in self.targets] + [n for n, _ in RESULT_COLUMNS]
+                 + [_quote(n) for n, _ in self._search_columns()])
         row = [index] + [float(v) for v in values] + [
             record["status"], record.get("reason"), record.get("passed"),
             record.get("min_margin"), record.get("peak_force_n"),
             json.dumps(record.get("critical_speeds_hz")), json.dumps(record.get("checks"))]
+        if self.optimize:  # a failed start has no design: NULLs
+            row += list(record.get("optimum") or [None] * len(self.targets)) + [
+                record.get("objective"), record.get("ipopt_status"), record.get("iterations")]
         self.db.execute(f"INSERT OR IGNORE INTO designs ({', '.join(names)}) VALUES "
                         f"({', '.join('?' * len(row))})", row)
         self.db.commit()

@@ -207,19 +207,45 @@ def optimize(problem: Problem, starts: int = 1, seed: int = 1,
         if report:
             report({"start": i + 1, "of": len(plan), "splits": splits})
         runs.append(search(statement, point, report, splits))
-    verified = [r for r in runs if r["verified"]]
-    best = min(verified, key=lambda r: r["objective"]) if verified else \
-        min(runs, key=lambda r: _violation(r["result"]))
-    optima = []
-    for r in sorted(verified, key=lambda r: r["objective"]):
-        if not any(abs(r["objective"] - o["objective"]) <= 1e-6 * max(abs(o["objective"]), 1)
-                   and np.allclose(r["values"], o["values"], rtol=1e-3) for o in optima):
-            optima.append(r)
+    best = best_run(runs)
     best["result"] = analyze(best["design"])  # the reported design: one full analysis
     before = analyze(problem)
-    return {"statement": statement, "runs": runs, "best": best, "feasible": bool(verified),
-            "local_optima": optima, "before": before,
+    return {"statement": statement, "runs": runs, "best": best,
+            "feasible": any(r["verified"] for r in runs),
+            "local_optima": distinct_optima(runs), "before": before,
             "before_values": [get_value(problem, t) for t in statement.targets]}
+
+
+def best_run(runs: list[dict]) -> dict:
+    """The verified search with the lowest objective; without one, the search whose design
+    falls shortest of its checks (:func:`_violation`)."""
+    verified = [r for r in runs if r["verified"]]
+    return min(verified, key=lambda r: r["objective"]) if verified else \
+        min(runs, key=lambda r: _violation(r["result"]))
+
+
+OPTIMUM_OBJECTIVE_RTOL = 1e-6
+OPTIMUM_VALUES_RTOL = 1e-3
+"""Two verified designs are one local optimum when their objectives agree to
+OPTIMUM_OBJECTIVE_RTOL (of the larger of |objective| and 1) and every variable to
+OPTIMUM_VALUES_RTOL."""
+
+
+def same_optimum(a: dict, b: dict) -> bool:
+    """Whether two searches' designs (``objective``, ``values``) are one local optimum."""
+    return bool(abs(a["objective"] - b["objective"])
+                <= OPTIMUM_OBJECTIVE_RTOL * max(abs(b["objective"]), 1)
+                and np.allclose(a["values"], b["values"], rtol=OPTIMUM_VALUES_RTOL))
+
+
+def distinct_optima(runs: list[dict]) -> list[dict]:
+    """The verified searches' distinct local optima, lowest objective first (each the
+    lowest search that reached it)."""
+    optima: list[dict] = []
+    for r in sorted((r for r in runs if r["verified"]), key=lambda r: r["objective"]):
+        if not any(same_optimum(r, o) for o in optima):
+            optima.append(r)
+    return optima
 
 
 def _violation(result) -> float:

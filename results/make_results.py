@@ -96,12 +96,14 @@ def exploration_case(out: Path) -> None:
 def rendered_report(source: Path, html: Path) -> None:
     """`optirotor report` of ``source``, and Chromium's print of it to PDF (as a reader's
     browser renders it) when Chromium is installed."""
+    import contextlib
     import shutil
     import subprocess
 
     from optirotor.reporting.html import write_report
 
-    write_report(source, html)
+    with contextlib.chdir(ROOT):  # the report names its source as from the repository root
+        write_report(source.relative_to(ROOT), html)
     browser = shutil.which("chromium") or shutil.which("chromium-browser")
     if browser is None:
         print(f"{html.name}: written; Chromium not installed, PDF not rendered", file=sys.stderr)

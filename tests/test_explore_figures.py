@@ -99,3 +99,32 @@ def test_a_missing_store_and_a_one_variable_map_are_refused(tmp_path):
     one = optirotor.load_problem(ROOT / "problems" / "jeffcott_design.toml")
     with pytest.raises(ValueError, match="needs two different design variables"):
         plotting.feasibility_figure([], one)
+
+
+def test_every_point_lies_inside_the_variable_axes_even_outside_the_bounds():
+    # jeffcott_explore's S1 mass is bounded 2-40 kg; a Monte Carlo scatter (+-20 % around a
+    # design near a bound) can leave the bounds, and such a point must not fall off the
+    # feasibility map or the scatter matrix (they used to span the bounds only)
+    problem = optirotor.load_problem(EXPLORE)
+    rows = [row(0, 1.7, 120.0, 1), row(1, 10.0, 80.0, 0), row(2, 46.0, 60.0, 1)]
+    figure = plotting.feasibility_figure(rows, problem)
+    low, high = figure.axes[0].get_xlim()
+    assert low < 1.7 and high > 46.0
+    assert low > 1.7 / 1.2 and high < 46.0 * 1.2  # still padded only a little
+    matrix = plotting.scatter_matrix_figure(rows, problem)
+    for ax in matrix.axes[0:9:3]:  # the first column of the 3 x 3 matrix (x = the mass)
+        low, high = ax.get_xlim()
+        assert low < 1.7 and high > 46.0
+
+
+def test_a_store_of_searches_is_drawn_at_the_designs_the_searches_ended_in():
+    rows = [{"id": 0, MASS: 30.0, STIFFNESS: 1.0e6, "status": "done", "passed": 1,
+             f"optimum.{MASS}": 2.0, f"optimum.{STIFFNESS}": 3.0e5, "objective": 0.12},
+            {"id": 1, MASS: 5.0, STIFFNESS: 2.0e6, "status": "failed", "passed": None,
+             f"optimum.{MASS}": None, f"optimum.{STIFFNESS}": None, "objective": None}]
+    designs = plotting.searched_designs(rows)
+    assert (designs[0][MASS], designs[0][STIFFNESS]) == (2.0, 3.0e5)
+    assert (designs[0][f"start.{MASS}"], designs[0][f"start.{STIFFNESS}"]) == (30.0, 1.0e6)
+    assert (designs[1][MASS], designs[1]["status"]) == (5.0, "failed")  # where it started
+    with pytest.raises(ValueError, match="row 0 is not from a store of searches"):
+        plotting.searched_designs([{"id": 0, MASS: 2.0, "status": "done"}])

@@ -31,6 +31,7 @@ from optirotor.plotting.exploration import (
     pareto_figure,
     pareto_front,
     scatter_matrix_figure,
+    searched_designs,
     total_support_mass_kg,
     violation_probability,
 )
@@ -43,5 +44,5 @@ __all__ = [
     "feasibility_figure", "geometry_figure", "history_figure", "margin_distribution_figure",
     "mode_shapes_figure", "pareto_designs", "pareto_figure", "pareto_front",
     "response_comparison_figure", "response_phase_figure", "scatter_matrix_figure",
-    "total_support_mass_kg", "unbalance_figure", "violation_probability",
+    "searched_designs", "total_support_mass_kg", "unbalance_figure", "violation_probability",
 ]

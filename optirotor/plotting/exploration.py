@@ -50,6 +50,35 @@ def exploration_rows(path: str | Path) -> list[dict]:
         return [dict(zip(names, row, strict=True)) for row in cursor]
 
 
+def searched_designs(rows: list[dict]) -> list[dict]:
+    """The rows of a store of searches (``optirotor explore --optimize``) as design points:
+    each target column holds the design its search ended in (``optimum.TARGET``; the start
+    moves to ``start.TARGET``), so that every figure here draws the searches' designs,
+    ``passed`` meaning verified. A start that could not be searched has no design: it stays
+    where it started, with its status and reason (drawn as could not be analysed).
+
+    Examples
+    --------
+    >>> searched_designs([{"id": 0, "support.S1.mass": 5.0, "status": "done", "passed": 1,
+    ...                    "optimum.support.S1.mass": 13.9, "objective": 1.74}])
+    [{'id': 0, 'support.S1.mass': 13.9, 'status': 'done', 'passed': 1, 'objective': 1.74, \
+'start.support.S1.mass': 5.0}]
+    """
+    out = []
+    for row in rows:
+        starts = [name[len("optimum."):] for name in row if name.startswith("optimum.")]
+        if not starts:
+            raise ValueError(f"row {row.get('id')} is not from a store of searches (no "
+                             "optimum.TARGET columns): draw it as it is")
+        design = {name: value for name, value in row.items() if not name.startswith("optimum.")}
+        for target in starts:
+            searched = row[f"optimum.{target}"]
+            design[target] = row[target] if searched is None else searched
+            design[f"start.{target}"] = row[target]
+        out.append(design)
+    return out
+
+
 def _outcome(row: dict) -> str:
     """pass | fail | failed (could not be analysed)."""
     if row["status"] != "done":
@@ -96,15 +125,24 @@ def _plain_log_ticks(axis) -> None:
     axis.set_minor_formatter(NullFormatter())
 
 
-def _variable_axis(ax, problem: Problem, target: str, axis: str = "x") -> None:
-    """Label, scale and limits (the variable's bounds, padded) of one axis."""
+def _variable_limits(problem: Problem, target: str, rows: list[dict] = ()
+                     ) -> tuple[float, float]:
+    """The variable's bounds, widened to any of the rows' values outside them (a Monte
+    Carlo scatter may leave the bounds), padded by 3 % of the (log) span."""
     variable, log = _variable(problem, target)
-    lo, hi = variable.lower, variable.upper
+    values = [r[target] for r in rows if r.get(target) is not None]
+    lo, hi = min([variable.lower, *values]), max([variable.upper, *values])
     if log:
         pad = (hi / lo) ** 0.03
-        limits = (lo / pad, hi * pad)
-    else:
-        limits = (lo - 0.03 * (hi - lo), hi + 0.03 * (hi - lo))
+        return lo / pad, hi * pad
+    return lo - 0.03 * (hi - lo), hi + 0.03 * (hi - lo)
+
+
+def _variable_axis(ax, problem: Problem, target: str, axis: str = "x",
+                   rows: list[dict] = ()) -> None:
+    """Label, scale and limits (:func:`_variable_limits`) of one axis."""
+    _, log = _variable(problem, target)
+    limits = _variable_limits(problem, target, rows)
     getattr(ax, f"set_{axis}scale")("log" if log else "linear")
     if log:
         _plain_log_ticks(getattr(ax, f"{axis}axis"))
@@ -129,8 +167,8 @@ def feasibility_figure(rows: list[dict], problem: Problem, x: str | None = None,
                        c=color if filled else "none",
                        edgecolors=None if marker == "x" else color,  # x: no edge
                        label=f"{label} ({len(chosen)})")
-    _variable_axis(ax, problem, x, "x")
-    _variable_axis(ax, problem, y, "y")
+    _variable_axis(ax, problem, x, "x", rows)
+    _variable_axis(ax, problem, y, "y", rows)
     ax.set_title(f"Feasibility map: {problem.name} ({len(rows)} designs)")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=3)
@@ -163,7 +201,7 @@ def exploration_critical_speeds_figure(rows: list[dict], problem: Problem) -> Fi
                                c=color if passed else "none",
                                label=f"critical {order + 1}, "
                                      f"{'passes' if passed else 'fails'}")
-        _variable_axis(ax, problem, target, "x")
+        _variable_axis(ax, problem, target, "x", rows)
         ax.grid(alpha=0.3, which="both")
     axes[0].set_ylabel("critical speed (Hz)")
     axes[0].set_ylim(*problem.analysis.speed_range_hz)
@@ -197,7 +235,8 @@ def _margin_norm(rows: list[dict], margins: np.ndarray):
 def scatter_matrix_figure(rows: list[dict], problem: Problem) -> Figure:
     """Scatter matrix of the design variables and the peak bearing force, coloured by the
     smallest separation margin (diverging at the required margin); histograms on the
-    diagonal; designs that could not be analysed as grey crosses."""
+    diagonal; designs that could not be analysed as grey crosses. The variables' axes span
+    their bounds (as the feasibility map's), the force's the forces found."""
     from matplotlib.figure import Figure as MplFigure
 
     columns = [v.target for v in problem.optimize.variables] + ["peak_force_n"]
@@ -209,6 +248,7 @@ def scatter_matrix_figure(rows: list[dict], problem: Problem) -> Figure:
         raise ValueError(f"a scatter matrix needs analysed designs; none of the {len(rows)} "
                          "rows is one")
     n = len(columns)
+    spans = [_variable_limits(problem, c, rows) for c in columns[:-1]]
     figure = MplFigure(figsize=(2.6 * n + 1.2, 2.6 * n), layout="constrained")
     axes = np.array(figure.subplots(n, n, squeeze=False))
     margins = np.array([r["min_margin"] for r in done])
@@ -216,7 +256,8 @@ def scatter_matrix_figure(rows: list[dict], problem: Problem) -> Figure:
     for i, j in np.ndindex(n, n):
         ax, xs = axes[i, j], np.array([r[columns[j]] for r in done], dtype=float)
         if i == j:
-            bins = np.geomspace(xs.min(), xs.max(), 12) if logs[j] and xs.min() > 0 else 12
+            span = spans[j] if j < n - 1 else (xs.min(), xs.max())
+            bins = np.geomspace(*span, 13) if logs[j] and span[0] > 0 else np.linspace(*span, 13)
             ax.hist(xs, bins=bins, color="tab:gray", alpha=0.7)
         else:
             ys = np.array([r[columns[i]] for r in done], dtype=float)
@@ -227,9 +268,13 @@ def scatter_matrix_figure(rows: list[dict], problem: Problem) -> Figure:
             ax.set_yscale("log" if logs[i] else "linear")
             if logs[i]:
                 _plain_log_ticks(ax.yaxis)
+            if i < n - 1:
+                ax.set_ylim(*spans[i])
         ax.set_xscale("log" if logs[j] else "linear")
         if logs[j]:
             _plain_log_ticks(ax.xaxis)
+        if j < n - 1:
+            ax.set_xlim(*spans[j])
         ax.tick_params(labelsize=7)
         ax.set_xlabel(labels[j] if i == n - 1 else "", fontsize=8)
         ax.set_ylabel((labels[i] if i != j else "count") if j == 0 else "", fontsize=8)

@@ -460,3 +460,23 @@ def test_the_cli_lists_the_distinct_optima_of_a_store_of_searches(tmp_path, caps
     mass = rows(optirotor.explore(optirotor.load_problem(DESIGN), method="lhs", samples=3,
                                   store=store, optimize=True))[0]["optimum.support.S1.mass"]
     assert re.search(rf"\s3\s+\d\s+{mass:.6g}\n", out), out
+
+
+def test_the_nlp_is_transcribed_once_for_every_start(tmp_path, monkeypatch):
+    # the CasADi functions of a problem are built once per process, not per start
+    from optirotor.exploration import run
+    from optirotor.optimize import nlp
+
+    made = []
+    original = nlp.transcribe
+
+    def counted(problem, *args, **kwargs):
+        made.append(problem)
+        return original(problem, *args, **kwargs)
+
+    monkeypatch.setattr(nlp, "transcribe", counted)
+    monkeypatch.setattr(run, "_STATEMENT", {})
+    problem = optirotor.load_problem(DESIGN)
+    stored = rows(optirotor.explore(problem, method="lhs", samples=3, workers=1,
+                                    store=tmp_path / "t.sqlite", optimize=True))
+    assert len(stored) == 3 and made == [problem]

@@ -162,7 +162,8 @@ def cmd_explore(args: argparse.Namespace) -> int:
 def _print_optima(rows: list[dict], targets: list[str], failed: int, verified: int,
                   store: str) -> None:
     """The summary of a store of searches: counts, then each distinct verified optimum: its
-    objective, how many starts reached it, the id of the lowest of them and its variables."""
+    objective, how many starts reached it (each counted once, for the first optimum it
+    matches), the id of the start with its lowest objective, and its variables."""
     from optirotor.optimize.driver import distinct_optima, same_optimum
 
     runs = [{"id": r["id"], "verified": r["status"] == "done" and bool(r["passed"]),
@@ -173,7 +174,11 @@ def _print_optima(rows: list[dict], targets: list[str], failed: int, verified: i
           f"{len(rows) - failed - verified} did not, {failed} could not be searched); "
           f"{len(optima)} distinct local optima")
     if optima:
-        reached = [sum(1 for r in runs if r["verified"] and same_optimum(r, o)) for o in optima]
+        reached = [0] * len(optima)  # each start counted once, for the first optimum it is
+        for r in runs:
+            hits = [k for k, o in enumerate(optima) if r["verified"] and same_optimum(r, o)]
+            if hits:
+                reached[hits[0]] += 1
         print(f"  {'objective':>14}  {'starts':>6}  {'id':>5}  "
               + "".join(f"{t:>22}" for t in targets))
         for o, count in zip(optima, reached, strict=True):

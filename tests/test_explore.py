@@ -10,6 +10,7 @@ import signal
 import sqlite3
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -235,9 +236,8 @@ def test_a_store_of_an_older_key_format_is_refused_naming_what_differs(tmp_path)
         db.execute("INSERT INTO exploration VALUES (?)", (json.dumps(
             {"problem": "0123456789abcdef", "method": "lhs", "samples": 2, "seed": 1,
              "spread": 0.2}),))
-    with pytest.raises(optirotor.ProblemError, match=r"format \(none\) there, 4 here; optimize "
-                       r"\(none\) there, False here; optirotor \(none\) there, .* here; "
-                       r"problem .*another optirotor version"):
+    with pytest.raises(optirotor.ProblemError, match=r"format \(none\) there, 3 here; optirotor "
+                       r"\(none\) there, .* here; problem .*another optirotor version"):
         optirotor.explore(optirotor.load_problem(DESIGN), method="lhs", samples=2, store=store,
                           workers=1)
 
@@ -384,8 +384,8 @@ def test_a_keyboard_interrupt_in_a_pool_worker_stops_the_run(tmp_path, monkeypat
 
 def test_a_search_from_every_sample_reaches_the_optimum_of_optimize(tmp_path):
     # problems/jeffcott_design.toml has one local optimum (its header: the lightest support
-    # mass that keeps the support critical 10 % below the band). Every start, from 0.5 to
-    # 40 kg, must end verified on the design optirotor.optimize finds from the file's own
+    # mass that keeps the support critical 10 % below the band). Every start (0.44 to
+    # 41 kg) must end verified on the design optirotor.optimize finds from the file's own
     # start. 1e-6 relative: the verified optimum sits on a margin tightened by the damped
     # shortfall plus TIGHTENING_SLACK (1e-6 of margin), reached from each start to Ipopt's
     # tol 1e-10, so starts differ by the tightening's last digits (measured 7e-8), far below
@@ -422,7 +422,7 @@ def test_searches_on_a_dask_local_cluster_give_the_same_store(tmp_path):
 def test_a_store_of_analyses_is_not_resumed_as_one_of_searches(tmp_path):
     problem = optirotor.load_problem(DESIGN)
     optirotor.explore(problem, method="lhs", samples=2, store=tmp_path / "x.sqlite", workers=1)
-    with pytest.raises(optirotor.ProblemError, match="optimize False there, True here"):
+    with pytest.raises(optirotor.ProblemError, match=r"optimize \(none\) there, True here"):
         optirotor.explore(problem, method="lhs", samples=2, store=tmp_path / "x.sqlite",
                           workers=1, optimize=True)
 
@@ -475,8 +475,47 @@ def test_the_nlp_is_transcribed_once_for_every_start(tmp_path, monkeypatch):
         return original(problem, *args, **kwargs)
 
     monkeypatch.setattr(nlp, "transcribe", counted)
-    monkeypatch.setattr(run, "_STATEMENT", {})
+    monkeypatch.setattr(run, "_STATEMENT", threading.local())
     problem = optirotor.load_problem(DESIGN)
     stored = rows(optirotor.explore(problem, method="lhs", samples=3, workers=1,
                                     store=tmp_path / "t.sqlite", optimize=True))
     assert len(stored) == 3 and made == [problem]
+
+
+def test_a_start_is_planned_on_undamped_criticals_whatever_ran_before(monkeypatch):
+    # a search that switched to damped criticals leaves its statement on them; the next
+    # start in that worker must still get its splits from the undamped ones, as
+    # optirotor.optimize plans them, or the store would depend on which start ran before
+    # (a reviewer found 3 of 64 two-disk starts changing their splits that way)
+    from optirotor.exploration import run
+    from optirotor.optimize import nlp
+
+    problem = optirotor.load_problem(DESIGN)
+    monkeypatch.setattr(run, "_STATEMENT", threading.local())
+    fresh = run.optimum(problem, ["support.S1.mass"], [5.0])
+    seen = []
+    original = nlp.split_candidates
+
+    def spied(statement, z):
+        seen.append((statement.damped, dict(statement.cache)))
+        return original(statement, z)
+
+    monkeypatch.setattr(nlp, "split_candidates", spied)
+    statement = run._statement(problem)
+    statement.damped, statement.cache = True, {"left": "over"}  # as a damped search leaves it
+    again = run.optimum(problem, ["support.S1.mass"], [5.0])
+    assert seen == [(False, {})] and again == fresh
+
+
+def test_each_start_is_counted_for_one_optimum_only(capsys):
+    # same_optimum is not transitive (objectives 1.0, 1.0009, 1.0018 within 1e-3 of their
+    # neighbours only): the middle start matches both optima but counts for the first
+    from optirotor import cli
+
+    rows = [{"id": i, "status": "done", "passed": 1, "objective": 1.0,
+             "optimum.support.S1.mass": value} for i, value in enumerate((1.0, 1.0009, 1.0018))]
+    cli._print_optima(rows, ["support.S1.mass"], 0, 3, "s.sqlite")
+    out = capsys.readouterr().out
+    assert "2 distinct local optima" in out
+    counts = [int(line.split()[1]) for line in out.splitlines()[2:]]
+    assert counts == [2, 1] and sum(counts) == len(rows)

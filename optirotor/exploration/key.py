@@ -18,7 +18,7 @@ Examples
 ...                        "lhs", 16, 1, 0.2)
 True
 >>> sorted(key)
-['format', 'method', 'optimize', 'optirotor', 'problem', 'samples', 'seed', 'spread']
+['format', 'method', 'optirotor', 'problem', 'samples', 'seed', 'spread']
 """
 
 from __future__ import annotations
@@ -30,9 +30,10 @@ from pathlib import PurePath
 
 import numpy as np
 
-KEY_FORMAT = 4
+KEY_FORMAT = 3
 """1: the problem file's bytes (before issue 6's fix); 2: the in-memory problem; 3: with the
-optirotor version; 4: with ``optimize`` (points analysed, or searched from)."""
+optirotor version. A store of searches (``optimize``) has ``"optimize": true`` in its key
+too; a store of analyses has no such field, so its key is the one this format always had."""
 PROVENANCE = frozenset({"source", "file"})
 """Field names (and dict keys: a realised support's report) that say where a value came
 from, not what it is."""
@@ -83,14 +84,14 @@ def problem_digest(problem) -> str:
 
 def exploration_key(problem, method: str, samples: int, seed: int, spread: float,
                     optimize: bool = False) -> dict:
-    """The key of an exploration's store: the problem's digest, the sample's settings,
-    whether each point is analysed or the start of a search (``optimize``), and the
-    optirotor version that analyses the designs."""
+    """The key of an exploration's store: the problem's digest, the sample's settings and
+    the optirotor version that analyses the designs; with ``optimize`` (each point the start
+    of a search) also ``"optimize": True``."""
     from optirotor import __version__
 
-    return {"format": KEY_FORMAT, "optirotor": __version__, "problem": problem_digest(problem),
-            "method": method, "samples": samples, "seed": seed, "spread": spread,
-            "optimize": bool(optimize)}
+    key = {"format": KEY_FORMAT, "optirotor": __version__, "problem": problem_digest(problem),
+           "method": method, "samples": samples, "seed": seed, "spread": spread}
+    return {**key, "optimize": True} if optimize else key
 
 
 __all__ = ["KEY_FORMAT", "canonical", "exploration_key", "problem_digest"]

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import os
 import signal
+import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -71,19 +72,26 @@ def _record(result) -> dict:
             "critical_speeds_hz": result.critical_speeds_hz, "checks": result.checks}
 
 
-_STATEMENT: dict = {}
-"""This process's NLP of the problem it optimises from (:func:`_statement`)."""
+_STATEMENT = threading.local()
+"""This thread's NLP of the problem it optimises from (:func:`_statement`): a statement
+holds a search's state (damped or undamped criticals, its one-point cache, the warm start),
+so the threads of a multi-threaded Dask worker must not share one."""
 
 
 def _statement(problem: Problem):
-    """The problem's NLP, transcribed (its CasADi functions built) once per process, not per
-    start; a new problem object replaces it."""
-    if _STATEMENT.get("problem") is not problem:
+    """The problem's NLP, transcribed (its CasADi functions built) once per worker thread,
+    not per start; a new problem object replaces it."""
+    if getattr(_STATEMENT, "problem", None) is not problem:
         from optirotor.optimize.nlp import transcribe
 
-        _STATEMENT.clear()  # first, so that a failed transcription leaves no stale entry
-        _STATEMENT.update(statement=transcribe(problem), problem=problem)
-    return _STATEMENT["statement"]
+        _forget_statement()  # first, so that a failed transcription leaves no stale entry
+        _STATEMENT.statement = transcribe(problem)
+        _STATEMENT.problem = problem
+    return _STATEMENT.statement
+
+
+def _forget_statement() -> None:
+    _STATEMENT.__dict__.clear()
 
 
 def optimum(problem: Problem, targets: list[str], values) -> dict:
@@ -98,8 +106,9 @@ def optimum(problem: Problem, targets: list[str], values) -> dict:
     from optirotor.optimize.nlp import split_candidates
 
     statement = _statement(problem)
-    if list(statement.targets) != list(targets):
-        raise ValueError(f"the NLP's variables {statement.targets} are not the points' {targets}")
+    # the start's splits from the undamped criticals, as optimize plans them: the previous
+    # start's search may have left the statement on damped ones (search resets it itself)
+    statement.damped, statement.cache = False, {}
     start = np.clip([s.z(float(v)) for s, v in zip(statement.scalings, values, strict=True)],
                     0.0, 1.0)
     runs = [search(statement, start, splits=splits)
@@ -164,8 +173,6 @@ def explore(problem: Problem, method: str = "lhs", samples: int = 16, seed: int 
 
     targets, _ = variables(problem)
     points = design_points(problem, method, samples, seed, spread)
-    if optimize:
-        _statement(problem)  # a problem that has no NLP fails here, before any backend
     db = Store(store, exploration_key(problem, method, samples, seed, spread, optimize),
                targets, optimize)
     todo = [i for i in range(len(points)) if i not in db.finished()]
@@ -184,13 +191,18 @@ def explore(problem: Problem, method: str = "lhs", samples: int = 16, seed: int 
     if not todo:  # resumed with every point stored: no backend to start
         return db
     job = (problem, targets, optimize)  # what every worker receives once
-    if scheduler:
-        _dask(job, points, todo, scheduler, workers, finished)
-    elif workers <= 1:
-        for i in todo:
-            finished(i, evaluate(problem, targets, points[i], optimize))
-    else:
-        _pool(job, points, todo, workers, finished)
+    try:
+        if optimize:  # a problem that has no NLP fails here, before any backend starts
+            _statement(problem)
+        if scheduler:
+            _dask(job, points, todo, scheduler, workers, finished)
+        elif workers <= 1:
+            for i in todo:
+                finished(i, evaluate(problem, targets, points[i], optimize))
+        else:
+            _pool(job, points, todo, workers, finished)
+    finally:
+        _forget_statement()  # the workers have their own; this one is not kept alive
     return db
 
 

@@ -7,12 +7,12 @@ force), ``critical_speeds_hz`` and ``checks`` (JSON). A store of searches (``opt
 explore --optimize``: each point a start) has these of the search's design (``passed``:
 verified), and also ``optimum.TARGET`` (one REAL column per target: the design's variables;
 the target columns hold the start), ``objective`` (the NLP's), ``ipopt_status`` and
-``iterations``. Table ``exploration`` holds what the
-points are (key format, problem digest, method, samples, seed, spread; see
-:mod:`optirotor.exploration.key`): a store answers one exploration, so running the same
-command again resumes it, and a different one is refused with a ProblemError naming the store
-and each field that differs (the problem digest changes with any field of the problem, the
-tables' values included).
+``iterations``. Table ``exploration`` holds what the points are (key format, optirotor
+version, problem digest, method, samples, seed, spread, and ``optimize`` for a store of
+searches; see :mod:`optirotor.exploration.key`): a store answers one exploration, so running
+the same command again resumes it, and a different one is refused with a ProblemError
+naming the store and each field that differs (the problem digest changes with any field of
+the problem, the tables' values included).
 """
 
 from __future__ import annotations

@@ -128,3 +128,16 @@ def test_a_store_of_searches_is_drawn_at_the_designs_the_searches_ended_in():
     assert (designs[1][MASS], designs[1]["status"]) == (5.0, "failed")  # where it started
     with pytest.raises(ValueError, match="row 0 is not from a store of searches"):
         plotting.searched_designs([{"id": 0, MASS: 2.0, "status": "done"}])
+
+
+def test_a_value_that_a_log_axis_cannot_show_does_not_break_the_figures():
+    # a Monte Carlo scatter around a file value of 0 (or with a spread above 1) gives rows
+    # at <= 0 on a log-scaled variable (S1's stiffness here): the figures are still drawn,
+    # the axis spanning the bounds and the values it can show
+    problem = optirotor.load_problem(EXPLORE)
+    rows = [row(0, 5.0, 120.0, 1), row(1, 10.0, 80.0, 0)]
+    rows[0][STIFFNESS], rows[1][STIFFNESS] = 0.0, -4.0e5
+    for draw in (plotting.feasibility_figure, plotting.scatter_matrix_figure):
+        figure = draw(rows, problem)
+        low, high = figure.axes[0 if draw is plotting.feasibility_figure else 3].get_ylim()
+        assert 0 < low < 2.0e5 and high > 4.0e6  # S1.k's bounds 2e5-4e6, log axis kept

@@ -8,6 +8,7 @@ The problem (optirotor.load_problem) gives the targets, their bounds and the ope
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -128,14 +129,32 @@ def _plain_log_ticks(axis) -> None:
 def _variable_limits(problem: Problem, target: str, rows: list[dict] = ()
                      ) -> tuple[float, float]:
     """The variable's bounds, widened to any of the rows' values outside them (a Monte
-    Carlo scatter may leave the bounds), padded by 3 % of the (log) span."""
+    Carlo scatter may leave the bounds), padded by 3 % of the (log) span; on a log axis
+    values <= 0 (a scatter around a file value of 0) cannot be drawn and are left out."""
     variable, log = _variable(problem, target)
-    values = [r[target] for r in rows if r.get(target) is not None]
+    values = [float(r[target]) for r in rows if r.get(target) is not None]
+    values = [v for v in values if math.isfinite(v) and (v > 0 or not log)]
     lo, hi = min([variable.lower, *values]), max([variable.upper, *values])
     if log:
         pad = (hi / lo) ** 0.03
         return lo / pad, hi * pad
     return lo - 0.03 * (hi - lo), hi + 0.03 * (hi - lo)
+
+
+MIN_RELATIVE_SPAN = 0.02
+"""A data-driven axis spans at least this fraction either side of its values' middle:
+designs that agree to 1e-6 (searches ending on one optimum) are one point to read, not a
+spread to zoom into (its tick labels would all read the same)."""
+
+
+def _readable_span(ax, axis: str) -> None:
+    """Widen a data-driven axis to :data:`MIN_RELATIVE_SPAN` around its data when the data
+    span less (positive data; log axes keep their scale)."""
+    low, high = getattr(ax, f"get_{axis}lim")()
+    middle = math.sqrt(low * high) if low > 0 else 0.5 * (low + high)
+    if middle > 0 and high - low < 2 * MIN_RELATIVE_SPAN * middle:
+        getattr(ax, f"set_{axis}lim")(middle * (1 - MIN_RELATIVE_SPAN),
+                                      middle * (1 + MIN_RELATIVE_SPAN))
 
 
 def _variable_axis(ax, problem: Problem, target: str, axis: str = "x",
@@ -236,7 +255,8 @@ def scatter_matrix_figure(rows: list[dict], problem: Problem) -> Figure:
     """Scatter matrix of the design variables and the peak bearing force, coloured by the
     smallest separation margin (diverging at the required margin); histograms on the
     diagonal; designs that could not be analysed as grey crosses. The variables' axes span
-    their bounds (as the feasibility map's), the force's the forces found."""
+    their bounds widened to any value outside them (as the feasibility map's), the force's
+    the forces found."""
     from matplotlib.figure import Figure as MplFigure
 
     columns = [v.target for v in problem.optimize.variables] + ["peak_force_n"]
@@ -275,6 +295,10 @@ def scatter_matrix_figure(rows: list[dict], problem: Problem) -> Figure:
             _plain_log_ticks(ax.xaxis)
         if j < n - 1:
             ax.set_xlim(*spans[j])
+        else:
+            _readable_span(ax, "x")
+        if i == n - 1 and i != j:
+            _readable_span(ax, "y")
         ax.tick_params(labelsize=7)
         ax.set_xlabel(labels[j] if i == n - 1 else "", fontsize=8)
         ax.set_ylabel((labels[i] if i != j else "count") if j == 0 else "", fontsize=8)
@@ -346,6 +370,8 @@ def pareto_figure(rows: list[dict], problem: Problem) -> Figure:
                         xytext=(6, 5 if k % 2 == 0 else -11), fontsize=7, color="tab:red")
     ax.set_yscale("log")
     _plain_log_ticks(ax.yaxis)
+    _readable_span(ax, "x")
+    _readable_span(ax, "y")
     ax.set_xlabel("total support mass (kg)")
     ax.set_ylabel("peak bearing force over the speed range (N)")
     ax.set_title(f"Support mass vs peak bearing force: {problem.name}")

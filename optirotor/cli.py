@@ -139,7 +139,8 @@ def cmd_explore(args: argparse.Namespace) -> int:
         print(f"\r  {done}/{total} {unit}, {rate:.2f}/s, about {left:.0f} s left  ",
               end="" if done < total else "\n", file=sys.stderr, flush=True)
 
-    store = optirotor.explore(optirotor.load_problem(args.problem), method=args.method,
+    problem = optirotor.load_problem(args.problem)
+    store = optirotor.explore(problem, method=args.method,
                               samples=args.samples, seed=args.seed, store=args.store,
                               workers=args.workers, scheduler=args.scheduler,
                               spread=args.spread, progress=progress if live else None,
@@ -156,7 +157,26 @@ def cmd_explore(args: argparse.Namespace) -> int:
         store.export_csv(args.csv)
         print(f"CSV written to {args.csv}")
     store.close()
+    if args.figures:
+        _exploration_figures(rows, problem, args)
     return EXIT_OK
+
+
+def _exploration_figures(rows: list[dict], problem, args: argparse.Namespace) -> None:
+    """Draw the store's figures into the --figures directory (PNG) and say what was drawn."""
+    from optirotor import plotting
+
+    figures, skipped = plotting.exploration_figures(rows, problem, args.method, args.spread,
+                                                    args.optimize)
+    folder = Path(args.figures)
+    folder.mkdir(parents=True, exist_ok=True)
+    for kind, figure in figures.items():
+        figure.savefig(folder / f"{problem.name}_{kind}.png", dpi=110)
+    if figures:
+        print(f"figures written to {folder}: " + ", ".join(
+            f"{problem.name}_{kind}.png" for kind in figures))
+    for kind, reason in skipped.items():
+        print(f"  {kind} not drawn: {reason}")
 
 
 def _print_optima(rows: list[dict], targets: list[str], failed: int, verified: int,
@@ -258,6 +278,9 @@ def build_parser() -> argparse.ArgumentParser:
                          help="a Dask scheduler ('local' starts a LocalCluster of --workers "
                          "processes)")
     explore.add_argument("--csv", metavar="FILE", help="also export the store as CSV")
+    explore.add_argument("--figures", metavar="DIR", help="also draw the store's figures "
+                         "into DIR (PNG): feasibility map, critical speeds against each "
+                         "variable, scatter matrix, Pareto front, Monte Carlo margins")
     explore.add_argument("--optimize", action="store_true",
                          help="start a verified Ipopt search from each point (as optirotor "
                          "optimize from one start); the store holds each search's design")

@@ -141,3 +141,33 @@ def test_a_value_that_a_log_axis_cannot_show_does_not_break_the_figures():
         figure = draw(rows, problem)
         low, high = figure.axes[0 if draw is plotting.feasibility_figure else 3].get_ylim()
         assert 0 < low < 2.0e5 and high > 4.0e6  # S1.k's bounds 2e5-4e6, log axis kept
+
+
+def test_the_cli_draws_the_figures_that_apply_and_says_which_it_left_out(tmp_path, capsys):
+    from optirotor import cli
+
+    assert cli.main(["explore", str(EXPLORE), "--method", "montecarlo", "--samples", "6",
+                     "--workers", "1", "--store", str(tmp_path / "m.sqlite"),
+                     "--figures", str(tmp_path / "mc"), "--quiet"]) == 0
+    kinds = ("feasibility", "critical_speeds", "scatter_matrix", "pareto", "montecarlo_margins")
+    drawn = sorted(p.name for p in (tmp_path / "mc").iterdir())
+    assert drawn == sorted(f"jeffcott_explore_{k}.png" for k in kinds)
+    assert all((tmp_path / "mc" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for name in drawn)
+    design = ROOT / "problems" / "jeffcott_design.toml"  # one variable: no feasibility map
+    capsys.readouterr()
+    assert cli.main(["explore", str(design), "--samples", "2", "--optimize", "--workers", "1",
+                     "--store", str(tmp_path / "o.sqlite"), "--figures", str(tmp_path / "o"),
+                     "--quiet"]) == 0
+    assert "feasibility not drawn: a feasibility map needs two design variables" in \
+        capsys.readouterr().out
+    assert sorted(p.name for p in (tmp_path / "o").iterdir()) == sorted(
+        f"jeffcott_design_{k}.png" for k in ("critical_speeds", "scatter_matrix", "pareto"))
+
+
+def test_no_figure_is_drawn_from_a_store_without_one_analysed_design():
+    problem = optirotor.load_problem(EXPLORE)
+    figures, skipped = plotting.exploration_figures(
+        [row(0, 5.0, None, None, status="failed")], problem, "lhs")
+    assert figures == {} and skipped == {kind: "no design could be analysed" for kind in
+                                         ("feasibility", "critical_speeds", "scatter_matrix",
+                                          "pareto")}

@@ -203,7 +203,7 @@ def exploration_critical_speeds_figure(rows: list[dict], problem: Problem) -> Fi
     from matplotlib.figure import Figure as MplFigure
 
     targets = [v.target for v in problem.optimize.variables]
-    figure = MplFigure(figsize=(4.2 * len(targets) + 1.0, 4.5), layout="constrained")
+    figure = MplFigure(figsize=(max(4.2 * len(targets) + 1.0, 7.0), 4.5), layout="constrained")
     axes = np.atleast_1d(figure.subplots(1, len(targets), sharey=True))
     done = [r for r in rows if r["status"] == "done"]
     speeds = [json.loads(r["critical_speeds_hz"]) or [] for r in done]
@@ -433,3 +433,32 @@ def margin_distribution_figure(rows: list[dict], problem: Problem,
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="upper right")
     return figure
+
+
+def exploration_figures(rows: list[dict], problem: Problem, method: str, spread: float = 0.2,
+                        optimize: bool = False) -> tuple[dict[str, Figure], dict[str, str]]:
+    """Every figure that applies to an exploration store's rows (``optirotor explore
+    --figures``), by kind, and why each other one was not drawn.
+
+    The feasibility map (two or more variables: the first two), critical speeds against each
+    variable, the scatter matrix, the Pareto front, and for a Monte Carlo scatter
+    (``method`` "montecarlo") the distribution of the smallest margin. A store of searches
+    (``optimize``) is drawn at the designs its searches ended in (:func:`searched_designs`);
+    its Monte Carlo figure would describe optima, not the scatter, and is not drawn.
+    """
+    if optimize:
+        rows = searched_designs(rows)
+    draw = {"feasibility": lambda: feasibility_figure(rows, problem),
+            "critical_speeds": lambda: exploration_critical_speeds_figure(rows, problem),
+            "scatter_matrix": lambda: scatter_matrix_figure(rows, problem),
+            "pareto": lambda: pareto_figure(rows, problem)}
+    skipped = {}
+    if method == "montecarlo" and not optimize:
+        draw["montecarlo_margins"] = lambda: margin_distribution_figure(
+            rows, problem, f"±{100 * spread:g} % around the file's design")
+    if len(problem.optimize.variables) < 2:
+        skipped["feasibility"] = "a feasibility map needs two design variables"
+        del draw["feasibility"]
+    if not any(r["status"] == "done" for r in rows):
+        return {}, {**skipped, **{kind: "no design could be analysed" for kind in draw}}
+    return {kind: make() for kind, make in draw.items()}, skipped

@@ -92,7 +92,12 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def _progress(entry: dict) -> None:
-    if "start" in entry:
+    if "finished" in entry:  # a search of a pool (--workers): one line when it ends
+        print(f"search {entry['finished']} of {entry['of']} done ({entry['done']} so far; "
+              f"criticals below each band: {entry['splits']}): {entry['ipopt_status']}, "
+              f"objective {entry['objective']:.8g}, "
+              f"{'verified' if entry['verified'] else 'NOT verified'}", flush=True)
+    elif "start" in entry:
         print(f"search {entry['start']} of {entry['of']} (criticals below each band: "
               f"{entry['splits']})\n  {'iter':>5} {'objective':>14} {'violation':>11}",
               flush=True)
@@ -109,7 +114,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
 
     problem = optirotor.load_problem(args.problem)
     # progress lines on a terminal only (a CI log or a pipe gets the final table)
-    out = optimize(problem, starts=args.starts, seed=args.seed,
+    out = optimize(problem, starts=args.starts, seed=args.seed, workers=args.workers,
                    report=_progress if sys.stdout.isatty() and not args.quiet else None)
     toml_path, json_path = save(out, args.out)
     data = to_dict(out)
@@ -253,6 +258,8 @@ def build_parser() -> argparse.ArgumentParser:
     opt.add_argument("--starts", type=int, default=1, help="number of starts (default 1: the "
                      "file's design; more are drawn with --seed)")
     opt.add_argument("--seed", type=int, default=1, help="seed of the extra starts")
+    opt.add_argument("--workers", type=int, default=1, help="processes for the searches "
+                     "(default 1; the design is the same with any number)")
     opt.add_argument("--quiet", action="store_true",
                      help="no progress lines (they appear only on a terminal anyway)")
     opt.set_defaults(run=cmd_optimize)

@@ -400,3 +400,24 @@ def test_a_tightened_resolve_starts_warm_and_reaches_the_cold_optimum():
     assert warm.objective == pytest.approx(cold.objective, rel=1e-8)
     assert warm.iterations < cold.iterations
     assert other.iterations == cold.iterations and np.array_equal(other.x, cold.x)
+
+
+def test_searches_in_processes_give_the_serial_optimisation_to_the_bit(tmp_path, capsys):
+    # every search starts from a reset statement, so running the plan's searches in a pool
+    # changes neither a run, nor their order, nor the evaluation count, nor the best design
+    problem = optirotor.load_problem(DESIGN)
+    serial, pooled = optimize(problem, starts=3, seed=2), optimize(problem, starts=3, seed=2,
+                                                                  workers=2)
+    keys = ("splits", "ipopt_status", "iterations", "objective", "values", "verified",
+            "evaluations", "constraints", "history")
+    assert len(serial["runs"]) == len(pooled["runs"]) >= 3
+    for a, b in zip(serial["runs"], pooled["runs"], strict=True):
+        assert {k: a[k] for k in keys} == {k: b[k] for k in keys}
+    assert serial["statement"].evaluations == pooled["statement"].evaluations
+    assert serial["best"]["values"] == pooled["best"]["values"]
+    assert [o["values"] for o in serial["local_optima"]] == \
+        [o["values"] for o in pooled["local_optima"]]
+    assert main(["optimize", str(DESIGN), "--starts", "2", "--workers", "2", "--quiet",
+                 "--out", str(tmp_path / "w")]) == 0
+    assert json.loads((tmp_path / "w" / "optimization.json").read_text())["status"] == \
+        "feasible"

@@ -185,7 +185,8 @@ def _search(statement: Statement, start: np.ndarray, report: Callable | None,
 
 
 def optimize(problem: Problem, starts: int = 1, seed: int = 1,
-             report: Callable | None = None, objective: Callable | None = None) -> dict:
+             report: Callable | None = None, objective: Callable | None = None,
+             workers: int = 1) -> dict:
     """Every start's verified search, the best verified design, the distinct local optima.
 
     The best design's ``result`` is its full analysis (the searches keep checks-only ones).
@@ -194,19 +195,28 @@ def optimize(problem: Problem, starts: int = 1, seed: int = 1,
     the scaled variables with ``numpy.random.default_rng(seed)`` (reproducible). From each
     start every split of the criticals in a band's margin zone is searched
     (:func:`~optirotor.optimize.nlp.split_candidates`). ``objective``: a user-written
-    objective (:mod:`optirotor.optimize.custom`) in place of the file's.
+    objective (:mod:`optirotor.optimize.custom`) in place of the file's. ``workers`` > 1
+    runs the searches in that many processes (each transcribes the problem once; the runs,
+    their order and the evaluation count are those of the serial searches, since every
+    search starts from a reset statement); ``report`` then gets one entry per finished
+    search instead of Ipopt's iterations. A user-written objective must then be picklable
+    where processes are not forked.
     """
     statement = transcribe(problem, objective)
     rng = np.random.default_rng(seed)
     points = [start_point(statement)] + [rng.uniform(0.0, 1.0, len(statement.targets))
                                          for _ in range(starts - 1)]
-    runs = []
     plan = [(point, splits) for point in points
             for splits in split_candidates(statement, point)]
-    for i, (point, splits) in enumerate(plan):
-        if report:
-            report({"start": i + 1, "of": len(plan), "splits": splits})
-        runs.append(search(statement, point, report, splits))
+    if workers > 1 and len(plan) > 1:
+        runs = _in_processes(problem, objective, plan, workers, report)
+        statement.evaluations += sum(r["evaluations"] for r in runs)
+    else:
+        runs = []
+        for i, (point, splits) in enumerate(plan):
+            if report:
+                report({"start": i + 1, "of": len(plan), "splits": splits})
+            runs.append(_counted_search(statement, point, report, splits))
     best = best_run(runs)
     best["result"] = analyze(best["design"])  # the reported design: one full analysis
     before = analyze(problem)
@@ -214,6 +224,47 @@ def optimize(problem: Problem, starts: int = 1, seed: int = 1,
             "feasible": any(r["verified"] for r in runs),
             "local_optima": distinct_optima(runs), "before": before,
             "before_values": [get_value(problem, t) for t in statement.targets]}
+
+
+def _counted_search(statement: Statement, start: np.ndarray, report: Callable | None,
+                    splits: list[int]) -> dict:
+    """:func:`search`, with the model evaluations it made (``evaluations``)."""
+    before = statement.evaluations
+    run = search(statement, start, report, splits)
+    run["evaluations"] = statement.evaluations - before
+    return run
+
+
+_WORKER: dict = {}
+"""A search worker process's statement (:func:`_init_worker`)."""
+
+
+def _init_worker(problem: Problem, objective: Callable | None) -> None:
+    _WORKER["statement"] = transcribe(problem, objective)
+
+
+def _search_task(start: np.ndarray, splits: list[int]) -> dict:
+    return _counted_search(_WORKER["statement"], start, None, splits)
+
+
+def _in_processes(problem: Problem, objective: Callable | None, plan: list, workers: int,
+                  report: Callable | None) -> list[dict]:
+    """The plan's searches in a pool of ``workers`` processes, in the plan's order."""
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    with ProcessPoolExecutor(min(workers, len(plan)), initializer=_init_worker,
+                             initargs=(problem, objective)) as pool:
+        futures = {pool.submit(_search_task, point, splits): i
+                   for i, (point, splits) in enumerate(plan)}
+        runs: list = [None] * len(plan)
+        for done, future in enumerate(as_completed(futures), 1):
+            i = futures[future]
+            runs[i] = future.result()
+            if report:
+                report({"finished": i + 1, "done": done, "of": len(plan),
+                        "splits": plan[i][1], "ipopt_status": runs[i]["ipopt_status"],
+                        "objective": runs[i]["objective"], "verified": runs[i]["verified"]})
+    return runs
 
 
 def best_run(runs: list[dict]) -> dict:

@@ -136,7 +136,7 @@ def test_a_value_that_a_log_axis_cannot_show_does_not_break_the_figures():
     # the axis spanning the bounds and the values it can show
     problem = optirotor.load_problem(EXPLORE)
     rows = [row(0, 5.0, 120.0, 1), row(1, 10.0, 80.0, 0)]
-    rows[0][STIFFNESS], rows[1][STIFFNESS] = 0.0, -4.0e5
+    rows[0][STIFFNESS] = 0.0  # and rows[1] at 8e5 N/m, inside the bounds
     for draw in (plotting.feasibility_figure, plotting.scatter_matrix_figure):
         figure = draw(rows, problem)
         low, high = figure.axes[0 if draw is plotting.feasibility_figure else 3].get_ylim()

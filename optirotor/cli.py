@@ -91,6 +91,14 @@ def cmd_check(args: argparse.Namespace) -> int:
     return worst
 
 
+def _positive(text: str) -> int:
+    """An argparse type: an integer >= 1."""
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
 def _progress(entry: dict) -> None:
     if "finished" in entry:  # a search of a pool (--workers): one line when it ends
         print(f"search {entry['finished']} of {entry['of']} done ({entry['done']} so far; "
@@ -258,7 +266,7 @@ def build_parser() -> argparse.ArgumentParser:
     opt.add_argument("--starts", type=int, default=1, help="number of starts (default 1: the "
                      "file's design; more are drawn with --seed)")
     opt.add_argument("--seed", type=int, default=1, help="seed of the extra starts")
-    opt.add_argument("--workers", type=int, default=1, help="processes for the searches "
+    opt.add_argument("--workers", type=_positive, default=1, help="processes for the searches "
                      "(default 1; the design is the same with any number)")
     opt.add_argument("--quiet", action="store_true",
                      help="no progress lines (they appear only on a terminal anyway)")

@@ -171,3 +171,15 @@ def test_no_figure_is_drawn_from_a_store_without_one_analysed_design():
     assert figures == {} and skipped == {kind: "no design could be analysed" for kind in
                                          ("feasibility", "critical_speeds", "scatter_matrix",
                                           "pareto")}
+
+
+def test_a_figure_that_cannot_be_drawn_is_named_and_the_others_still_are():
+    # designs with no critical speed in the range (or a problem without bands) have no
+    # separation margin: no scatter matrix, but the other figures and the reason
+    problem = optirotor.load_problem(EXPLORE)
+    rows = [row(0, 5.0, 120.0, 1, margin=None), row(1, 10.0, 80.0, 1, margin=None)]
+    figures, skipped = plotting.exploration_figures(rows, problem, "montecarlo")
+    assert sorted(figures) == ["critical_speeds", "feasibility", "montecarlo_margins",
+                               "pareto"]
+    assert skipped == {"scatter_matrix": "a scatter matrix needs analysed designs; none of "
+                                         "the 2 rows is one"}

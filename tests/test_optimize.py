@@ -421,3 +421,30 @@ def test_searches_in_processes_give_the_serial_optimisation_to_the_bit(tmp_path,
                  "--out", str(tmp_path / "w")]) == 0
     assert json.loads((tmp_path / "w" / "optimization.json").read_text())["status"] == \
         "feasible"
+
+
+def test_a_failing_search_in_a_pool_stops_the_pool_at_once(monkeypatch):
+    # an error in one search (or Ctrl-C) must not wait for the rest of the plan: the
+    # queued searches are cancelled and the running worker processes ended. The workers are
+    # forked from this process, so they run the search patched here: the first search of
+    # the plan fails at once, every other one would take 60 s
+    import multiprocessing
+    import time
+
+    from optirotor.optimize import driver
+
+    if multiprocessing.get_start_method() != "fork":
+        pytest.skip("the patched search reaches the workers only when they are forked")
+
+    def slow_or_failing(statement, start, report, splits):
+        if np.array_equal(start, start_point(statement)):
+            raise ArithmeticError("the file's start fails")
+        time.sleep(60.0)
+
+    monkeypatch.setattr(driver, "search", slow_or_failing)
+    begin = time.perf_counter()
+    with pytest.raises(ArithmeticError, match="the file's start fails"):
+        optimize(optirotor.load_problem(DESIGN), starts=4, seed=1, workers=2)
+    assert time.perf_counter() - begin < 30.0  # not the 60 s of a sleeping search
+    with pytest.raises(ValueError, match="workers must be >= 1, got 0"):
+        optimize(optirotor.load_problem(DESIGN), workers=0)

@@ -30,6 +30,7 @@ from optirotor.optimize.nlp import (
     start_point,
     transcribe,
 )
+from optirotor.spec.errors import NumericalError
 from optirotor.spec.problem import Problem
 
 TIGHTENING_ROUNDS = 5
@@ -208,6 +209,8 @@ def optimize(problem: Problem, starts: int = 1, seed: int = 1,
                                          for _ in range(starts - 1)]
     plan = [(point, splits) for point in points
             for splits in split_candidates(statement, point)]
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
     if workers > 1 and len(plan) > 1:
         runs = _in_processes(problem, objective, plan, workers, report)
         statement.evaluations += sum(r["evaluations"] for r in runs)
@@ -249,11 +252,24 @@ def _search_task(start: np.ndarray, splits: list[int]) -> dict:
 
 def _in_processes(problem: Problem, objective: Callable | None, plan: list, workers: int,
                   report: Callable | None) -> list[dict]:
-    """The plan's searches in a pool of ``workers`` processes, in the plan's order."""
+    """The plan's searches in a pool of ``workers`` processes, in the plan's order. An
+    error in a search (or Ctrl-C) stops the pool at once, its queued searches cancelled,
+    instead of after the whole plan; a worker process that dies raises NumericalError."""
+    import multiprocessing
+    import pickle
     from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures.process import BrokenProcessPool
 
-    with ProcessPoolExecutor(min(workers, len(plan)), initializer=_init_worker,
-                             initargs=(problem, objective)) as pool:
+    if objective is not None and multiprocessing.get_start_method() != "fork":
+        try:
+            pickle.dumps(objective)
+        except (pickle.PicklingError, AttributeError, TypeError) as exc:
+            raise TypeError(f"a user-written objective goes to the worker processes, which "
+                            f"are not forked here, so it must be picklable (a module-level "
+                            f"function): {exc}; or search with workers=1") from None
+    pool = ProcessPoolExecutor(min(workers, len(plan)), initializer=_init_worker,
+                               initargs=(problem, objective))
+    try:
         futures = {pool.submit(_search_task, point, splits): i
                    for i, (point, splits) in enumerate(plan)}
         runs: list = [None] * len(plan)
@@ -264,7 +280,23 @@ def _in_processes(problem: Problem, objective: Callable | None, plan: list, work
                 report({"finished": i + 1, "done": done, "of": len(plan),
                         "splits": plan[i][1], "ipopt_status": runs[i]["ipopt_status"],
                         "objective": runs[i]["objective"], "verified": runs[i]["verified"]})
+    except BrokenProcessPool:
+        _stop(pool)
+        raise NumericalError("a search's worker process died (a crash in a native library, "
+                             "or killed): search with workers=1 to see which start") from None
+    except BaseException:
+        _stop(pool)
+        raise
+    pool.shutdown()
     return runs
+
+
+def _stop(pool) -> None:
+    """Stop a pool now: its queued work cancelled, its running worker processes ended."""
+    processes = list(getattr(pool, "_processes", {}).values())  # no public API for them
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
 
 
 def best_run(runs: list[dict]) -> dict:

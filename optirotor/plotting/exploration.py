@@ -456,9 +456,18 @@ def exploration_figures(rows: list[dict], problem: Problem, method: str, spread:
     if method == "montecarlo" and not optimize:
         draw["montecarlo_margins"] = lambda: margin_distribution_figure(
             rows, problem, f"±{100 * spread:g} % around the file's design")
+    elif method == "montecarlo":
+        skipped["montecarlo_margins"] = ("a store of searches holds optima, not the "
+                                         "scatter's designs")
     if len(problem.optimize.variables) < 2:
         skipped["feasibility"] = "a feasibility map needs two design variables"
         del draw["feasibility"]
     if not any(r["status"] == "done" for r in rows):
         return {}, {**skipped, **{kind: "no design could be analysed" for kind in draw}}
-    return {kind: make() for kind, make in draw.items()}, skipped
+    figures = {}
+    for kind, make in draw.items():
+        try:
+            figures[kind] = make()
+        except ValueError as exc:  # e.g. no design with a separation margin: no matrix
+            skipped[kind] = str(exc)
+    return figures, skipped

@@ -91,7 +91,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     return worst
 
 
-def _positive(text: str) -> int:
+def positive_integer(text: str) -> int:
     """An argparse type: an integer >= 1."""
     value = int(text)
     if value < 1:
@@ -266,8 +266,9 @@ def build_parser() -> argparse.ArgumentParser:
     opt.add_argument("--starts", type=int, default=1, help="number of starts (default 1: the "
                      "file's design; more are drawn with --seed)")
     opt.add_argument("--seed", type=int, default=1, help="seed of the extra starts")
-    opt.add_argument("--workers", type=_positive, default=1, help="processes for the searches "
-                     "(default 1; the design is the same with any number)")
+    opt.add_argument("--workers", type=positive_integer, default=1,
+                     help="processes for the searches (default 1; the design is the same "
+                     "with any number)")
     opt.add_argument("--quiet", action="store_true",
                      help="no progress lines (they appear only on a terminal anyway)")
     opt.set_defaults(run=cmd_optimize)

@@ -232,3 +232,17 @@ def test_cli_missing_file_exits_2(tmp_path):
     assert "Traceback" not in run.stderr
     assert run.stderr.count("\n") == 1
     assert run.stderr.startswith(f"error: {path}: cannot read the problem file")
+
+
+def test_a_problem_error_keeps_its_parts_through_a_process_pool():
+    # errors raised in worker processes come back pickled: rebuilt from its composed
+    # message, it said "<problem>: p.toml: ..." (the file prefix twice)
+    import pickle
+
+    error = ProblemError("must be > 0, got -1.0", file="p.toml", table="rotor.shaft[1]",
+                         field="length")
+    again = pickle.loads(pickle.dumps(error))
+    assert str(again) == str(error) == \
+        "p.toml: [rotor.shaft[1]] field 'length': must be > 0, got -1.0"
+    assert (again.reason, again.file, again.table, again.field) == \
+        ("must be > 0, got -1.0", "p.toml", "rotor.shaft[1]", "length")

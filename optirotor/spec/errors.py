@@ -28,6 +28,11 @@ class ProblemError(OptirotorError):
         self.field = field
         super().__init__(self._compose())
 
+    def __reduce__(self):
+        """Pickled as its parts (it crosses process pools), not as its composed message:
+        rebuilt from the message it would say "<problem>: " twice."""
+        return type(self), (self.reason, self.file, self.table, self.field)
+
     def _compose(self) -> str:
         where = [str(self.file) if self.file else "<problem>"]
         if self.table:

@@ -203,14 +203,14 @@ def optimize(problem: Problem, starts: int = 1, seed: int = 1,
     search instead of Ipopt's iterations. A user-written objective must then be picklable
     where processes are not forked.
     """
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
     statement = transcribe(problem, objective)
     rng = np.random.default_rng(seed)
     points = [start_point(statement)] + [rng.uniform(0.0, 1.0, len(statement.targets))
                                          for _ in range(starts - 1)]
     plan = [(point, splits) for point in points
             for splits in split_candidates(statement, point)]
-    if workers < 1:
-        raise ValueError(f"workers must be >= 1, got {workers}")
     if workers > 1 and len(plan) > 1:
         runs = _in_processes(problem, objective, plan, workers, report)
         statement.evaluations += sum(r["evaluations"] for r in runs)

@@ -149,15 +149,19 @@ def _search(statement: Statement, start: np.ndarray, report: Callable | None,
         history += solution.history
         iterations += solution.iterations
         design, result, verified = _verify(statement, solution)
-        nlp_feasible = float(np.max(solution.constraints, initial=-1.0)) <= 1e-8
+        violation = float(np.max(solution.constraints, initial=-1.0))
+        nlp_feasible = violation <= 1e-8
         if verified:
             kept = (solution, design, result, nlp_feasible, margins)
         # api684 margins follow the verified design's AF (a design with a lower AF may
         # need less margin, so a verified design can still improve); tightening absorbs
-        # damping's hair-breadth misses
+        # damping's hair-breadth misses. It needs the NLP to have met its margins, to less
+        # than the slack it adds: the damped NLP's rows carry ~1e-8 of eigenvalue noise
+        # (state-space roots; measured on jeffcott_design with a damper variable), so its
+        # solves can end Solved_To_Acceptable_Level a few 1e-8 outside
         margins, again = _next_margins(statement, solution.x[:len(statement.targets)], splits,
                                        result, margins, extra,
-                                       tighten=nlp_feasible and not verified)
+                                       tighten=violation <= TIGHTENING_SLACK and not verified)
         rounds += 1
         if not verified and nlp_feasible and not statement.damped and \
                 (_misses_beyond_tightening(statement, result) or rounds >= SWITCH_AFTER):

@@ -33,6 +33,11 @@ from optirotor.optimize.sensitivity import damped_forward_criticals, forward_cri
 from optirotor.spec.errors import ProblemError
 from optirotor.spec.problem import Problem
 
+MARGIN_BACKOFF = 1e-8
+"""The NLP keeps each separation margin this much (a fraction) above its requirement: the
+analysis' critical of an undamped design differs from the NLP's pencil root by ~5e-10
+relative (measured on jeffcott_design undamped), so a design on the margin would miss it
+by that and cost a tightening round (see FORCE_BACKOFF)."""
 LOG_DEC_BACKOFF = 1e-7
 """The NLP keeps each log decrement this much above the floor (see FORCE_BACKOFF)."""
 FORCE_BACKOFF = 1e-7
@@ -296,14 +301,14 @@ def constraints(statement: Statement, x: np.ndarray, splits: list[int],
     for (_, lo, hi, _), n, (below, above) in zip(statement.bands, splits, margins,
                                                  strict=True):
         if n >= 1 and n - 1 < len(speeds):  # the n-th critical below the band
-            rows.append(speeds[n - 1] / lo - 1.0 + t + below)
+            rows.append(speeds[n - 1] / lo - 1.0 + t + below + MARGIN_BACKOFF)
             jac.append(np.r_[dz[n - 1] / lo, dt])
         elif n >= 1:  # the damped search (finite range) lost it: it left above the range,
             # past the band, so the row is violated (taken at the top of the search)
             rows.append(statement.search_top_hz() / lo - 1.0 + t + below)
             jac.append(np.zeros(len(x)))
         if n < len(speeds):  # the next one above it
-            rows.append(1.0 + t + above - speeds[n] / hi)
+            rows.append(1.0 + t + above - speeds[n] / hi + MARGIN_BACKOFF)
             jac.append(np.r_[-dz[n] / hi, dt])
     for (_, _, cap), (a, da) in zip(statement.forces, statement.force_amplitudes(z),
                                     strict=True):  # a / cap - 1 <= 0 at every speed

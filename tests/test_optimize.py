@@ -75,6 +75,95 @@ def test_constraint_jacobian_matches_central_differences(problem, targets, tmp_p
         np.testing.assert_allclose(J[:, j], central, rtol=1e-5, atol=1e-7)
 
 
+MULTI_SUPPORT = ROOT / "benchmarks" / "multi_support_design.toml"
+
+
+def with_optimize_table(tmp_path, problem: Path, targets: list[str]) -> Path:
+    """The bundled two-disk rotor with a 150-170 Hz band and max_margin over ``targets``."""
+    text = problem.read_text() + '\n[[operating_band]]\nname = "run"\nmin_hz = 150.0\n' \
+        'max_hz = 170.0\nmargin = 0.1\n\n[optimize]\nobjective = "max_margin"\n' + "".join(
+            f'[[optimize.variable]]\ntarget = "{t}"\nlower = 1.0\nupper = 1.0e9\n'
+            for t in targets)
+    path = tmp_path / "p.toml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("case", ["jeffcott", "two_disk", "multi_support"])
+def test_constraint_hessian_matches_central_differences_of_the_exact_jacobian(case, tmp_path):
+    # the Hessian Ipopt gets (sum of multipliers x row Hessians, from Nelson's mode
+    # derivatives) against central differences of the exact Jacobian, on 1, 3 and 25
+    # variables (log- and linearly scaled), with random multipliers on every row
+    from optirotor.optimize.nlp import constraint_hessian
+
+    if case == "two_disk":
+        path = with_optimize_table(tmp_path, ROOT / "problems" / "two_disk_rotor.toml",
+                                   ["support.S1.k", "support.S1.mass", "bearing.B1.k"])
+        cap = '[[force_limit]]\nbearing = "B2"\nmax_n = 2000.0\nover = "operating"\n'
+        assert cap in path.read_text()  # force rows have no exact Hessian: left out
+        path.write_text(path.read_text().replace(cap, ""))
+    else:
+        path = DESIGN if case == "jeffcott" else MULTI_SUPPORT
+    statement = transcribe(optirotor.load_problem(path))
+    assert statement.exact_hessian()
+    z = np.clip(start_point(statement), 0.1, 0.9)
+    x = np.r_[z, [0.05] if statement.margin_variable else []]
+    splits = split(statement, z)
+    margins = [(0.1, 0.1)] * len(splits)
+    g, _ = constraints(statement, x, splits, margins)
+    lam = np.random.default_rng(3).uniform(0.5, 2.0, len(g))
+    H = constraint_hessian(statement, x, splits, lam)
+    h = 1e-6
+    central = np.zeros_like(H)
+    for j in range(len(x)):
+        up, down = x.copy(), x.copy()
+        up[j] += h
+        down[j] -= h
+        central[:, j] = lam @ (constraints(statement, up, splits, margins)[1]
+                               - constraints(statement, down, splits, margins)[1]) / (2 * h)
+    # as in the Jacobian's test: truncation h^2 J'''/6 ~ 1e-12, rounding of the exact
+    # Jacobian ~1e-13 / h = 1e-7 relative to the largest entry (measured 1e-9 to 4e-8)
+    scale = np.abs(H).max()
+    assert scale > 0.0
+    np.testing.assert_allclose(H, central, rtol=1e-5, atol=1e-6 * scale)
+    np.testing.assert_array_equal(H, H.T)
+
+
+def test_exact_hessian_where_implemented_limited_memory_elsewhere(tmp_path):
+    # exact: undamped criticals of an isotropic affine design, band rows, built-in
+    # objective; the force and log-decrement rows, the damped criticals, a user objective
+    # and disk placement (a morphed mesh) keep the limited-memory Hessian
+    statement = transcribe(optirotor.load_problem(DESIGN))
+    assert statement.exact_hessian()
+    statement.damped = True
+    assert not statement.exact_hessian()
+    assert not transcribe(optirotor.load_problem(DESIGN),
+                          objective=lambda q: q.support_mass).exact_hessian()
+    stable = tmp_path / "stable.toml"
+    stable.write_text(DESIGN.read_text() + "[stability]\nmin_log_dec = 0.05\n")
+    assert not transcribe(optirotor.load_problem(stable)).exact_hessian()
+    aero = optirotor.load_problem(ROOT / "problems" / "aero_hp_rotor_design.toml")
+    assert not transcribe(aero).exact_hessian()  # a force cap and disk positions
+
+
+@pytest.mark.parametrize("path", [DESIGN, MULTI_SUPPORT])
+def test_exact_and_limited_memory_hessians_reach_the_same_optimum(path, monkeypatch):
+    # the same NLP, one solve each way from the file's design: both converge to Ipopt's
+    # 1e-10, so their objectives agree to ~1e-10: 1e-8
+    from optirotor.optimize.nlp import Statement, initial_margins, solve
+
+    statement = transcribe(optirotor.load_problem(path))
+    z = start_point(statement)
+    splits = split(statement, z)
+    exact = solve(statement, z, splits, initial_margins(statement))
+    monkeypatch.setattr(Statement, "exact_hessian", lambda self: False)
+    quasi = solve(statement, z, splits, initial_margins(statement))
+    assert exact.status == quasi.status == "Solve_Succeeded"
+    assert exact.iterations != quasi.iterations  # two different Hessians were used
+    assert exact.objective == pytest.approx(quasi.objective, rel=1e-8)
+    assert max(exact.constraints) <= 1e-10 and max(quasi.constraints) <= 1e-10
+
+
 def test_lightest_support_mass_is_the_closed_form(tmp_path):
     out = optimize(optirotor.load_problem(variant(tmp_path, UNDAMPED)))
     assert out["feasible"]

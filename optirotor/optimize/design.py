@@ -119,6 +119,12 @@ class Scaling:
             return self.value(z) * math.log(self.upper / self.lower)
         return self.upper - self.lower
 
+    def d2value_dz2(self, z: float) -> float:
+        """d^2 value / d z^2."""
+        if self.log:
+            return self.value(z) * math.log(self.upper / self.lower) ** 2
+        return 0.0
+
     def z(self, value: float) -> float:
         """z of a physical value (clipped to [0, 1])."""
         if self.log:

@@ -16,7 +16,10 @@ criticals with a fixed split cannot let two "modes" merge while one sits in the 
 different local optimum, reached from another start. The critical speeds and their
 derivatives come from one dense eigen-solve per evaluation
 (:func:`~optirotor.optimize.sensitivity.forward_criticals`), wrapped as a CasADi Callback
-with its exact Jacobian; Ipopt uses a limited-memory Hessian.
+with its exact Jacobian. Ipopt gets the exact Hessian of the Lagrangian where the design
+is isotropic and affine in its variables and the rows are band rows only
+(:meth:`Statement.exact_hessian`, second derivatives from the same eigen-solve:
+:func:`~optirotor.optimize.sensitivity.critical_hessians`), a limited-memory one elsewhere.
 """
 
 from __future__ import annotations
@@ -29,7 +32,12 @@ import casadi
 import numpy as np
 
 from optirotor.optimize.design import AffineModel, Scaling, affine_model, get_value
-from optirotor.optimize.sensitivity import damped_forward_criticals, forward_criticals
+from optirotor.optimize.sensitivity import (
+    critical_hessians,
+    damped_forward_criticals,
+    forward_modes,
+    plane_derivatives,
+)
 from optirotor.spec.errors import ProblemError
 from optirotor.spec.problem import Problem
 
@@ -46,6 +54,18 @@ analysis' check (peak <= cap) despite Ipopt's 1e-10 constraint tolerance."""
 OBJECTIVES = ("min_support_mass", "max_margin", "min_peak_force")
 """Objectives the NLP transcribes."""
 IPOPT_OPTIONS = {
+    # mu_strategy "adaptive" (Ipopt's default with a limited-memory Hessian; set for the
+    # exact one too): "monotone" took 16-50 iterations, more on jeffcott and multi_support
+    # (measured with the limited-memory Hessian).
+    "ipopt.mu_strategy": "adaptive",
+    "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+    # the verification needs the constraints to 1e-10 (FORCE_BACKOFF, LOG_DEC_BACKOFF,
+    # the driver's 1e-8 feasibility test) and the optimum to 1e-6 (benchmark, tests)
+    "ipopt.tol": 1e-10, "ipopt.constr_viol_tol": 1e-10,
+}
+"""Ipopt's options for every design solve (the Hessian's, max_iter and the callback are
+added per solve)."""
+LIMITED_MEMORY_OPTIONS = {
     "ipopt.hessian_approximation": "limited-memory",
     # B0 = 0.01 I for the L-BFGS start and after every reset. Along the flat valley of the
     # two-disk bearing stiffnesses s'y < 0 (the Lagrangian is concave there), BFGS skips its
@@ -62,14 +82,9 @@ IPOPT_OPTIONS = {
     # corrections (2 x 20 extra solves per iteration): the same iterates and evaluations on
     # every benchmark case, multi_support's NLP 0.23 -> 0.20 s (Ipopt's own time ~60 -> ~30 ms)
     "ipopt.limited_memory_aug_solver": "extended",
-    # mu_strategy is already "adaptive" (Ipopt's default with a limited-memory Hessian);
-    # "monotone" took 16-50 iterations, more on jeffcott and multi_support.
-    "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-    # the verification needs the constraints to 1e-10 (FORCE_BACKOFF, LOG_DEC_BACKOFF,
-    # the driver's 1e-8 feasibility test) and the optimum to 1e-6 (benchmark, tests)
-    "ipopt.tol": 1e-10, "ipopt.constr_viol_tol": 1e-10,
 }
-"""Ipopt's options for every design solve (max_iter and the callback are added per solve)."""
+"""Ipopt's Hessian where the exact one is not implemented (:meth:`Statement.exact_hessian`):
+limited-memory BFGS."""
 WARM_START_OPTIONS = {
     "ipopt.warm_start_init_point": "yes",
     # the previous optimum sits on its active bounds and rows: pushing it (and the
@@ -179,13 +194,42 @@ class Statement:
                                                       self.search_top_hz(),
                                                       self.problem.analysis.speed_step_hz)
             else:
-                speeds, dv = forward_criticals(self.model, self.values(z))
+                speeds, dv, modes = forward_modes(self.model, self.values(z))
             scale = np.array([s.dvalue_dz(float(zi)) for s, zi in zip(self.scalings, z,
                                                                         strict=True)])
             self.cache = {k: v for k, v in self.cache.items()  # keep this point's others
-                          if k[0] in ("forces", "stability") and k[1:] == key}
+                          if k[0] in ("forces", "stability", "modes") and k[1:] == key}
             self.cache[key] = (speeds, dv * scale[None, :])
+            if not self.damped:
+                self.cache[("modes",) + key] = modes
         return self.cache[key]
+
+    def exact_hessian(self) -> bool:
+        """Whether Ipopt gets the exact Hessian of the Lagrangian (else a limited-memory
+        one): the undamped criticals of an isotropic design affine in its variables
+        (:func:`~optirotor.optimize.sensitivity.plane_derivatives`), the band rows only (no
+        force or log-decrement rows, whose second derivatives are not implemented), a
+        built-in objective other than min_peak_force (whose rows are forces)."""
+        return (self.custom is None and not self.damped and not self.forces
+                and self.min_log_dec is None
+                and self.objective in ("min_support_mass", "max_margin")
+                and plane_derivatives(self.model) is not None)
+
+    def critical_hessians(self, z: np.ndarray, indices: list[int]) -> np.ndarray:
+        """d^2 W / d z^2 (len(indices), variables, variables) of the undamped forward
+        criticals ``indices`` at z, from the point's eigen-solve (no evaluation of its own
+        when the point is cached); needs :meth:`exact_hessian`."""
+        key = tuple(np.round(z, 15))
+        self.criticals(z)
+        modes = self.cache[("modes",) + key]
+        slopes, hessians = critical_hessians(self.model, modes, indices)
+        first = np.array([s.dvalue_dz(float(zi)) for s, zi in zip(self.scalings, z,
+                                                                    strict=True)])
+        second = np.array([s.d2value_dz2(float(zi)) for s, zi in zip(self.scalings, z,
+                                                                       strict=True)])
+        # v_i = s_i(z_i): d2W/dz_i dz_j = d2W/dv_i dv_j s_i' s_j' + delta_ij dW/dv_i s_i''
+        return hessians * np.outer(first, first)[None] + \
+            np.einsum("rv,vw->rvw", slopes * second[None, :], np.eye(len(z)))
 
 
 def transcribe(problem: Problem, objective: Callable | None = None) -> Statement:
@@ -329,6 +373,33 @@ def constraints(statement: Statement, x: np.ndarray, splits: list[int],
     return np.array(rows), np.array(jac).reshape(len(rows), len(x))
 
 
+def constraint_hessian(statement: Statement, x: np.ndarray, splits: list[int],
+                       multipliers: np.ndarray) -> np.ndarray:
+    """sum_r multipliers_r d^2 g_r / d x^2 of the band rows of :func:`constraints` (in its
+    row order; ``multipliers`` may be padded): each row is a critical W over a band edge
+    plus terms linear in x, so its Hessian is the critical's, divided by the edge."""
+    nz = len(statement.targets)
+    speeds, _ = statement.criticals(x[:nz])
+    terms, row = [], 0  # (critical, coefficient)
+    for (_, lo, hi, _), n in zip(statement.bands, splits, strict=True):
+        if n >= 1:
+            if n - 1 < len(speeds):
+                terms.append((n - 1, multipliers[row] / lo))
+            row += 1
+        if n < len(speeds):
+            terms.append((n, -multipliers[row] / hi))
+            row += 1
+    H = np.zeros((len(x), len(x)))
+    indices = sorted({k for k, c in terms if c != 0.0})
+    if indices:
+        hessians = dict(zip(indices, statement.critical_hessians(x[:nz], indices),
+                            strict=True))
+        for k, c in terms:
+            if c != 0.0:
+                H[:nz, :nz] += c * hessians[k]
+    return H
+
+
 def objective(statement: Statement) -> Callable:
     """The objective as a CasADi expression builder f(x)."""
     nz = len(statement.targets)
@@ -432,6 +503,46 @@ def constraint_callback(statement: Statement, splits: list[int],
         return np.r_[g, -np.ones(pad)], np.vstack([J, np.zeros((pad, size))])
 
     return VectorCallback("constraints", evaluate, size, count)
+
+
+class _ConstraintHessian(casadi.Callback):
+    """(x, lam_g) -> sum_r lam_g,r d^2 g_r / d x^2 (:func:`constraint_hessian`), dense."""
+
+    def __init__(self, statement: Statement, splits: list[int], size: int, count: int
+                 ) -> None:
+        casadi.Callback.__init__(self)
+        self.statement, self.splits, self.size, self.count = statement, splits, size, count
+        self.construct("constraint_hessian", {})
+
+    def get_n_in(self):
+        return 2
+
+    def get_n_out(self):
+        return 1
+
+    def get_sparsity_in(self, i):
+        return casadi.Sparsity.dense(self.size if i == 0 else self.count, 1)
+
+    def get_sparsity_out(self, i):
+        return casadi.Sparsity.dense(self.size, self.size)
+
+    def eval(self, arg):
+        return [constraint_hessian(self.statement, np.array(arg[0]).ravel(), self.splits,
+                                   np.array(arg[1]).ravel())]
+
+
+def _lagrangian_hessian(statement: Statement, splits: list[int], x, f, count: int
+                        ) -> casadi.Function:
+    """Ipopt's Hessian of the Lagrangian lam_f f + lam_g^T g (upper triangle): the
+    objective's from CasADi, the constraints' from :class:`_ConstraintHessian`."""
+    size = x.shape[0]
+    lam_f, lam_g, p = casadi.MX.sym("lam_f"), casadi.MX.sym("lam_g", count), \
+        casadi.MX.sym("p", 0)
+    rows = _ConstraintHessian(statement, splits, size, count)
+    statement.callbacks.append(rows)
+    H = lam_f * casadi.hessian(f, x)[0] + rows(x, lam_g)
+    return casadi.Function("lagrangian_hessian", [x, p, lam_f, lam_g], [casadi.triu(H)],
+                           ["x", "p", "lam_f", "lam_g"], ["hess"])
 
 
 class _Progress(casadi.Callback):
@@ -538,9 +649,12 @@ def _ipopt(statement: Statement, g: VectorCallback, start: np.ndarray, splits: l
     size = nz + statement.margin_variable
     x = casadi.MX.sym("x", size)
     progress = _Progress(size, g.count, report)
-    solver = casadi.nlpsol("design", "ipopt", {"x": x, "f": objective(statement)(x),
-                                               "g": g(x)},
-                           {**IPOPT_OPTIONS, **(WARM_START_OPTIONS if warm else {}),
+    f = objective(statement)(x)
+    hessian = {"hess_lag": _lagrangian_hessian(statement, splits, x, f, g.count)} \
+        if statement.exact_hessian() else LIMITED_MEMORY_OPTIONS
+    solver = casadi.nlpsol("design", "ipopt", {"x": x, "f": f, "g": g(x)},
+                           {**IPOPT_OPTIONS, **hessian,
+                            **(WARM_START_OPTIONS if warm else {}),
                             "ipopt.max_iter": max_iterations,
                             "iteration_callback": progress})
     extra = warm.x[nz:] if warm else [_extra_start(statement, start)]

@@ -8,11 +8,24 @@ the left eigenvector is the right one and
 
 with x on every dof (a massless dof's part recovered from the static condensation; its
 mass row is zero, so the formula holds on the full dofs). W_hz = sqrt(mu) / 2 pi.
+
+Second derivatives (the exact Hessian Ipopt gets when the design is isotropic and affine in
+its variables, :func:`critical_hessians`) come from the complex-coordinate pencil (k - mu b),
+b = m - g, real and symmetric: with x^T b x = 1, A = k - mu b, dk_i, db_i the (constant)
+derivatives and R_i = (dk_i - mu db_i - mu_i b) x,
+
+    mu_i  = x^T (dk_i - mu db_i) x,
+    mu_ij = x^T R_i x_j + x^T R_j x_i - mu_i x^T db_j x - mu_j x^T db_i x,
+
+where the mode derivative x_i solves A x_i = -R_i with x^T b x_i = -x^T db_i x / 2 (Nelson's
+bordered system, on every plane dof: a massless dof has a zero row of b and a regular row of
+A). The second derivatives of k and b vanish because the model is affine in the values.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
@@ -34,6 +47,20 @@ def quadratic_forms(vectors: np.ndarray, derivatives: np.ndarray) -> np.ndarray:
     return (vectors[rows].conj() * vectors[cols]).T @ derivatives[:, rows, cols].T
 
 
+@dataclass(frozen=True)
+class PlaneModes:
+    """The forward roots of an isotropic design's complex-coordinate pencil (k - mu b) at
+    one point, kept for :func:`critical_hessians`."""
+
+    mu: np.ndarray
+    """Ascending forward roots mu = W^2 (rad^2/s^2)."""
+    vectors: np.ndarray
+    """Their modes on every plane dof (columns)."""
+    k: np.ndarray
+    b: np.ndarray
+    """m - g."""
+
+
 def forward_criticals(model, values: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray]:
     """Ascending undamped forward critical speeds (Hz) at the physical ``values`` and their
@@ -46,16 +73,82 @@ def forward_criticals(model, values: np.ndarray
     ones only; the mode is lifted to the real dofs (q_X = v, q_Y = -i v), where the
     derivative formula is applied as for the two-plane pencil (for any variable, isotropic
     or not: the lifted mode is the two-plane pencil's forward vector)."""
+    speeds, slopes, _ = forward_modes(model, values)
+    return speeds, slopes
+
+
+def forward_modes(model, values: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, PlaneModes | None]:
+    """:func:`forward_criticals` and, for an isotropic design, its complex-coordinate modes
+    (None otherwise)."""
     M, K, _, G = model.matrices(values)
     dM, dK, _, dG = model.derivatives(values)
     B = M - 1j * G
     roots = _plane_roots(model, M, K, G)
-    mu, full = roots if roots is not None else _two_plane_roots(model, M, K, B)
+    if roots is not None:
+        mu, full, modes = roots
+    else:
+        (mu, full), modes = _two_plane_roots(model, M, K, B), None
     norm = np.sum(full.conj() * (B @ full), axis=0).real
     dB_forms = quadratic_forms(full, dM) - 1j * quadratic_forms(full, dG)
     dmu = (quadratic_forms(full, dK) - mu[:, None] * dB_forms).real / norm[:, None]
     speeds = np.sqrt(mu) / TWO_PI
-    return speeds, dmu / (2.0 * np.sqrt(mu)[:, None] * TWO_PI)
+    return speeds, dmu / (2.0 * np.sqrt(mu)[:, None] * TWO_PI), modes
+
+
+def plane_derivatives(model) -> tuple[np.ndarray, np.ndarray] | None:
+    """(dk, db) of the complex-coordinate pencil, each (variables, n, n), when the design
+    model is affine in its values (constant derivatives) and isotropic at every value (its
+    base matrices and every variable's derivative); else None. Cached on the model."""
+    cached = model.__dict__.get("_plane_derivatives", False)
+    if cached is not False:
+        return cached
+    from optirotor.methods.isotropic import plane_block
+    from optirotor.optimize.design import AffineModel
+
+    derivatives = None
+    structure = _plane_structure(model) if isinstance(model, AffineModel) else None
+    if structure is not None:
+        x, y, sign, _ = structure
+        base = (plane_block(model.M0, x, y, sign), plane_block(model.K0, x, y, sign),
+                plane_block(model.base.G, x, y, sign, gyroscopic=True))
+        dk, dm = plane_block(model.dK, x, y, sign), plane_block(model.dM, x, y, sign)
+        if all(part is not None for part in (*base, dk, dm)):
+            derivatives = (dk, dm)  # G does not depend on the values: db = dm
+    object.__setattr__(model, "_plane_derivatives", derivatives)
+    return derivatives
+
+
+def critical_hessians(model, modes: PlaneModes, indices: list[int]
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """d W / d v (len(indices), variables) and d^2 W / d v^2 (len(indices), variables,
+    variables) of the forward criticals ``indices`` (of :func:`forward_modes`' ascending
+    ones) at the point of ``modes``; ``model`` must have :func:`plane_derivatives`."""
+    dk, db = plane_derivatives(model)
+    n, nv, r = modes.k.shape[0], dk.shape[0], len(indices)
+    mu = modes.mu[indices]
+    V = modes.vectors[:, indices]
+    V = (V * np.exp(-1j * np.angle(V[np.argmax(np.abs(V), axis=0), np.arange(r)]))).real
+    BV = modes.b @ V
+    V = V / np.sqrt(np.sum(V * BV, axis=0))  # x^T b x > 0 for a positive root of k > 0
+    BV = modes.b @ V
+    KV, DV = dk @ V, db @ V  # (variables, n, modes)
+    beta = np.einsum("vir,ir->rv", DV, V)
+    dmu = np.einsum("vir,ir->rv", KV, V) - mu[:, None] * beta
+    bordered = np.zeros((n + 1, n + 1))
+    slopes, hessians = np.empty((r, nv)), np.empty((r, nv, nv))
+    for j in range(r):
+        R = KV[:, :, j] - mu[j] * DV[:, :, j] - np.outer(dmu[j], BV[:, j])  # (variables, n)
+        bordered[:n, :n] = modes.k - mu[j] * modes.b
+        bordered[:n, n] = bordered[n, :n] = BV[:, j]
+        X = np.linalg.solve(bordered, np.vstack([-R.T, -0.5 * beta[j][None, :]]))[:n]
+        RX = R @ X
+        d2mu = RX + RX.T - np.outer(beta[j], dmu[j]) - np.outer(dmu[j], beta[j])
+        root = math.sqrt(mu[j])
+        slopes[j] = dmu[j] / (2.0 * root * TWO_PI)
+        hessians[j] = d2mu / (2.0 * root * TWO_PI) - \
+            np.outer(dmu[j], dmu[j]) / (4.0 * mu[j] * root * TWO_PI)
+    return slopes, hessians
 
 
 def _pencil_roots(M: np.ndarray, K: np.ndarray, B: np.ndarray
@@ -90,9 +183,10 @@ def _two_plane_roots(model, M: np.ndarray, K: np.ndarray, B: np.ndarray
 
 
 def _plane_roots(model, M: np.ndarray, K: np.ndarray, G: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray] | None:
+                 ) -> tuple[np.ndarray, np.ndarray, PlaneModes] | None:
     """The forward roots of an isotropic design from its complex-coordinate pencil
-    (k - mu (m - g)), the modes lifted to the real dofs; None when it is not isotropic.
+    (k - mu (m - g)), the modes lifted to the real dofs, and the pencil's own modes; None
+    when it is not isotropic.
     The plane dofs and the lift depend on the dof map only: found once per design model."""
     from optirotor.methods.isotropic import plane_block
 
@@ -104,8 +198,9 @@ def _plane_roots(model, M: np.ndarray, K: np.ndarray, G: np.ndarray
     g = plane_block(G, x, y, sign, gyroscopic=True)
     if m is None or k is None or g is None:
         return None
-    mu, vectors = _pencil_roots(m, k, m - g)
-    return mu, lift @ vectors
+    b = m - g
+    mu, vectors = _pencil_roots(m, k, b)
+    return mu, lift @ vectors, PlaneModes(mu, vectors, k, b)
 
 
 def _plane_structure(model):

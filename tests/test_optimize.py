@@ -143,7 +143,11 @@ def test_exact_hessian_where_implemented_limited_memory_elsewhere(tmp_path):
     stable.write_text(DESIGN.read_text() + "[stability]\nmin_log_dec = 0.05\n")
     assert not transcribe(optirotor.load_problem(stable)).exact_hessian()
     aero = optirotor.load_problem(ROOT / "problems" / "aero_hp_rotor_design.toml")
-    assert not transcribe(aero).exact_hessian()  # a force cap and disk positions
+    assert not transcribe(aero).exact_hessian()  # its force cap
+    placement = tmp_path / "placement.toml"
+    placement.write_text(DESIGN.read_text() + '[[optimize.variable]]\ntarget = '
+                         '"disk.disk.position"\nlower = 0.3\nupper = 0.7\n')
+    assert not transcribe(optirotor.load_problem(placement)).exact_hessian()
 
 
 @pytest.mark.parametrize("path", [DESIGN, MULTI_SUPPORT])

@@ -166,6 +166,7 @@ def test_exact_and_limited_memory_hessians_reach_the_same_optimum(path, monkeypa
     assert exact.iterations != quasi.iterations  # two different Hessians were used
     assert exact.objective == pytest.approx(quasi.objective, rel=1e-8)
     assert max(exact.constraints) <= 1e-10 and max(quasi.constraints) <= 1e-10
+    assert statement.callbacks == []  # nothing kept per solve (explore --optimize: thousands)
 
 
 def test_lightest_support_mass_is_the_closed_form(tmp_path):

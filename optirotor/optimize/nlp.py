@@ -532,17 +532,17 @@ class _ConstraintHessian(casadi.Callback):
 
 
 def _lagrangian_hessian(statement: Statement, splits: list[int], x, f, count: int
-                        ) -> casadi.Function:
+                        ) -> tuple[casadi.Function, _ConstraintHessian]:
     """Ipopt's Hessian of the Lagrangian lam_f f + lam_g^T g (upper triangle): the
-    objective's from CasADi, the constraints' from :class:`_ConstraintHessian`."""
+    objective's from CasADi, the constraints' from :class:`_ConstraintHessian` (returned
+    too: the caller keeps it alive while the solver runs)."""
     size = x.shape[0]
     lam_f, lam_g, p = casadi.MX.sym("lam_f"), casadi.MX.sym("lam_g", count), \
         casadi.MX.sym("p", 0)
     rows = _ConstraintHessian(statement, splits, size, count)
-    statement.callbacks.append(rows)
     H = lam_f * casadi.hessian(f, x)[0] + rows(x, lam_g)
     return casadi.Function("lagrangian_hessian", [x, p, lam_f, lam_g], [casadi.triu(H)],
-                           ["x", "p", "lam_f", "lam_g"], ["hess"])
+                           ["x", "p", "lam_f", "lam_g"], ["hess"]), rows
 
 
 class _Progress(casadi.Callback):
@@ -650,8 +650,10 @@ def _ipopt(statement: Statement, g: VectorCallback, start: np.ndarray, splits: l
     x = casadi.MX.sym("x", size)
     progress = _Progress(size, g.count, report)
     f = objective(statement)(x)
-    hessian = {"hess_lag": _lagrangian_hessian(statement, splits, x, f, g.count)} \
-        if statement.exact_hessian() else LIMITED_MEMORY_OPTIONS
+    hessian, row_hessians = LIMITED_MEMORY_OPTIONS, None
+    if statement.exact_hessian():  # the callback stays alive until this function returns
+        function, row_hessians = _lagrangian_hessian(statement, splits, x, f, g.count)
+        hessian = {"hess_lag": function}
     solver = casadi.nlpsol("design", "ipopt", {"x": x, "f": f, "g": g(x)},
                            {**IPOPT_OPTIONS, **hessian,
                             **(WARM_START_OPTIONS if warm else {}),

@@ -154,16 +154,22 @@ def test_exact_hessian_where_implemented_limited_memory_elsewhere(tmp_path):
 def test_exact_and_limited_memory_hessians_reach_the_same_optimum(path, monkeypatch):
     # the same NLP, one solve each way from the file's design: both converge to Ipopt's
     # 1e-10, so their objectives agree to ~1e-10: 1e-8
+    from optirotor.optimize import nlp
     from optirotor.optimize.nlp import Statement, initial_margins, solve
 
+    calls = []  # Ipopt's calls of the rows' Hessian
+    original = nlp.constraint_hessian
+    monkeypatch.setattr(nlp, "constraint_hessian",
+                        lambda *args: calls.append(1) or original(*args))
     statement = transcribe(optirotor.load_problem(path))
     z = start_point(statement)
     splits = split(statement, z)
     exact = solve(statement, z, splits, initial_margins(statement))
+    used = len(calls)
     monkeypatch.setattr(Statement, "exact_hessian", lambda self: False)
     quasi = solve(statement, z, splits, initial_margins(statement))
     assert exact.status == quasi.status == "Solve_Succeeded"
-    assert exact.iterations != quasi.iterations  # two different Hessians were used
+    assert used == exact.iterations and len(calls) == used  # once per iteration; L-BFGS: 0
     assert exact.objective == pytest.approx(quasi.objective, rel=1e-8)
     assert max(exact.constraints) <= 1e-10 and max(quasi.constraints) <= 1e-10
     assert statement.callbacks == []  # nothing kept per solve (explore --optimize: thousands)
@@ -542,3 +548,41 @@ def test_a_failing_search_in_a_pool_stops_the_pool_at_once(monkeypatch):
     assert time.perf_counter() - begin < 30.0  # not the 60 s of a sleeping search
     with pytest.raises(ValueError, match="workers must be >= 1, got 0"):
         optimize(optirotor.load_problem(DESIGN), workers=0)
+
+
+def test_the_hessian_of_a_double_root_is_finite():
+    # an exact double root has no second derivative and a singular bordered system: the
+    # least-squares stand-in keeps the solve going; a simple root's Hessian is unchanged
+    # (a 3-dof pencil k = diag(1, 1 + gap, 4), b = I; variable 0 scales k_00, 1 couples
+    # dofs 0 and 1: mu_0 = 1 and d mu_0 / d v0 = x_0^2 = 1 for the simple root)
+    from types import SimpleNamespace
+
+    from optirotor.optimize.sensitivity import PlaneModes, _pencil_roots, critical_hessians
+
+    dk = np.zeros((2, 3, 3))
+    dk[0, 0, 0] = 1.0
+    dk[1, 0, 1] = dk[1, 1, 0] = 1.0
+    model = SimpleNamespace(_plane_derivatives=(dk, np.zeros((2, 3, 3))))
+    for gap in (0.0, 1e-3):
+        k, b = np.diag([1.0, 1.0 + gap, 4.0]), np.eye(3)
+        mu, vectors = _pencil_roots(b, k, b)
+        slopes, hessians = critical_hessians(model, PlaneModes(mu, vectors, k, b), [0])
+        assert np.all(np.isfinite(hessians))
+        if gap:
+            # d2 mu_0 / d v1^2 = 2 (x0^T dk_1 x1)^2 / (mu_0 - mu_1) = -2 / gap
+            w = math.sqrt(mu[0])
+            expected = (-2.0 / gap) / (2.0 * w * 2.0 * math.pi)
+            assert hessians[0, 1, 1] == pytest.approx(expected, rel=1e-9)
+            assert slopes[0, 0] == pytest.approx(1.0 / (2.0 * w * 2.0 * math.pi), rel=1e-12)
+
+
+def test_critical_hessians_recompute_the_modes_when_the_cache_has_none():
+    # damped criticals cached for a point carry no plane modes: switching back to the
+    # undamped ones without a cache reset still gives the Hessian of a fresh statement
+    statement = transcribe(optirotor.load_problem(DESIGN))
+    z = start_point(statement)
+    expected = transcribe(optirotor.load_problem(DESIGN)).critical_hessians(z, [0])
+    statement.damped = True
+    statement.criticals(z)
+    statement.damped = False
+    np.testing.assert_array_equal(statement.critical_hessians(z, [0]), expected)

@@ -38,7 +38,7 @@ from optirotor.optimize.sensitivity import (
     forward_modes,
     plane_derivatives,
 )
-from optirotor.spec.errors import ProblemError
+from optirotor.spec.errors import NumericalError, ProblemError
 from optirotor.spec.problem import Problem
 
 MARGIN_BACKOFF = 1e-8
@@ -221,7 +221,13 @@ class Statement:
         when the point is cached); needs :meth:`exact_hessian`."""
         key = tuple(np.round(z, 15))
         self.criticals(z)
-        modes = self.cache[("modes",) + key]
+        modes = self.cache.get(("modes",) + key)
+        if modes is None:  # the cache held this point's damped criticals, or no plane model
+            self.evaluations += 1
+            _, _, modes = forward_modes(self.model, self.values(z))
+        if modes is None:
+            raise NumericalError("the exact Hessian needs the complex-coordinate model of an "
+                                 "isotropic design, and this design is not isotropic here")
         slopes, hessians = critical_hessians(self.model, modes, indices)
         first = np.array([s.dvalue_dz(float(zi)) for s, zi in zip(self.scalings, z,
                                                                     strict=True)])

@@ -123,7 +123,12 @@ def critical_hessians(model, modes: PlaneModes, indices: list[int]
                       ) -> tuple[np.ndarray, np.ndarray]:
     """d W / d v (len(indices), variables) and d^2 W / d v^2 (len(indices), variables,
     variables) of the forward criticals ``indices`` (of :func:`forward_modes`' ascending
-    ones) at the point of ``modes``; ``model`` must have :func:`plane_derivatives`."""
+    ones) at the point of ``modes``; ``model`` must have :func:`plane_derivatives`.
+
+    A root of multiplicity > 1 has no second derivative (two eigenvalue branches cross
+    there) and its bordered system is singular: the least-squares solution leaves out the
+    coupling to its partner, a finite stand-in that lets the solve go on. Near a double
+    root the Hessian is exact and large (~1 / the roots' gap)."""
     dk, db = plane_derivatives(model)
     n, nv, r = modes.k.shape[0], dk.shape[0], len(indices)
     mu = modes.mu[indices]
@@ -141,7 +146,11 @@ def critical_hessians(model, modes: PlaneModes, indices: list[int]
         R = KV[:, :, j] - mu[j] * DV[:, :, j] - np.outer(dmu[j], BV[:, j])  # (variables, n)
         bordered[:n, :n] = modes.k - mu[j] * modes.b
         bordered[:n, n] = bordered[n, :n] = BV[:, j]
-        X = np.linalg.solve(bordered, np.vstack([-R.T, -0.5 * beta[j][None, :]]))[:n]
+        rhs = np.vstack([-R.T, -0.5 * beta[j][None, :]])
+        try:
+            X = np.linalg.solve(bordered, rhs)[:n]
+        except np.linalg.LinAlgError:  # a double root: see the docstring
+            X = np.linalg.lstsq(bordered, rhs, rcond=None)[0][:n]
         RX = R @ X
         d2mu = RX + RX.T - np.outer(beta[j], dmu[j]) - np.outer(dmu[j], beta[j])
         root = math.sqrt(mu[j])

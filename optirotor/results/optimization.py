@@ -37,9 +37,10 @@ def to_dict(out: dict) -> dict:
         "critical_speeds_after_hz": best["result"].critical_speeds_hz,
         "violated_after": [c["name"] for c in best["result"].checks if not c["passed"]],
         "nlp_constraints_after": best["constraints"],
-        "nlp_constraints_note": "g <= 0: per band W_n/min - 1 + margin_below and "
-                                "1 + margin_above - W_(n+1)/max (undamped criticals), then "
-                                "force/cap - 1 per speed of each force limit",
+        "nlp_constraints_note": "g <= 0: per band W_n/min - 1 + margin_below + 1e-8 and "
+                                "1 + margin_above - W_(n+1)/max + 1e-8 (undamped criticals), "
+                                "then force/cap - 1 + 1e-7 per speed of each force limit, "
+                                "then min_log_dec + 1e-7 - log dec per mode in range",
         "nlp_margins_after": best["margins"],
         "starts": runs,
         "local_optima": [{"objective": r["objective"], "values": r["values"]}

@@ -276,7 +276,10 @@ def measure(statement: Statement, run, solver, splits: list[int]) -> dict:
         runs.append((seconds, outcome))
     seconds, best = min(runs, key=lambda r: r[0])
     counts = {(o["evaluations"], o["force_sweeps"]) for _, o in runs}
-    best.update(seconds=seconds, runs=len(runs), evaluations_differ=len(counts) > 1)
+    # the optimiser's time, best of the same runs on its own (not the best total's share)
+    optimiser = min(t - o["analysis_seconds"] for t, o in runs)
+    best.update(seconds=seconds, optimiser_seconds=optimiser, runs=len(runs),
+                evaluations_differ=len(counts) > 1)
     return best
 
 
@@ -392,8 +395,9 @@ def converged(row: dict) -> bool:
 
 def optimiser_seconds(row: dict) -> float:
     """The run's wall time without its verification analyses: the optimiser's own (its
-    solves, with their model evaluations, and the driver's bookkeeping)."""
-    return row["seconds"] - row["analysis_seconds"]
+    solves, with their model evaluations, and the driver's bookkeeping), best of the
+    repeats."""
+    return row["optimiser_seconds"]
 
 
 def table(results: list[dict]) -> list[str]:
@@ -524,14 +528,16 @@ def explanation(results: list[dict]) -> list[str]:
             f"{bench['analysis_s']:.2f} s.")
         ours, theirs = bench["rows"][REFERENCE, "search"], bench["rows"][slsqp, "search"]
         bound = theirs["seconds"] / max(ours["analysis_seconds"], 1e-12)
+        rounds = "as many rounds" if ours["analyses"] == theirs["analyses"] else \
+            "a different number of rounds (leaving them out favours the method with more)"
         lines.append(
             f"  {pad}  search: the verification analyses took "
             f"{ours['analysis_seconds']:.2f} of {ours['seconds']:.2f} s (Ipopt, "
             f"{ours['analyses']}) and {theirs['analysis_seconds']:.2f} of "
             f"{theirs['seconds']:.2f} s (SLSQP, {theirs['analyses']}): the same analysis per "
-            "round for both, its cost varying with the design. With them in the wall time "
-            f"no optimiser could do better than {bound:.1f}x here (SLSQP's whole search over "
-            "Ipopt's analyses alone).")
+            f"round, its cost varying with the design; {rounds}. With them in the wall time, "
+            f"an optimiser needing Ipopt's {ours['analyses']} analyses could not do better "
+            f"than {bound:.1f}x here (SLSQP's whole search over those analyses alone).")
         for label in METHODS:
             row = bench["rows"][label, "search"]
             if not row["passed"] and not row["nlp_feasible"]:
@@ -611,14 +617,15 @@ PROBLEMS = {"jeffcott": lambda: optirotor.load_problem(JEFFCOTT),
 
 
 def commit() -> str:
-    """' at commit abc1234' of the working tree (' + changes' when optirotor/ differs)."""
+    """' at commit abc1234' of the working tree (' + changes' when optirotor/ or
+    benchmarks/ differ)."""
     def git(*args):
         return subprocess.run(["git", *args], capture_output=True, text=True, cwd=ROOT)
 
     head = git("rev-parse", "--short", "HEAD")
     if head.returncode != 0:
         return ""
-    dirty = git("status", "--porcelain", "--", "optirotor").stdout.strip()
+    dirty = git("status", "--porcelain", "--", "optirotor", "benchmarks").stdout.strip()
     return f" at commit {head.stdout.strip()}" + (" + changes" if dirty else "")
 
 

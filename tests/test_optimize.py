@@ -217,6 +217,7 @@ def test_cli_writes_a_problem_file_that_passes_its_checks(tmp_path):
                  "--quiet", "--starts", "2"]) == 0
     data = json.loads((out / "optimization.json").read_text())
     assert data["status"] == "feasible" and len(data["starts"]) >= 2  # starts x splits
+    assert data["hessian"] == "exact" and {r["hessian"] for r in data["starts"]} == {"exact"}
     assert main(["check", str(out / "optimized.toml")]) == 0
     optimised = optirotor.load_problem(out / "optimized.toml")
     assert optimised.supports[0].mass == pytest.approx(closed_form_mass(), rel=1e-4)
@@ -390,6 +391,7 @@ def test_log_decrement_floor_is_met_by_the_verified_design(tmp_path):
     out = optimize(optirotor.load_problem(path))
     floor = [c for c in out["before"].checks if c["kind"] == "log_decrement"]
     assert len(floor) == 1 and not floor[0]["passed"]
+    assert out["best"]["hessian"] == "limited-memory"  # log-decrement rows
     assert out["feasible"]
     after = [c for c in out["best"]["result"].checks if c["kind"] == "log_decrement"][0]
     assert after["passed"] and after["value"] >= 0.05

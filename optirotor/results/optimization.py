@@ -22,14 +22,15 @@ def to_dict(out: dict) -> dict:
                   "log" if s.log else "linear", "before": b, "after": a}
                  for t, s, b, a in zip(statement.targets, statement.scalings,
                                        out["before_values"], best["values"], strict=True)]
-    runs = [{k: r[k] for k in ("start", "splits", "ipopt_status", "iterations", "objective",
-                               "values", "nlp_feasible", "verified", "margins")}
+    runs = [{k: r[k] for k in ("start", "splits", "ipopt_status", "iterations", "hessian",
+                               "objective", "values", "nlp_feasible", "verified", "margins")}
             for r in out["runs"]]
     return {
         "schema": SCHEMA, "name": statement.problem.name,
         "status": "feasible" if out["feasible"] else "infeasible",
         "objective": {"name": statement.objective, "after": best["objective"]},
         "ipopt_status": best["ipopt_status"], "iterations": best["iterations"],
+        "hessian": best["hessian"],
         "model_evaluations": statement.evaluations,
         "variables": variables,
         "checks_before": _checks(out["before"]), "checks_after": _checks(best["result"]),

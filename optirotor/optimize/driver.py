@@ -93,8 +93,8 @@ def _next_margins(statement: Statement, z: np.ndarray, splits: list[int], result
     api684 bands take the required margins of their two criticals from the analysis (AF by
     half power); a row whose critical misses its required margin by at most
     :data:`TIGHTENING_LIMIT` (what damping does to an undamped design) is tightened by the
-    miss (only when the NLP met its margins: ``tighten``). A larger miss is left alone: the
-    analysis sees something the NLP model does not.
+    miss (only when the NLP met its margins to within the slack: ``tighten``). A larger
+    miss is left alone: the analysis sees something the NLP model does not.
     """
     new, again = [], False
     for b, ((*_, margin), checks) in enumerate(zip(statement.bands,

@@ -17,7 +17,8 @@ different local optimum, reached from another start. The critical speeds and the
 derivatives come from one dense eigen-solve per evaluation
 (:func:`~optirotor.optimize.sensitivity.forward_criticals`), wrapped as a CasADi Callback
 with its exact Jacobian. Ipopt gets the exact Hessian of the Lagrangian where the design
-is isotropic and affine in its variables and the rows are band rows only
+is isotropic and affine in its variables, the rows are band rows on the undamped criticals
+only and the objective is a built-in one other than min_peak_force
 (:meth:`Statement.exact_hessian`, second derivatives from the same eigen-solve:
 :func:`~optirotor.optimize.sensitivity.critical_hessians`), a limited-memory one elsewhere.
 """

@@ -15,7 +15,7 @@ b = m - g, real and symmetric: with x^T b x = 1, A = k - mu b, dk_i, db_i the (c
 derivatives and R_i = (dk_i - mu db_i - mu_i b) x,
 
     mu_i  = x^T (dk_i - mu db_i) x,
-    mu_ij = x^T R_i x_j + x^T R_j x_i - mu_i x^T db_j x - mu_j x^T db_i x,
+    mu_ij = R_i^T x_j + R_j^T x_i - mu_i x^T db_j x - mu_j x^T db_i x,
 
 where the mode derivative x_i solves A x_i = -R_i with x^T b x_i = -x^T db_i x / 2 (Nelson's
 bordered system, on every plane dof: a massless dof has a zero row of b and a regular row of

@@ -39,9 +39,13 @@ def to_dict(out: dict) -> dict:
         "violated_after": [c["name"] for c in best["result"].checks if not c["passed"]],
         "nlp_constraints_after": best["constraints"],
         "nlp_constraints_note": "g <= 0: per band W_n/min - 1 + margin_below + 1e-8 and "
-                                "1 + margin_above - W_(n+1)/max + 1e-8 (undamped criticals), "
-                                "then force/cap - 1 + 1e-7 per speed of each force limit, "
-                                "then min_log_dec + 1e-7 - log dec per mode in range",
+                                "1 + margin_above - W_(n+1)/max + 1e-8 (undamped criticals, "
+                                "or damped after a switch; + t, the margin, for max_margin; a "
+                                "critical the damped search lost: top/min - 1 + margin_below; "
+                                "a vanished W_(n+1) row: -1), then per force limit force/cap "
+                                "- 1 + 1e-7 per speed (and force/cap - s per speed for "
+                                "min_peak_force), then min_log_dec + 1e-7 - log dec per mode "
+                                "in range",
         "nlp_margins_after": best["margins"],
         "starts": runs,
         "local_optima": [{"objective": r["objective"], "values": r["values"]}

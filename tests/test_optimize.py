@@ -45,18 +45,27 @@ def closed_form_mass() -> float:
     return (k_t + k_l / 4 - (k_l**2 / 4) / (k_l - w**2 * m_d)) / w**2
 
 
+MULTI_SUPPORT = ROOT / "benchmarks" / "multi_support_design.toml"
+
+
+def with_optimize_table(tmp_path, problem: Path, targets: list[str]) -> Path:
+    """``problem`` (a bundled rotor) with a 150-170 Hz band and max_margin over ``targets``."""
+    text = problem.read_text() + '\n[[operating_band]]\nname = "run"\nmin_hz = 150.0\n' \
+        'max_hz = 170.0\nmargin = 0.1\n\n[optimize]\nobjective = "max_margin"\n' + "".join(
+            f'[[optimize.variable]]\ntarget = "{t}"\nlower = 1.0\nupper = 1.0e9\n'
+            for t in targets)
+    path = tmp_path / "p.toml"
+    path.write_text(text)
+    return path
+
+
 @pytest.mark.parametrize("problem, targets", [
     (DESIGN, None),
     (ROOT / "problems" / "two_disk_rotor.toml", ["support.S1.k", "support.S1.mass",
                                                   "bearing.B1.k"])])
 def test_constraint_jacobian_matches_central_differences(problem, targets, tmp_path):
     if targets:  # give the bundled rotor an [optimize] table over these targets
-        text = problem.read_text() + '\n[[operating_band]]\nname = "run"\nmin_hz = 150.0\n' \
-            'max_hz = 170.0\nmargin = 0.1\n\n[optimize]\nobjective = "max_margin"\n' + "".join(
-                f'[[optimize.variable]]\ntarget = "{t}"\nlower = 1.0\nupper = 1.0e9\n'
-                for t in targets)
-        problem = tmp_path / "p.toml"
-        problem.write_text(text)
+        problem = with_optimize_table(tmp_path, problem, targets)
     statement = transcribe(optirotor.load_problem(problem))
     z = np.clip(start_point(statement), 0.1, 0.9)
     x = np.r_[z, [0.05] if statement.margin_variable else []]
@@ -73,20 +82,6 @@ def test_constraint_jacobian_matches_central_differences(problem, targets, tmp_p
         # central differences in z: truncation h^2 g''' / 6 ~ 1e-12, rounding of the
         # eigen-solve ~1e-13 / h = 1e-7 relative to the entries (measured below 1e-6)
         np.testing.assert_allclose(J[:, j], central, rtol=1e-5, atol=1e-7)
-
-
-MULTI_SUPPORT = ROOT / "benchmarks" / "multi_support_design.toml"
-
-
-def with_optimize_table(tmp_path, problem: Path, targets: list[str]) -> Path:
-    """The bundled two-disk rotor with a 150-170 Hz band and max_margin over ``targets``."""
-    text = problem.read_text() + '\n[[operating_band]]\nname = "run"\nmin_hz = 150.0\n' \
-        'max_hz = 170.0\nmargin = 0.1\n\n[optimize]\nobjective = "max_margin"\n' + "".join(
-            f'[[optimize.variable]]\ntarget = "{t}"\nlower = 1.0\nupper = 1.0e9\n'
-            for t in targets)
-    path = tmp_path / "p.toml"
-    path.write_text(text)
-    return path
 
 
 @pytest.mark.parametrize("case", ["jeffcott", "two_disk", "multi_support"])

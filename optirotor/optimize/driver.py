@@ -145,7 +145,6 @@ def _search(statement: Statement, start: np.ndarray, report: Callable | None,
     kept = None  # the last verified round
     rounds = 0
     for _ in range(TIGHTENING_ROUNDS + 1):
-        hessian = "exact" if statement.exact_hessian() else "limited-memory"
         solution = solve(statement, x[:len(statement.targets)], splits, margins, report)
         history += solution.history
         iterations += solution.iterations
@@ -153,7 +152,7 @@ def _search(statement: Statement, start: np.ndarray, report: Callable | None,
         violation = float(np.max(solution.constraints, initial=-1.0))
         nlp_feasible = violation <= 1e-8
         if verified:
-            kept = (solution, design, result, nlp_feasible, margins, hessian)
+            kept = (solution, design, result, nlp_feasible, margins)
         # api684 margins follow the verified design's AF (a design with a lower AF may
         # need less margin, so a verified design can still improve); tightening absorbs
         # damping's hair-breadth misses. It needs the NLP to have met its margins, to less
@@ -177,11 +176,12 @@ def _search(statement: Statement, start: np.ndarray, report: Callable | None,
         x = solution.x
         statement.warm_start = solution if solution.status == "Solve_Succeeded" else None
     if kept is not None:
-        solution, design, result, nlp_feasible, margins, hessian = kept
+        solution, design, result, nlp_feasible, margins = kept
     verified = kept is not None
     values = statement.values(solution.x[:len(statement.targets)])
     return {"start": statement.values(start).tolist(), "splits": splits,
-            "ipopt_status": solution.status, "iterations": iterations, "hessian": hessian,
+            "ipopt_status": solution.status, "iterations": iterations,
+            "hessian": solution.hessian,
             "objective": solution.objective, "values": values.tolist(),
             "nlp_feasible": nlp_feasible, "verified": verified,
             "margins": [list(m) for m in margins],

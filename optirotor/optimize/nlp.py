@@ -337,6 +337,21 @@ def initial_margins(statement: Statement) -> list[tuple[float, float]]:
     return [(0.16, 0.26) if m == "api684" else (m, m) for *_, m in statement.bands]
 
 
+def band_rows(statement: Statement, splits: list[int], count: int
+              ) -> list[tuple[int, int | None, str]]:
+    """The band rows of :func:`constraints`, in its order, with ``count`` criticals:
+    (band, critical, "below" or "above") per row; the critical is None for a "below" row
+    whose critical the damped search lost, and a band has no "above" row when no critical
+    lies above it."""
+    rows = []
+    for b, (_, n) in enumerate(zip(statement.bands, splits, strict=True)):
+        if n >= 1:
+            rows.append((b, n - 1 if n - 1 < count else None, "below"))
+        if n < count:
+            rows.append((b, n, "above"))
+    return rows
+
+
 def constraints(statement: Statement, x: np.ndarray, splits: list[int],
                 margins: list[tuple[float, float]]) -> tuple[np.ndarray, np.ndarray]:
     """g(x) <= 0 and its Jacobian; x = [z, t] (t only for max_margin, where ``margins``
@@ -349,18 +364,18 @@ def constraints(statement: Statement, x: np.ndarray, splits: list[int],
     dt = [1.0] if statement.margin_variable else []
     if statement.objective == "min_peak_force":
         t, dt = 0.0, [0.0]  # the extra variable is the force bound, not a margin
-    for (_, lo, hi, _), n, (below, above) in zip(statement.bands, splits, margins,
-                                                 strict=True):
-        if n >= 1 and n - 1 < len(speeds):  # the n-th critical below the band
-            rows.append(speeds[n - 1] / lo - 1.0 + t + below + MARGIN_BACKOFF)
-            jac.append(np.r_[dz[n - 1] / lo, dt])
-        elif n >= 1:  # the damped search (finite range) lost it: it left above the range,
+    for b, k, side in band_rows(statement, splits, len(speeds)):
+        (_, lo, hi, _), (below, above) = statement.bands[b], margins[b]
+        if side == "above":  # the next critical above the band
+            rows.append(1.0 + t + above - speeds[k] / hi + MARGIN_BACKOFF)
+            jac.append(np.r_[-dz[k] / hi, dt])
+        elif k is not None:  # the n-th critical below it
+            rows.append(speeds[k] / lo - 1.0 + t + below + MARGIN_BACKOFF)
+            jac.append(np.r_[dz[k] / lo, dt])
+        else:  # the damped search (finite range) lost it: it left above the range,
             # past the band, so the row is violated (taken at the top of the search)
             rows.append(statement.search_top_hz() / lo - 1.0 + t + below)
             jac.append(np.zeros(len(x)))
-        if n < len(speeds):  # the next one above it
-            rows.append(1.0 + t + above - speeds[n] / hi + MARGIN_BACKOFF)
-            jac.append(np.r_[-dz[n] / hi, dt])
     for (_, _, cap), (a, da) in zip(statement.forces, statement.force_amplitudes(z),
                                     strict=True):  # a / cap - 1 <= 0 at every speed
         rows += list(a / cap - 1.0 + FORCE_BACKOFF)
@@ -387,15 +402,10 @@ def constraint_hessian(statement: Statement, x: np.ndarray, splits: list[int],
     plus terms linear in x, so its Hessian is the critical's, divided by the edge."""
     nz = len(statement.targets)
     speeds, _ = statement.criticals(x[:nz])
-    terms, row = [], 0  # (critical, coefficient)
-    for (_, lo, hi, _), n in zip(statement.bands, splits, strict=True):
-        if n >= 1:
-            if n - 1 < len(speeds):
-                terms.append((n - 1, multipliers[row] / lo))
-            row += 1
-        if n < len(speeds):
-            terms.append((n, -multipliers[row] / hi))
-            row += 1
+    terms = [(k, multipliers[row] / statement.bands[b][1] if side == "below"
+              else -multipliers[row] / statement.bands[b][2])  # (critical, coefficient)
+             for row, (b, k, side) in enumerate(band_rows(statement, splits, len(speeds)))
+             if k is not None]
     H = np.zeros((len(x), len(x)))
     indices = sorted({k for k, c in terms if c != 0.0})
     if indices:
@@ -616,6 +626,8 @@ class Solution:
     rows: tuple = ()
     """What the constraint rows were (:func:`constraint_rows`): a warm start needs the
     same."""
+    hessian: str = "limited-memory"
+    """Which Hessian Ipopt had: "exact" or "limited-memory"."""
 
 
 def constraint_rows(statement: Statement, splits: list[int], count: int) -> tuple:
@@ -677,4 +689,5 @@ def _ipopt(statement: Statement, g: VectorCallback, start: np.ndarray, splits: l
     stats = solver.stats()
     return Solution(np.array(out["x"]).ravel(), stats["return_status"], stats["iter_count"],
                     float(out["f"]), np.array(out["g"]).ravel(), progress.history, splits,
-                    (np.array(out["lam_x"]).ravel(), np.array(out["lam_g"]).ravel()), rows)
+                    (np.array(out["lam_x"]).ravel(), np.array(out["lam_g"]).ravel()), rows,
+                    "exact" if row_hessians is not None else "limited-memory")

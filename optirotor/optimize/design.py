@@ -163,8 +163,14 @@ class AffineModel:
                 self.C0 + np.tensordot(values, self.dC, 1), self.base.G)
 
     def derivatives(self, values: np.ndarray) -> tuple[np.ndarray, ...]:
-        """dM, dK, dC, dG at the physical values, each (variables, n, n): constant here."""
-        return self.dM, self.dK, self.dC, np.zeros_like(self.dM)
+        """dM, dK, dC, dG at the physical values, each (variables, n, n): constant here (the
+        same arrays at every call)."""
+        zero = self.__dict__.get("_zero_dG")
+        if zero is None:
+            zero = np.zeros_like(self.dM)
+            zero.setflags(write=False)
+            object.__setattr__(self, "_zero_dG", zero)  # frozen dataclass
+        return self.dM, self.dK, self.dC, zero
 
     def rotor_model(self, values: np.ndarray):
         """A RotorModel with the matrices at the physical values and its problem holding

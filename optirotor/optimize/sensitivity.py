@@ -39,12 +39,29 @@ REAL_TOLERANCE = 1e-8
 """|Im mu| / |mu| above this is not a real synchronous root."""
 
 
-def quadratic_forms(vectors: np.ndarray, derivatives: np.ndarray) -> np.ndarray:
+def quadratic_forms(vectors: np.ndarray, derivatives: np.ndarray,
+                    entries: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """x_k^H D_v x_k (rows: the columns x_k of ``vectors``, columns: the variables) of
     (variables, n, n) ``derivatives``, summed over the entries some D_v touches (a support
-    or bearing variable touches a few)."""
-    rows, cols = np.nonzero(np.any(derivatives != 0.0, axis=0))
+    or bearing variable touches a few; ``entries``: those (rows, columns), when known)."""
+    rows, cols = _touched(derivatives) if entries is None else entries
     return (vectors[rows].conj() * vectors[cols]).T @ derivatives[:, rows, cols].T
+
+
+def _touched(derivatives: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(rows, columns) of the entries some D_v of (variables, n, n) ``derivatives`` touches."""
+    return np.nonzero(np.any(derivatives != 0.0, axis=0))
+
+
+def _touched_entries(model, derivatives: tuple[np.ndarray, ...]) -> list[tuple]:
+    """:func:`_touched` of each array, cached on the model while its derivatives are the same
+    arrays (an affine model's are constant: found once, not per evaluation)."""
+    cached = model.__dict__.get("_touched_entries")
+    if cached is None or len(cached[0]) != len(derivatives) or \
+            any(a is not b for a, b in zip(cached[0], derivatives, strict=True)):
+        cached = (derivatives, [_touched(d) for d in derivatives])
+        object.__setattr__(model, "_touched_entries", cached)  # frozen dataclasses too
+    return cached[1]
 
 
 @dataclass(frozen=True)
@@ -83,6 +100,7 @@ def forward_modes(model, values: np.ndarray
     (None otherwise)."""
     M, K, _, G = model.matrices(values)
     dM, dK, _, dG = model.derivatives(values)
+    touched = _touched_entries(model, (dM, dK, dG))
     B = M - 1j * G
     roots = _plane_roots(model, M, K, G)
     if roots is not None:
@@ -90,8 +108,9 @@ def forward_modes(model, values: np.ndarray
     else:
         (mu, full), modes = _two_plane_roots(model, M, K, B), None
     norm = np.sum(full.conj() * (B @ full), axis=0).real
-    dB_forms = quadratic_forms(full, dM) - 1j * quadratic_forms(full, dG)
-    dmu = (quadratic_forms(full, dK) - mu[:, None] * dB_forms).real / norm[:, None]
+    dB_forms = quadratic_forms(full, dM, touched[0]) - 1j * quadratic_forms(full, dG,
+                                                                            touched[2])
+    dmu = (quadratic_forms(full, dK, touched[1]) - mu[:, None] * dB_forms).real / norm[:, None]
     speeds = np.sqrt(mu) / TWO_PI
     return speeds, dmu / (2.0 * np.sqrt(mu)[:, None] * TWO_PI), modes
 
@@ -130,33 +149,32 @@ def critical_hessians(model, modes: PlaneModes, indices: list[int]
     coupling to its partner, a finite stand-in that lets the solve go on. Near a double
     root the Hessian is exact and large (~1 / the roots' gap)."""
     dk, db = plane_derivatives(model)
-    n, nv, r = modes.k.shape[0], dk.shape[0], len(indices)
+    n, r = modes.k.shape[0], len(indices)
     mu = modes.mu[indices]
     V = modes.vectors[:, indices]
     V = (V * np.exp(-1j * np.angle(V[np.argmax(np.abs(V), axis=0), np.arange(r)]))).real
-    BV = modes.b @ V
-    V = V / np.sqrt(np.sum(V * BV, axis=0))  # x^T b x > 0 for a positive root of k > 0
-    BV = modes.b @ V
-    KV, DV = dk @ V, db @ V  # (variables, n, modes)
-    beta = np.einsum("vir,ir->rv", DV, V)
-    dmu = np.einsum("vir,ir->rv", KV, V) - mu[:, None] * beta
-    bordered = np.zeros((n + 1, n + 1))
-    slopes, hessians = np.empty((r, nv)), np.empty((r, nv, nv))
-    for j in range(r):
-        R = KV[:, :, j] - mu[j] * DV[:, :, j] - np.outer(dmu[j], BV[:, j])  # (variables, n)
-        bordered[:n, :n] = modes.k - mu[j] * modes.b
-        bordered[:n, n] = bordered[n, :n] = BV[:, j]
-        rhs = np.vstack([-R.T, -0.5 * beta[j][None, :]])
-        try:
-            X = np.linalg.solve(bordered, rhs)[:n]
-        except np.linalg.LinAlgError:  # a double root: see the docstring
-            X = np.linalg.lstsq(bordered, rhs, rcond=None)[0][:n]
-        RX = R @ X
-        d2mu = RX + RX.T - np.outer(beta[j], dmu[j]) - np.outer(dmu[j], beta[j])
-        root = math.sqrt(mu[j])
-        slopes[j] = dmu[j] / (2.0 * root * TWO_PI)
-        hessians[j] = d2mu / (2.0 * root * TWO_PI) - \
-            np.outer(dmu[j], dmu[j]) / (4.0 * mu[j] * root * TWO_PI)
+    V = V / np.sqrt(np.sum(V * (modes.b @ V), axis=0))  # x^T b x > 0: a positive root, k > 0
+    BV = (modes.b @ V).T  # (modes, n)
+    KV, DV = (dk @ V).transpose(2, 0, 1), (db @ V).transpose(2, 0, 1)  # (modes, variables, n)
+    beta = np.einsum("rvi,ri->rv", DV, V.T)
+    dmu = np.einsum("rvi,ri->rv", KV, V.T) - mu[:, None] * beta
+    R = KV - mu[:, None, None] * DV - dmu[:, :, None] * BV[:, None, :]  # (modes, variables, n)
+    bordered = np.zeros((r, n + 1, n + 1))
+    bordered[:, :n, :n] = modes.k[None] - mu[:, None, None] * modes.b[None]
+    bordered[:, :n, n] = bordered[:, n, :n] = BV
+    rhs = np.concatenate([-R.transpose(0, 2, 1), -0.5 * beta[:, None, :]], axis=1)
+    try:  # all modes' bordered systems in one batched solve
+        X = np.linalg.solve(bordered, rhs)[:, :n]
+    except np.linalg.LinAlgError:  # a double root: see the docstring
+        X = np.stack([np.linalg.lstsq(a, c, rcond=None)[0][:n]
+                      for a, c in zip(bordered, rhs, strict=True)])
+    RX = R @ X  # (modes, variables, variables)
+    d2mu = RX + RX.transpose(0, 2, 1) - beta[:, :, None] * dmu[:, None, :] - \
+        dmu[:, :, None] * beta[:, None, :]
+    root = np.sqrt(mu)[:, None]
+    slopes = dmu / (2.0 * root * TWO_PI)
+    hessians = d2mu / (2.0 * root * TWO_PI)[:, :, None] - \
+        dmu[:, :, None] * dmu[:, None, :] / (4.0 * mu[:, None] * root * TWO_PI)[:, :, None]
     return slopes, hessians
 
 

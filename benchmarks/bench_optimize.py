@@ -43,7 +43,7 @@ model evaluations; the ratio with them is printed too. Ipopt gets the exact Hess
 the NLP has one (:meth:`~optirotor.optimize.nlp.Statement.exact_hessian`: the band rows of
 an isotropic affine design), timed in its runs. Every final design is analysed once more
 here (``optirotor.analyze`` of ``design.with_values``): whether every check passes, and
-its objective. A run is timed best of 3 when one run is cheap (< 2 s), else once. One BLAS
+its objective. A run is timed best of 7 when one run is cheap (< 2 s), else once. One BLAS
 thread (optirotor sets it on import). The committed output is
 results/benchmark_optimize.txt. The machine is shared: read ratios, not absolute times.
 """
@@ -86,7 +86,7 @@ ROOT = Path(__file__).resolve().parent.parent
 JEFFCOTT = ROOT / "problems" / "jeffcott_design.toml"
 TWO_DISK = ROOT / "problems" / "two_disk_rotor.toml"
 MULTI_SUPPORT = ROOT / "benchmarks" / "multi_support_design.toml"
-REPEATS = 3
+REPEATS = 7
 CHEAP_S = 2.0
 """A run shorter than this is repeated REPEATS times (best time kept)."""
 EVALUATION_REPEATS = 10
@@ -190,7 +190,7 @@ class ValuesOnly:
 def values_only(statement: Statement) -> Statement:
     """The statement on :class:`ValuesOnly` (own counter and cache)."""
     return dataclasses.replace(statement, model=ValuesOnly(statement.model), evaluations=0,
-                               cache={}, callbacks=[])
+                               cache={}, callbacks=[], callback_errors=[])
 
 
 def check_same_values(statement: Statement, fd: Statement) -> None:

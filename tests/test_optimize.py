@@ -124,6 +124,34 @@ def test_constraint_hessian_matches_central_differences_of_the_exact_jacobian(ca
     np.testing.assert_array_equal(H, H.T)
 
 
+def test_what_ipopt_evaluates_through_casadi_is_the_models_rows_jacobian_and_hessian():
+    # the callbacks hand CasADi its numbers through raw buffers (column-major, as CasADi
+    # stores them): the 25-variable problem's rows, their (non-square) Jacobian and the
+    # rows' Hessian read back through CasADi functions equal constraints() and
+    # constraint_hessian() exactly (a transposed or misordered buffer would not)
+    import casadi
+
+    from optirotor.optimize.nlp import _ConstraintHessian, constraint_callback, constraint_hessian
+
+    statement = transcribe(optirotor.load_problem(MULTI_SUPPORT))
+    z = np.clip(start_point(statement), 0.1, 0.9)
+    splits = split(statement, z)
+    margins = [(0.1, 0.1)] * len(splits)
+    g, J = constraints(statement, z, splits, margins)
+    assert J.shape[0] > 1 and J.shape[0] != J.shape[1]
+    callback = constraint_callback(statement, splits, margins, len(z))
+    x = casadi.MX.sym("x", len(z))
+    rows = casadi.Function("rows", [x], [callback(x), casadi.jacobian(callback(x), x)])
+    value, jacobian = (np.array(out) for out in rows(z))
+    pad = callback.count - len(g)
+    np.testing.assert_array_equal(value.ravel(), np.r_[g, -np.ones(pad)])
+    np.testing.assert_array_equal(jacobian, np.vstack([J, np.zeros((pad, len(z)))]))
+    lam = np.random.default_rng(5).uniform(0.5, 2.0, callback.count)
+    hessian = _ConstraintHessian(statement, splits, len(z), callback.count)
+    np.testing.assert_array_equal(np.array(hessian(z, lam)),
+                                  constraint_hessian(statement, z, splits, lam))
+
+
 def test_exact_hessian_where_implemented_limited_memory_elsewhere(tmp_path):
     # exact: undamped criticals of an isotropic affine design, band rows, built-in
     # objective; the force and log-decrement rows, the damped criticals, a user objective
@@ -168,6 +196,46 @@ def test_exact_and_limited_memory_hessians_reach_the_same_optimum(path, monkeypa
     assert exact.objective == pytest.approx(quasi.objective, rel=1e-8)
     assert max(exact.constraints) <= 1e-10 and max(quasi.constraints) <= 1e-10
     assert statement.callbacks == []  # nothing kept per solve (explore --optimize: thousands)
+
+
+@pytest.mark.parametrize("where", ["rows", "hessian", "report"])
+def test_an_error_inside_a_solve_is_raised_as_itself_and_the_next_solve_runs(where,
+                                                                             monkeypatch):
+    # an error raised by the model inside one of Ipopt's callbacks (the rows, their
+    # Hessian) or by the progress report: CasADi would print it and end the solve as
+    # Invalid_Number_Detected; solve() raises it as itself, Ctrl-C (KeyboardInterrupt)
+    # included, and the statement is left clean for the next solve
+    from optirotor.optimize import nlp
+    from optirotor.optimize.nlp import initial_margins, solve
+    from optirotor.spec.errors import NumericalError
+
+    statement = transcribe(optirotor.load_problem(MULTI_SUPPORT))
+    z = start_point(statement)
+    splits = split(statement, z)
+    calls, report = [0], None
+    error = KeyboardInterrupt if where == "report" else NumericalError
+
+    def failing(original):
+        def wrapper(*args):
+            calls[0] += 1
+            if calls[0] == 3:
+                raise error("raised on the third call")
+            return original(*args)
+        return wrapper
+
+    if where == "rows":
+        monkeypatch.setattr(nlp, "constraints", failing(nlp.constraints))
+    elif where == "hessian":
+        monkeypatch.setattr(nlp, "constraint_hessian", failing(nlp.constraint_hessian))
+    else:
+        report = failing(lambda entry: None)
+    with pytest.raises(error, match="raised on the third call"):
+        solve(statement, z, splits, initial_margins(statement), report=report)
+    assert calls[0] == 3  # nothing evaluated after the error
+    assert statement.callback_errors == [] and statement.callbacks == []
+    calls[0] = -10**6
+    assert solve(statement, z, splits, initial_margins(statement),
+                 report=report).status == "Solve_Succeeded"
 
 
 def test_lightest_support_mass_is_the_closed_form(tmp_path):
@@ -315,6 +383,12 @@ def test_user_objective_equal_to_min_support_mass_gives_the_same_optimum(tmp_pat
     built_in = optimize(problem)
     assert out["feasible"] and built_in["feasible"]
     assert out["best"]["values"][0] == pytest.approx(built_in["best"]["values"][0], rel=1e-6)
+    from optirotor.optimize.nlp import initial_margins, solve
+
+    statement = transcribe(problem, objective=lambda q: q.support_mass)
+    z = start_point(statement)
+    solve(statement, z, split(statement, z), initial_margins(statement))
+    assert statement.callbacks == []  # the objective's callback lived for its solve only
 
 
 def test_user_objective_gradient_through_the_critical_speeds_is_exact(tmp_path):

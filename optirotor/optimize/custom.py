@@ -32,7 +32,7 @@ def _criticals(statement, count: int):
         pad = count - len(speeds)
         return np.r_[speeds, np.full(pad, PADDING_HZ)], np.vstack([dz, np.zeros((pad, size))])
 
-    return VectorCallback("criticals", evaluate, size, count)
+    return VectorCallback("criticals", evaluate, size, count, statement.callback_errors)
 
 
 class Quantities:
@@ -48,7 +48,7 @@ class Quantities:
         self._values = {t: statement.scalings[j].value(x[j])
                         for j, t in enumerate(statement.targets)}
         self._criticals = _criticals(statement, self.COUNT)
-        statement.callbacks.append(self._criticals)  # CasADi needs it alive while solving
+        statement.callbacks.append(self._criticals)  # alive while the solve runs
         self._speeds = self._criticals(x[:nz])
 
     def value(self, target: str):

@@ -60,6 +60,8 @@ IPOPT_OPTIONS = {
     # (measured with the limited-memory Hessian).
     "ipopt.mu_strategy": "adaptive",
     "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+    # a callback's error is raised by the solve itself (nlp._guarded), not printed by CasADi
+    "show_eval_warnings": False,
     # the verification needs the constraints to 1e-10 (FORCE_BACKOFF, LOG_DEC_BACKOFF,
     # the driver's 1e-8 feasibility test) and the optimum to 1e-6 (benchmark, tests)
     "ipopt.tol": 1e-10, "ipopt.constr_viol_tol": 1e-10,
@@ -136,7 +138,10 @@ class Statement:
     count, model: :attr:`Solution.rows`); else, or None, a cold start. Set by the driver
     for the re-solves of a search."""
     callbacks: list = field(default_factory=list)
-    """CasADi callbacks a solve uses (kept alive)."""
+    """CasADi callbacks a solve uses (kept alive while it runs, dropped after)."""
+    callback_errors: list = field(default_factory=list)
+    """What a callback of the running solve raised (:func:`_guarded`), for the solve to
+    raise when Ipopt returns."""
     cache: dict = field(default_factory=dict)
 
     @property
@@ -435,10 +440,48 @@ def objective(statement: Statement) -> Callable:
             return -x[nz]
         if statement.objective == "min_peak_force":
             return x[nz]  # the largest force over the limits, in units of each cap
-        total = fixed + sum(statement.scalings[j].value(x[j]) for j in masses.values())
-        return total / reference  # O(1) for Ipopt
+        return (fixed + _scaled_sum(statement, x, list(masses.values()))) / reference  # O(1)
 
     return f
+
+
+def _scaled_sum(statement: Statement, x, indices: list[int]):
+    """sum_j value_j(x_j) over ``indices`` as one CasADi expression (vectorised: a Python sum
+    of per-variable terms cost ~1 ms of symbol building per solve on 5 masses)."""
+    total = 0.0
+    for log in (True, False):
+        js = [j for j in indices if statement.scalings[j].log == log]
+        if not js:
+            continue
+        lower = np.array([statement.scalings[j].lower for j in js])
+        upper = np.array([statement.scalings[j].upper for j in js])
+        total += casadi.sum1(lower * casadi.exp(x[js] * np.log(upper / lower)) if log
+                             else lower + x[js] * (upper - lower))
+    return total
+
+
+def _guarded(errors: list, evaluate: Callable):
+    """evaluate(), or None when it raised: the error is kept in ``errors`` for the solve to
+    raise when Ipopt returns (raised inside a callback, CasADi would print it and end the
+    solve as Invalid_Number_Detected, the error lost), and nothing more of that solve is
+    evaluated (None at once). KeyboardInterrupt included: Ctrl-C ends the solve."""
+    if errors:
+        return None
+    try:
+        return evaluate()
+    except BaseException as error:  # noqa: BLE001 - raised again by the solve
+        errors.append(error)
+        return None
+
+
+def _read(buffer) -> np.ndarray:
+    """A dense CasADi input buffer as a float vector (a copy: CasADi reuses its memory)."""
+    return np.frombuffer(buffer, dtype=float).copy()
+
+
+def _write(buffer, value: np.ndarray) -> None:
+    """A dense value into a CasADi output buffer (column-major, as CasADi stores it)."""
+    np.frombuffer(buffer, dtype=float)[:] = np.asarray(value, dtype=float).ravel(order="F")
 
 
 class VectorCallback(casadi.Callback):
@@ -446,9 +489,12 @@ class VectorCallback(casadi.Callback):
     ``evaluate(x)`` returns (value, Jacobian) from one model evaluation (the Statement's
     cache makes the second call for the same x free)."""
 
-    def __init__(self, name: str, evaluate: Callable, size: int, count: int) -> None:
+    def __init__(self, name: str, evaluate: Callable, size: int, count: int,
+                 errors: list | None = None) -> None:
         casadi.Callback.__init__(self)
         self._evaluate, self.size, self.count = evaluate, size, count
+        self.errors = [] if errors is None else errors
+        """Where an evaluation's error goes (:func:`_guarded`)."""
         self._last: tuple[bytes, tuple] | None = None
         self.construct(name, {})
 
@@ -474,6 +520,16 @@ class VectorCallback(casadi.Callback):
 
     def eval(self, arg):
         return [self.evaluate(np.array(arg[0]).ravel())[0]]
+
+    def has_eval_buffer(self):
+        return True
+
+    def eval_buffer(self, arg, res):
+        value = _guarded(self.errors, lambda: self.evaluate(_read(arg[0]))[0])
+        if value is None:
+            return 1
+        _write(res[0], value)
+        return 0
 
     def has_jacobian(self):
         return True
@@ -505,6 +561,16 @@ class _Jacobian(casadi.Callback):
     def eval(self, arg):
         return [self.outer.evaluate(np.array(arg[0]).ravel())[1]]
 
+    def has_eval_buffer(self):
+        return True
+
+    def eval_buffer(self, arg, res):
+        value = _guarded(self.outer.errors, lambda: self.outer.evaluate(_read(arg[0]))[1])
+        if value is None:
+            return 1
+        _write(res[0], value)
+        return 0
+
 
 def constraint_callback(statement: Statement, splits: list[int],
                         margins: list[tuple[float, float]], size: int) -> VectorCallback:
@@ -519,7 +585,7 @@ def constraint_callback(statement: Statement, splits: list[int],
         pad = count - len(g)
         return np.r_[g, -np.ones(pad)], np.vstack([J, np.zeros((pad, size))])
 
-    return VectorCallback("constraints", evaluate, size, count)
+    return VectorCallback("constraints", evaluate, size, count, statement.callback_errors)
 
 
 class _ConstraintHessian(casadi.Callback):
@@ -547,6 +613,17 @@ class _ConstraintHessian(casadi.Callback):
         return [constraint_hessian(self.statement, np.array(arg[0]).ravel(), self.splits,
                                    np.array(arg[1]).ravel())]
 
+    def has_eval_buffer(self):
+        return True
+
+    def eval_buffer(self, arg, res):
+        value = _guarded(self.statement.callback_errors, lambda: constraint_hessian(
+            self.statement, _read(arg[0]), self.splits, _read(arg[1])))
+        if value is None:
+            return 1
+        _write(res[0], value)
+        return 0
+
 
 def _lagrangian_hessian(statement: Statement, splits: list[int], x, f, count: int
                         ) -> tuple[casadi.Function, _ConstraintHessian]:
@@ -566,9 +643,11 @@ class _Progress(casadi.Callback):
     """Ipopt's iteration callback: records (objective, constraint violation) per iteration
     and hands them to ``report``."""
 
-    def __init__(self, size: int, count: int, report: Callable | None) -> None:
+    def __init__(self, size: int, count: int, report: Callable | None, errors: list
+                 ) -> None:
         casadi.Callback.__init__(self)
         self.size, self.count, self.report, self.history = size, count, report, []
+        self.errors = errors
         self.construct("progress", {})
 
     def get_n_in(self):
@@ -590,6 +669,10 @@ class _Progress(casadi.Callback):
         return casadi.Sparsity.dense(*sizes[name])
 
     def eval(self, arg):
+        # 1 stops Ipopt: after an error of this solve's callbacks, or one of ``report``
+        return [0 if _guarded(self.errors, lambda: self._record(arg)) else 1]
+
+    def _record(self, arg) -> bool:
         names = [casadi.nlpsol_out(i) for i in range(casadi.nlpsol_n_out())]
         values = dict(zip(names, arg, strict=True))
         g = np.array(values["g"]).ravel()
@@ -599,7 +682,7 @@ class _Progress(casadi.Callback):
         self.history.append(entry)
         if self.report:
             self.report(entry)
-        return [0]
+        return True
 
 
 def _extra_start(statement: Statement, start: np.ndarray) -> float:
@@ -663,29 +746,38 @@ def _ipopt(statement: Statement, g: VectorCallback, start: np.ndarray, splits: l
            rows: tuple, warm: Solution | None, report: Callable | None,
            max_iterations: int) -> Solution:
     """One Ipopt run on the constraints ``g``: cold, or from ``warm``'s extra variable and
-    multipliers."""
+    multipliers. An error raised by the model (or by ``report``) inside a callback ends the
+    run and is raised here, as itself."""
     nz = len(statement.targets)
     size = nz + statement.margin_variable
-    x = casadi.MX.sym("x", size)
-    progress = _Progress(size, g.count, report)
-    f = objective(statement)(x)
-    hessian, row_hessians = LIMITED_MEMORY_OPTIONS, None
-    if statement.exact_hessian():  # the callback stays alive until this function returns
-        function, row_hessians = _lagrangian_hessian(statement, splits, x, f, g.count)
-        hessian = {"hess_lag": function}
-    solver = casadi.nlpsol("design", "ipopt", {"x": x, "f": f, "g": g(x)},
-                           {**IPOPT_OPTIONS, **hessian,
-                            **(WARM_START_OPTIONS if warm else {}),
-                            "ipopt.max_iter": max_iterations,
-                            "iteration_callback": progress})
-    extra = warm.x[nz:] if warm else [_extra_start(statement, start)]
-    x0 = np.r_[start, extra if statement.margin_variable else []]
-    low, high = (-1.0, 1.0) if statement.objective == "max_margin" else (0.0, 1e6)
-    lbx = np.r_[np.zeros(nz), [low] if statement.margin_variable else []]
-    ubx = np.r_[np.ones(nz), [high] if statement.margin_variable else []]
-    multipliers = {"lam_x0": warm.multipliers[0], "lam_g0": warm.multipliers[1]} if warm \
-        else {}
-    out = solver(x0=x0, lbx=lbx, ubx=ubx, ubg=0.0, **multipliers)
+    kept = len(statement.callbacks)  # a user objective's callbacks live for this run only
+    statement.callback_errors.clear()
+    try:
+        x = casadi.MX.sym("x", size)
+        progress = _Progress(size, g.count, report, statement.callback_errors)
+        f = objective(statement)(x)
+        hessian, row_hessians = LIMITED_MEMORY_OPTIONS, None
+        if statement.exact_hessian():  # the callback stays alive until this returns
+            function, row_hessians = _lagrangian_hessian(statement, splits, x, f, g.count)
+            hessian = {"hess_lag": function}
+        solver = casadi.nlpsol("design", "ipopt", {"x": x, "f": f, "g": g(x)},
+                               {**IPOPT_OPTIONS, **hessian,
+                                **(WARM_START_OPTIONS if warm else {}),
+                                "ipopt.max_iter": max_iterations,
+                                "iteration_callback": progress})
+        extra = warm.x[nz:] if warm else [_extra_start(statement, start)]
+        x0 = np.r_[start, extra if statement.margin_variable else []]
+        low, high = (-1.0, 1.0) if statement.objective == "max_margin" else (0.0, 1e6)
+        lbx = np.r_[np.zeros(nz), [low] if statement.margin_variable else []]
+        ubx = np.r_[np.ones(nz), [high] if statement.margin_variable else []]
+        multipliers = {"lam_x0": warm.multipliers[0], "lam_g0": warm.multipliers[1]} \
+            if warm else {}
+        out = solver(x0=x0, lbx=lbx, ubx=ubx, ubg=0.0, **multipliers)
+        if statement.callback_errors:
+            raise statement.callback_errors[0]
+    finally:
+        statement.callback_errors.clear()
+        del statement.callbacks[kept:]
     stats = solver.stats()
     return Solution(np.array(out["x"]).ravel(), stats["return_status"], stats["iter_count"],
                     float(out["f"]), np.array(out["g"]).ravel(), progress.history, splits,

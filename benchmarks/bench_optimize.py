@@ -190,7 +190,7 @@ class ValuesOnly:
 def values_only(statement: Statement) -> Statement:
     """The statement on :class:`ValuesOnly` (own counter and cache)."""
     return dataclasses.replace(statement, model=ValuesOnly(statement.model), evaluations=0,
-                               cache={}, callbacks=[], callback_errors=[])
+                               cache={}, callbacks=[])
 
 
 def check_same_values(statement: Statement, fd: Statement) -> None:

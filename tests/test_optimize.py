@@ -198,28 +198,35 @@ def test_exact_and_limited_memory_hessians_reach_the_same_optimum(path, monkeypa
     assert statement.callbacks == []  # nothing kept per solve (explore --optimize: thousands)
 
 
-@pytest.mark.parametrize("where", ["rows", "hessian", "report"])
-def test_an_error_inside_a_solve_is_raised_as_itself_and_the_next_solve_runs(where,
-                                                                             monkeypatch):
+@pytest.mark.parametrize("where, when, raised", [
+    ("rows", "once", None),  # a trial point's failure: Ipopt cuts back its step, goes on
+    ("rows", "from", "NumericalError"),  # fails everywhere: FAILURES_IN_A_ROW end it
+    ("rows", "ctrl-c", "KeyboardInterrupt"),
+    ("hessian", "once", "NumericalError"),  # Ipopt cannot go on without it
+    ("report", "once", "RuntimeError")])
+def test_an_error_inside_a_solve_is_raised_as_itself_when_it_ends_the_solve(
+        where, when, raised, monkeypatch):
     # an error raised by the model inside one of Ipopt's callbacks (the rows, their
-    # Hessian) or by the progress report: CasADi would print it and end the solve as
-    # Invalid_Number_Detected; solve() raises it as itself, Ctrl-C (KeyboardInterrupt)
-    # included, and the statement is left clean for the next solve
+    # Hessian) or by the progress report: CasADi would print it and Ipopt end as
+    # Invalid_Number_Detected (or cut back for 200 iterations when every point fails);
+    # solve() raises it as itself when it ended the run, and leaves the statement clean
     from optirotor.optimize import nlp
-    from optirotor.optimize.nlp import initial_margins, solve
+    from optirotor.optimize.nlp import FAILURES_IN_A_ROW, initial_margins, solve
     from optirotor.spec.errors import NumericalError
 
     statement = transcribe(optirotor.load_problem(MULTI_SUPPORT))
     z = start_point(statement)
     splits = split(statement, z)
     calls, report = [0], None
-    error = KeyboardInterrupt if where == "report" else NumericalError
+    error = {"ctrl-c": KeyboardInterrupt, "once": NumericalError, "from": NumericalError}[when]
+    if where == "report":
+        error = RuntimeError
 
     def failing(original):
         def wrapper(*args):
             calls[0] += 1
-            if calls[0] == 3:
-                raise error("raised on the third call")
+            if calls[0] == 3 or (when == "from" and calls[0] > 3):
+                raise error(f"raised on call {calls[0]}")
             return original(*args)
         return wrapper
 
@@ -229,13 +236,46 @@ def test_an_error_inside_a_solve_is_raised_as_itself_and_the_next_solve_runs(whe
         monkeypatch.setattr(nlp, "constraint_hessian", failing(nlp.constraint_hessian))
     else:
         report = failing(lambda entry: None)
-    with pytest.raises(error, match="raised on the third call"):
-        solve(statement, z, splits, initial_margins(statement), report=report)
-    assert calls[0] == 3  # nothing evaluated after the error
-    assert statement.callback_errors == [] and statement.callbacks == []
+    if raised is None:
+        out = solve(statement, z, splits, initial_margins(statement), report=report)
+        assert out.status == "Solve_Succeeded" and calls[0] > 3
+    else:
+        last = 2 + (FAILURES_IN_A_ROW if when == "from" else 1)  # nothing evaluated after
+        with pytest.raises(error, match=f"raised on call {last}$"):
+            solve(statement, z, splits, initial_margins(statement), report=report)
+        assert error.__name__ == raised
+        assert calls[0] == last
+    assert statement.callback_errors is None and statement.callbacks == []
     calls[0] = -10**6
     assert solve(statement, z, splits, initial_margins(statement),
                  report=report).status == "Solve_Succeeded"
+
+
+def test_a_user_objectives_error_outside_a_solve_is_raised_and_leaves_no_trace(tmp_path):
+    # the objective evaluated at numbers, outside a solve: the criticals callback's error
+    # reaches the caller (through CasADi), and the next solve is not affected
+    import casadi
+
+    from optirotor.optimize.nlp import initial_margins, objective, solve
+
+    statement = transcribe(optirotor.load_problem(variant(tmp_path, UNDAMPED)),
+                           objective=lambda q: q.critical_hz(0))
+    z = start_point(statement)
+    original, calls = statement.criticals, []
+
+    def failing(point):
+        calls.append(1)
+        if len(calls) == 1:
+            raise ValueError("the model failed here")
+        return original(point)
+
+    statement.criticals = failing
+    with pytest.raises(RuntimeError, match="the model failed here"):
+        objective(statement)(casadi.DM(z))
+    assert statement.callback_errors is None
+    assert solve(statement, z, split(statement, z),
+                 initial_margins(statement)).status == "Solve_Succeeded"
+    assert len(statement.callbacks) == 1  # the direct call's; the solve dropped its own
 
 
 def test_lightest_support_mass_is_the_closed_form(tmp_path):
@@ -657,3 +697,17 @@ def test_critical_hessians_recompute_the_modes_when_the_cache_has_none():
     statement.criticals(z)
     statement.damped = False
     np.testing.assert_array_equal(statement.critical_hessians(z, [0]), expected)
+
+
+def test_the_criticals_cache_tells_the_undamped_model_from_the_damped_one():
+    # switching Statement.damped without a cache reset gives that model's criticals, not
+    # the other's cached at the same point (the damped file: the two differ by O(zeta^2))
+    undamped = transcribe(optirotor.load_problem(DESIGN))
+    damped = transcribe(optirotor.load_problem(DESIGN))
+    damped.damped = True
+    z = start_point(undamped)
+    statement = transcribe(optirotor.load_problem(DESIGN))
+    for flag, reference in ((False, undamped), (True, damped), (False, undamped)):
+        statement.damped = flag
+        np.testing.assert_array_equal(statement.criticals(z)[0], reference.criticals(z)[0])
+    assert not np.array_equal(undamped.criticals(z)[0], damped.criticals(z)[0])

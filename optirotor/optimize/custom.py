@@ -32,7 +32,7 @@ def _criticals(statement, count: int):
         pad = count - len(speeds)
         return np.r_[speeds, np.full(pad, PADDING_HZ)], np.vstack([dz, np.zeros((pad, size))])
 
-    return VectorCallback("criticals", evaluate, size, count, statement.callback_errors)
+    return VectorCallback("criticals", evaluate, size, count, statement)
 
 
 class Quantities:

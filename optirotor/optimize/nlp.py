@@ -139,9 +139,9 @@ class Statement:
     for the re-solves of a search."""
     callbacks: list = field(default_factory=list)
     """CasADi callbacks a solve uses (kept alive while it runs, dropped after)."""
-    callback_errors: list = field(default_factory=list)
-    """What a callback of the running solve raised (:func:`_guarded`), for the solve to
-    raise when Ipopt returns."""
+    callback_errors: list | None = None
+    """While a solve runs: what its callbacks raised, (error, whether it ends the solve)
+    (:func:`_guarded`); None outside a solve."""
     cache: dict = field(default_factory=dict)
 
     @property
@@ -191,8 +191,10 @@ class Statement:
         return np.array([s.value(float(zi)) for s, zi in zip(self.scalings, z, strict=True)])
 
     def criticals(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Forward criticals (Hz) and d W / d z at z (cached per z)."""
-        key = tuple(np.round(z, 15))
+        """Forward criticals (Hz) and d W / d z at z (cached per z and model: undamped or
+        damped)."""
+        point = tuple(np.round(z, 15))
+        key = ("damped" if self.damped else "undamped",) + point
         if key not in self.cache:
             self.evaluations += 1
             if self.damped:
@@ -204,10 +206,10 @@ class Statement:
             scale = np.array([s.dvalue_dz(float(zi)) for s, zi in zip(self.scalings, z,
                                                                         strict=True)])
             self.cache = {k: v for k, v in self.cache.items()  # keep this point's others
-                          if k[0] in ("forces", "stability", "modes") and k[1:] == key}
+                          if k[0] in ("forces", "stability", "modes") and k[1:] == point}
             self.cache[key] = (speeds, dv * scale[None, :])
             if not self.damped:
-                self.cache[("modes",) + key] = modes
+                self.cache[("modes",) + point] = modes
         return self.cache[key]
 
     def exact_hessian(self) -> bool:
@@ -448,6 +450,9 @@ def objective(statement: Statement) -> Callable:
 def _scaled_sum(statement: Statement, x, indices: list[int]):
     """sum_j value_j(x_j) over ``indices`` as one CasADi expression (vectorised: a Python sum
     of per-variable terms cost ~1 ms of symbol building per solve on 5 masses)."""
+    symbolic = isinstance(x, (casadi.MX, casadi.SX))
+    x = x if symbolic else np.asarray(x, dtype=float)  # numbers give a float
+    exp, total_of = (casadi.exp, casadi.sum1) if symbolic else (np.exp, np.sum)
     total = 0.0
     for log in (True, False):
         js = [j for j in indices if statement.scalings[j].log == log]
@@ -455,23 +460,58 @@ def _scaled_sum(statement: Statement, x, indices: list[int]):
             continue
         lower = np.array([statement.scalings[j].lower for j in js])
         upper = np.array([statement.scalings[j].upper for j in js])
-        total += casadi.sum1(lower * casadi.exp(x[js] * np.log(upper / lower)) if log
-                             else lower + x[js] * (upper - lower))
-    return total
+        total += total_of(lower * exp(x[js] * np.log(upper / lower)) if log
+                          else lower + x[js] * (upper - lower))
+    return total if symbolic else float(total)
 
 
-def _guarded(errors: list, evaluate: Callable):
-    """evaluate(), or None when it raised: the error is kept in ``errors`` for the solve to
-    raise when Ipopt returns (raised inside a callback, CasADi would print it and end the
-    solve as Invalid_Number_Detected, the error lost), and nothing more of that solve is
-    evaluated (None at once). KeyboardInterrupt included: Ctrl-C ends the solve."""
-    if errors:
-        return None
+FAILED_EVALUATION_STATUSES = ("Invalid_Number_Detected", "Restoration_Failed",
+                              "Error_In_Step_Computation")
+"""Ipopt's ends that a failed evaluation causes: with a callback's error recorded, the solve
+raises that error instead (:func:`_guarded`)."""
+FAILURES_IN_A_ROW = 20
+"""This many failed evaluations without a successful one between end the solve: the model
+fails everywhere Ipopt looks (left alone, Ipopt cut back its steps for 200 iterations, 10^4
+evaluations, on multi_support with an error injected in every evaluation)."""
+
+
+def _guarded(owner, evaluate: Callable, fatal: bool = False) -> bool:
+    """Run ``evaluate()`` (it writes CasADi's output) and say whether it succeeded.
+
+    Inside a solve (``owner.callback_errors`` a list) an error is kept there instead of
+    raised: raised inside a callback, CasADi would print it and Ipopt treat the evaluation
+    as failed, the error lost. Ipopt cuts back a trial step whose evaluation failed and goes
+    on; the solve raises the last error only when its run ends on a failed evaluation
+    (FAILED_EVALUATION_STATUSES). KeyboardInterrupt (Ctrl-C), or any error when ``fatal``
+    (the progress report), ends the solve: the solve raises it, and nothing more is
+    evaluated; so do FAILURES_IN_A_ROW failed evaluations. The list keeps the failures
+    since the last successful evaluation (Ipopt got past those before). Outside a solve
+    (``owner`` None, or its list None) errors are raised."""
+    errors = getattr(owner, "callback_errors", None)
+    if errors is None:
+        evaluate()
+        return True
+    if any(stop for _, stop in errors):
+        return False
     try:
-        return evaluate()
-    except BaseException as error:  # noqa: BLE001 - raised again by the solve
-        errors.append(error)
-        return None
+        evaluate()
+        errors.clear()
+        return True
+    except Exception as error:  # noqa: BLE001 - raised by the solve (above)
+        errors.append((error, fatal or len(errors) + 1 >= FAILURES_IN_A_ROW))
+    except BaseException as error:  # KeyboardInterrupt, SystemExit
+        errors.append((error, True))
+    return False
+
+
+def _raise_callback_errors(statement, status: str) -> None:
+    """Raise what the solve's callbacks raised (:func:`_guarded`), when it ended the run."""
+    errors = statement.callback_errors or []
+    stops = [error for error, stop in errors if stop]
+    if stops:
+        raise stops[-1]
+    if errors and status in FAILED_EVALUATION_STATUSES:
+        raise errors[-1][0]
 
 
 def _read(buffer) -> np.ndarray:
@@ -490,11 +530,12 @@ class VectorCallback(casadi.Callback):
     cache makes the second call for the same x free)."""
 
     def __init__(self, name: str, evaluate: Callable, size: int, count: int,
-                 errors: list | None = None) -> None:
+                 owner=None) -> None:
         casadi.Callback.__init__(self)
         self._evaluate, self.size, self.count = evaluate, size, count
-        self.errors = [] if errors is None else errors
-        """Where an evaluation's error goes (:func:`_guarded`)."""
+        self.owner = owner
+        """Whose solve records an evaluation's error (:func:`_guarded`): a Statement, or
+        None (errors raised)."""
         self._last: tuple[bytes, tuple] | None = None
         self.construct(name, {})
 
@@ -525,11 +566,8 @@ class VectorCallback(casadi.Callback):
         return True
 
     def eval_buffer(self, arg, res):
-        value = _guarded(self.errors, lambda: self.evaluate(_read(arg[0]))[0])
-        if value is None:
-            return 1
-        _write(res[0], value)
-        return 0
+        return 0 if _guarded(self.owner, lambda: _write(res[0], self.evaluate(
+            _read(arg[0]))[0])) else 1
 
     def has_jacobian(self):
         return True
@@ -565,11 +603,8 @@ class _Jacobian(casadi.Callback):
         return True
 
     def eval_buffer(self, arg, res):
-        value = _guarded(self.outer.errors, lambda: self.outer.evaluate(_read(arg[0]))[1])
-        if value is None:
-            return 1
-        _write(res[0], value)
-        return 0
+        return 0 if _guarded(self.outer.owner, lambda: _write(res[0], self.outer.evaluate(
+            _read(arg[0]))[1])) else 1
 
 
 def constraint_callback(statement: Statement, splits: list[int],
@@ -585,7 +620,7 @@ def constraint_callback(statement: Statement, splits: list[int],
         pad = count - len(g)
         return np.r_[g, -np.ones(pad)], np.vstack([J, np.zeros((pad, size))])
 
-    return VectorCallback("constraints", evaluate, size, count, statement.callback_errors)
+    return VectorCallback("constraints", evaluate, size, count, statement)
 
 
 class _ConstraintHessian(casadi.Callback):
@@ -617,12 +652,8 @@ class _ConstraintHessian(casadi.Callback):
         return True
 
     def eval_buffer(self, arg, res):
-        value = _guarded(self.statement.callback_errors, lambda: constraint_hessian(
-            self.statement, _read(arg[0]), self.splits, _read(arg[1])))
-        if value is None:
-            return 1
-        _write(res[0], value)
-        return 0
+        return 0 if _guarded(self.statement, lambda: _write(res[0], constraint_hessian(
+            self.statement, _read(arg[0]), self.splits, _read(arg[1])))) else 1
 
 
 def _lagrangian_hessian(statement: Statement, splits: list[int], x, f, count: int
@@ -643,11 +674,10 @@ class _Progress(casadi.Callback):
     """Ipopt's iteration callback: records (objective, constraint violation) per iteration
     and hands them to ``report``."""
 
-    def __init__(self, size: int, count: int, report: Callable | None, errors: list
-                 ) -> None:
+    def __init__(self, size: int, count: int, report: Callable | None, owner) -> None:
         casadi.Callback.__init__(self)
         self.size, self.count, self.report, self.history = size, count, report, []
-        self.errors = errors
+        self.owner = owner
         self.construct("progress", {})
 
     def get_n_in(self):
@@ -669,10 +699,10 @@ class _Progress(casadi.Callback):
         return casadi.Sparsity.dense(*sizes[name])
 
     def eval(self, arg):
-        # 1 stops Ipopt: after an error of this solve's callbacks, or one of ``report``
-        return [0 if _guarded(self.errors, lambda: self._record(arg)) else 1]
+        # 1 stops Ipopt: after Ctrl-C in a callback, or an error of ``report``
+        return [0 if _guarded(self.owner, lambda: self._record(arg), fatal=True) else 1]
 
-    def _record(self, arg) -> bool:
+    def _record(self, arg) -> None:
         names = [casadi.nlpsol_out(i) for i in range(casadi.nlpsol_n_out())]
         values = dict(zip(names, arg, strict=True))
         g = np.array(values["g"]).ravel()
@@ -682,7 +712,6 @@ class _Progress(casadi.Callback):
         self.history.append(entry)
         if self.report:
             self.report(entry)
-        return True
 
 
 def _extra_start(statement: Statement, start: np.ndarray) -> float:
@@ -751,10 +780,10 @@ def _ipopt(statement: Statement, g: VectorCallback, start: np.ndarray, splits: l
     nz = len(statement.targets)
     size = nz + statement.margin_variable
     kept = len(statement.callbacks)  # a user objective's callbacks live for this run only
-    statement.callback_errors.clear()
+    statement.callback_errors = []
     try:
         x = casadi.MX.sym("x", size)
-        progress = _Progress(size, g.count, report, statement.callback_errors)
+        progress = _Progress(size, g.count, report, statement)
         f = objective(statement)(x)
         hessian, row_hessians = LIMITED_MEMORY_OPTIONS, None
         if statement.exact_hessian():  # the callback stays alive until this returns
@@ -773,10 +802,9 @@ def _ipopt(statement: Statement, g: VectorCallback, start: np.ndarray, splits: l
         multipliers = {"lam_x0": warm.multipliers[0], "lam_g0": warm.multipliers[1]} \
             if warm else {}
         out = solver(x0=x0, lbx=lbx, ubx=ubx, ubg=0.0, **multipliers)
-        if statement.callback_errors:
-            raise statement.callback_errors[0]
+        _raise_callback_errors(statement, solver.stats()["return_status"])
     finally:
-        statement.callback_errors.clear()
+        statement.callback_errors = None
         del statement.callbacks[kept:]
     stats = solver.stats()
     return Solution(np.array(out["x"]).ravel(), stats["return_status"], stats["iter_count"],

@@ -43,7 +43,8 @@ model evaluations; the ratio with them is printed too. Ipopt gets the exact Hess
 the NLP has one (:meth:`~optirotor.optimize.nlp.Statement.exact_hessian`: the band rows of
 an isotropic affine design), timed in its runs. Every final design is analysed once more
 here (``optirotor.analyze`` of ``design.with_values``): whether every check passes, and
-its objective. A run is timed best of 7 when one run is cheap (< 2 s), else once. One BLAS
+its objective. A run is timed best of 7 when one run is cheap (< 2 s), else once; the
+methods' runs are interleaved (one of each per round: the same machine state). One BLAS
 thread (optirotor sets it on import). The committed output is
 results/benchmark_optimize.txt. The machine is shared: read ratios, not absolute times.
 """
@@ -190,7 +191,7 @@ class ValuesOnly:
 def values_only(statement: Statement) -> Statement:
     """The statement on :class:`ValuesOnly` (own counter and cache)."""
     return dataclasses.replace(statement, model=ValuesOnly(statement.model), evaluations=0,
-                               cache={}, callbacks=[])
+                               cache={}, callbacks=[], solvers={})
 
 
 def check_same_values(statement: Statement, fd: Statement) -> None:
@@ -262,25 +263,34 @@ def counting_force_sweeps(sweeps: list[int]):
     return mock.patch.object(forces, "bearing_force_amplitudes", counted)
 
 
-def measure(statement: Statement, run, solver, splits: list[int]) -> dict:
-    """Best wall time (REPEATS runs when cheap), model evaluations and the outcome."""
-    runs = []  # (seconds, outcome)
-    while len(runs) < (REPEATS if not runs or runs[0][0] < CHEAP_S else 1):
-        statement.evaluations, statement.cache, sweeps = 0, {}, [0]
-        statement.damped = False  # a search may have left the damped criticals on
-        with counting_force_sweeps(sweeps) if force_limits(statement) else nullcontext():
-            begin = time.perf_counter()
-            outcome = run(statement, solver, splits)
-            seconds = time.perf_counter() - begin
-        outcome.update(evaluations=statement.evaluations, force_sweeps=sweeps[0])
-        runs.append((seconds, outcome))
-    seconds, best = min(runs, key=lambda r: r[0])
-    counts = {(o["evaluations"], o["force_sweeps"]) for _, o in runs}
-    # the optimiser's time, best of the same runs on its own (not the best total's share)
-    optimiser = min(t - o["analysis_seconds"] for t, o in runs)
-    best.update(seconds=seconds, optimiser_seconds=optimiser, runs=len(runs),
-                evaluations_differ=len(counts) > 1)
-    return best
+def measure(methods: list[tuple[str, Statement, object]], run, splits: list[int]
+            ) -> dict[str, dict]:
+    """Per method (label, statement, solver): best wall time (REPEATS runs when cheap),
+    model evaluations and the outcome. The methods' runs are interleaved, one run of each
+    per round, so that all of them see the same state of the shared machine."""
+    runs: dict[str, list] = {label: [] for label, _, _ in methods}  # (seconds, outcome)
+    for round_ in range(REPEATS):
+        for label, statement, solver in methods:
+            if round_ and runs[label][0][0] >= CHEAP_S:
+                continue  # an expensive run is timed once
+            statement.evaluations, statement.cache, sweeps = 0, {}, [0]
+            statement.damped = False  # a search may have left the damped criticals on
+            with counting_force_sweeps(sweeps) if force_limits(statement) else nullcontext():
+                begin = time.perf_counter()
+                outcome = run(statement, solver, splits)
+                seconds = time.perf_counter() - begin
+            outcome.update(evaluations=statement.evaluations, force_sweeps=sweeps[0])
+            runs[label].append((seconds, outcome))
+    out = {}
+    for label, timed in runs.items():
+        seconds, best = min(timed, key=lambda r: r[0])
+        counts = {(o["evaluations"], o["force_sweeps"]) for _, o in timed}
+        # the optimiser's time, best of the same runs on its own (not the best total's share)
+        optimiser = min(t - o["analysis_seconds"] for t, o in timed)
+        best.update(seconds=seconds, optimiser_seconds=optimiser, runs=len(timed),
+                    evaluations_differ=len(counts) > 1)
+        out[label] = best
+    return out
 
 
 def force_limits(statement: Statement) -> int:
@@ -361,9 +371,10 @@ def benchmark(name: str, problem: optirotor.Problem) -> dict:
     splits, split_info = driver_split(problem, statement)
     print(f"  {name}: split {splits}", file=sys.stderr, flush=True)
     rows = {}
-    for label, solver in METHODS.items():
-        for kind, run in (("nlp", run_nlp), ("search", run_search)):
-            outcome = measure(statement if label == REFERENCE else fd, run, solver, splits)
+    methods = [(label, statement if label == REFERENCE else fd, solver)
+               for label, solver in METHODS.items()]
+    for kind, run in (("nlp", run_nlp), ("search", run_search)):
+        for label, outcome in measure(methods, run, splits).items():
             outcome.update(verify(statement, outcome["z"]))
             rows[label, kind] = outcome
             print(f"  {name}: {label}, {kind}: {outcome['evaluations']} evaluations, "
@@ -581,7 +592,8 @@ def report(results: list[dict]) -> str:
         "sweeps: force-limit sweeps of the NLP's force rows (one per new point, on top of its "
         "eigen-solve); analyses: optirotor.analyze calls in the search (not in evals), 'in s' "
         "the wall time they took; * after evals: the counts differed between repeats",
-        f"wall s: best of {REPEATS} when one run < {CHEAP_S:g} s, else one run ('runs'); "
+        f"wall s: best of {REPEATS} when one run < {CHEAP_S:g} s, else one run ('runs'), "
+        "the methods' runs interleaved (one of each per round); "
         "objective: the NLP's (support mass / reference mass); solver: converged or not in its "
         "last solve; checks: optirotor.analyze of the final design (an 'nlp' design sits on "
         "the undamped margin and misses the damped one by O(zeta^2): FAIL is expected there)",

@@ -711,3 +711,41 @@ def test_the_criticals_cache_tells_the_undamped_model_from_the_damped_one():
         statement.damped = flag
         np.testing.assert_array_equal(statement.criticals(z)[0], reference.criticals(z)[0])
     assert not np.array_equal(undamped.criticals(z)[0], damped.criticals(z)[0])
+
+
+@pytest.mark.parametrize("path", [DESIGN, MULTI_SUPPORT])
+def test_a_kept_solver_gives_a_fresh_solvers_result_to_the_bit(path, monkeypatch):
+    # Ipopt's solvers are built once per constraint structure and kept on the statement:
+    # a later solve with other margins, and a whole search after another, give what a
+    # fresh statement gives, bit for bit (the kept rows take the new margins and forget
+    # their last point), and no solver is built again
+    import casadi
+
+    from optirotor.optimize import nlp
+    from optirotor.optimize.driver import search
+    from optirotor.optimize.nlp import initial_margins, solve
+
+    built = []
+    original = casadi.nlpsol
+    monkeypatch.setattr(nlp.casadi, "nlpsol", lambda *a, **k: built.append(1) or original(*a, **k))
+    problem = optirotor.load_problem(path)
+    kept = transcribe(problem)
+    z = start_point(kept)
+    splits = split(kept, z)
+    tighter = [(below + 2e-3, above + 1e-3) for below, above in initial_margins(kept)]
+    end = solve(kept, z, splits, initial_margins(kept)).x[:len(z)]
+    again = solve(kept, end, splits, tighter)  # from the point the kept rows saw last
+    assert len(built) == 1
+    fresh = solve(transcribe(problem), end, splits, tighter)
+    assert again.iterations == fresh.iterations and again.status == fresh.status
+    np.testing.assert_array_equal(again.x, fresh.x)
+    np.testing.assert_array_equal(again.constraints, fresh.constraints)
+    assert [h["x"] for h in again.history] == [h["x"] for h in fresh.history]
+
+    first = search(kept, z, splits=splits)
+    count = len(built)
+    second = search(kept, z, splits=splits)
+    assert len(built) == count  # the second search built nothing
+    for a, b in ((second, first), (second, search(transcribe(problem), z, splits=splits))):
+        assert a["iterations"] == b["iterations"] and a["values"] == b["values"]
+        assert a["history"] == b["history"] and a["verified"] == b["verified"]

@@ -138,7 +138,10 @@ class Statement:
     count, model: :attr:`Solution.rows`); else, or None, a cold start. Set by the driver
     for the re-solves of a search."""
     callbacks: list = field(default_factory=list)
-    """CasADi callbacks a solve uses (kept alive while it runs, dropped after)."""
+    """CasADi callbacks a user objective's expression uses (while it is built: a solver
+    then keeps its own, :func:`_solver`)."""
+    solvers: dict = field(default_factory=dict, repr=False)
+    """Ipopt solvers built for this statement, per constraint structure (:func:`_solver`)."""
     callback_errors: list | None = None
     """While a solve runs: what its callbacks raised, (error, whether it ends the solve)
     (:func:`_guarded`); None outside a solve."""
@@ -442,27 +445,10 @@ def objective(statement: Statement) -> Callable:
             return -x[nz]
         if statement.objective == "min_peak_force":
             return x[nz]  # the largest force over the limits, in units of each cap
-        return (fixed + _scaled_sum(statement, x, list(masses.values()))) / reference  # O(1)
+        total = fixed + sum(statement.scalings[j].value(x[j]) for j in masses.values())
+        return total / reference  # O(1) for Ipopt
 
     return f
-
-
-def _scaled_sum(statement: Statement, x, indices: list[int]):
-    """sum_j value_j(x_j) over ``indices`` as one CasADi expression (vectorised: a Python sum
-    of per-variable terms cost ~1 ms of symbol building per solve on 5 masses)."""
-    symbolic = isinstance(x, (casadi.MX, casadi.SX))
-    x = x if symbolic else np.asarray(x, dtype=float)  # numbers give a float
-    exp, total_of = (casadi.exp, casadi.sum1) if symbolic else (np.exp, np.sum)
-    total = 0.0
-    for log in (True, False):
-        js = [j for j in indices if statement.scalings[j].log == log]
-        if not js:
-            continue
-        lower = np.array([statement.scalings[j].lower for j in js])
-        upper = np.array([statement.scalings[j].upper for j in js])
-        total += total_of(lower * exp(x[js] * np.log(upper / lower)) if log
-                          else lower + x[js] * (upper - lower))
-    return total if symbolic else float(total)
 
 
 FAILED_EVALUATION_STATUSES = ("Invalid_Number_Detected", "Restoration_Failed",
@@ -611,16 +597,24 @@ def constraint_callback(statement: Statement, splits: list[int],
                         margins: list[tuple[float, float]], size: int) -> VectorCallback:
     """g(x) with its exact Jacobian, padded to a fixed row count (the "above" row of a band
     vanishes when no critical lies above it: a satisfied -1 row takes its place)."""
-    forces = sum(len(speeds) for _, speeds, _ in statement.forces)
-    forces *= 2 if statement.objective == "min_peak_force" else 1
-    count = sum((n >= 1) + 1 for n in splits) + forces + statement.stability_rows
+    count = row_count(statement, splits)
 
     def evaluate(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        g, J = constraints(statement, x, splits, margins)
+        g, J = constraints(statement, x, splits, callback.margins)
         pad = count - len(g)
         return np.r_[g, -np.ones(pad)], np.vstack([J, np.zeros((pad, size))])
 
-    return VectorCallback("constraints", evaluate, size, count, statement)
+    callback = VectorCallback("constraints", evaluate, size, count, statement)
+    callback.margins = margins
+    """The rows' margins: a cached solver's next solve sets its own (:func:`_solver`)."""
+    return callback
+
+
+def row_count(statement: Statement, splits: list[int]) -> int:
+    """How many rows g has with these splits (a vanished "above" row padded)."""
+    forces = sum(len(speeds) for _, speeds, _ in statement.forces)
+    forces *= 2 if statement.objective == "min_peak_force" else 1
+    return sum((n >= 1) + 1 for n in splits) + forces + statement.stability_rows
 
 
 class _ConstraintHessian(casadi.Callback):
@@ -755,45 +749,78 @@ def solve(statement: Statement, start: np.ndarray, splits: list[int],
     """One Ipopt run from ``start`` (z) with the band splits and margins fixed; warm-started
     from :attr:`Statement.warm_start` when its rows are these, and run again cold when that
     does not end in Solve_Succeeded (the iterations and history of both are kept)."""
-    size = len(statement.targets) + statement.margin_variable
     if statement.min_log_dec is not None:  # the modes in range at the start: fixed rows
         statement.stability_rows = len(statement.log_decrements(start)[0])
-    g = constraint_callback(statement, splits, margins, size)
-    rows = constraint_rows(statement, splits, g.count)
+    rows = constraint_rows(statement, splits, row_count(statement, splits))
     warm = statement.warm_start
+    run = (statement, start, splits, margins, rows)
     if warm is None or warm.multipliers is None or warm.rows != rows:
-        return _ipopt(statement, g, start, splits, rows, None, report, max_iterations)
-    first = _ipopt(statement, g, start, splits, rows, warm, report, max_iterations)
+        return _ipopt(*run, None, report, max_iterations)
+    first = _ipopt(*run, warm, report, max_iterations)
     if first.status == "Solve_Succeeded":
         return first
-    cold = _ipopt(statement, g, start, splits, rows, None, report, max_iterations)
+    cold = _ipopt(*run, None, report, max_iterations)
     return dataclasses.replace(cold, iterations=first.iterations + cold.iterations,
                                history=first.history + cold.history)
 
 
-def _ipopt(statement: Statement, g: VectorCallback, start: np.ndarray, splits: list[int],
-           rows: tuple, warm: Solution | None, report: Callable | None,
-           max_iterations: int) -> Solution:
-    """One Ipopt run on the constraints ``g``: cold, or from ``warm``'s extra variable and
-    multipliers. An error raised by the model (or by ``report``) inside a callback ends the
-    run and is raised here, as itself."""
-    nz = len(statement.targets)
-    size = nz + statement.margin_variable
-    kept = len(statement.callbacks)  # a user objective's callbacks live for this run only
-    statement.callback_errors = []
-    try:
+@dataclass
+class _Solver:
+    """An Ipopt solver built for one constraint structure, with the callbacks it calls."""
+
+    function: casadi.Function
+    g: VectorCallback
+    progress: _Progress
+    exact: bool
+    """Whether it has the exact Hessian of the Lagrangian (else a limited-memory one)."""
+    keep: list
+    """Callbacks CasADi needs alive as long as the solver (row Hessian, user objective)."""
+
+
+def _solver(statement: Statement, splits: list[int], margins: list[tuple[float, float]],
+            rows: tuple, warm: bool, max_iterations: int) -> _Solver:
+    """The Ipopt solver of these rows (:func:`constraint_rows`), cold or warm-started, built
+    once per statement and kept (:attr:`Statement.solvers`: the searches of a multi-start,
+    a search's rounds and ``explore --optimize`` reuse it; building one costs ~2-4 ms of
+    CasADi and Ipopt set-up on the 25-variable benchmark). Its rows get ``margins``."""
+    exact = statement.exact_hessian()
+    key = (rows, warm, max_iterations, exact)
+    built = statement.solvers.get(key)
+    if built is None:
+        size = len(statement.targets) + statement.margin_variable
+        g = constraint_callback(statement, splits, margins, size)
+        kept = len(statement.callbacks)
         x = casadi.MX.sym("x", size)
-        progress = _Progress(size, g.count, report, statement)
+        progress = _Progress(size, g.count, None, statement)
         f = objective(statement)(x)
-        hessian, row_hessians = LIMITED_MEMORY_OPTIONS, None
-        if statement.exact_hessian():  # the callback stays alive until this returns
+        keep = statement.callbacks[kept:]  # a user objective's: they live with the solver
+        del statement.callbacks[kept:]
+        hessian = LIMITED_MEMORY_OPTIONS
+        if exact:
             function, row_hessians = _lagrangian_hessian(statement, splits, x, f, g.count)
             hessian = {"hess_lag": function}
+            keep.append(row_hessians)
         solver = casadi.nlpsol("design", "ipopt", {"x": x, "f": f, "g": g(x)},
                                {**IPOPT_OPTIONS, **hessian,
                                 **(WARM_START_OPTIONS if warm else {}),
                                 "ipopt.max_iter": max_iterations,
                                 "iteration_callback": progress})
+        built = statement.solvers[key] = _Solver(solver, g, progress, exact, keep)
+    built.g.margins, built.g._last = margins, None  # its last point had other margins
+    return built
+
+
+def _ipopt(statement: Statement, start: np.ndarray, splits: list[int],
+           margins: list[tuple[float, float]], rows: tuple, warm: Solution | None,
+           report: Callable | None, max_iterations: int) -> Solution:
+    """One Ipopt run on the rows with these splits and margins: cold, or from ``warm``'s
+    extra variable and multipliers. An error raised by the model (or by ``report``) inside
+    a callback that ends the run is raised here, as itself (:func:`_guarded`)."""
+    nz = len(statement.targets)
+    built = _solver(statement, splits, margins, rows, warm is not None, max_iterations)
+    built.progress.history, built.progress.report = [], report
+    statement.callback_errors = []
+    try:
         extra = warm.x[nz:] if warm else [_extra_start(statement, start)]
         x0 = np.r_[start, extra if statement.margin_variable else []]
         low, high = (-1.0, 1.0) if statement.objective == "max_margin" else (0.0, 1e6)
@@ -801,13 +828,14 @@ def _ipopt(statement: Statement, g: VectorCallback, start: np.ndarray, splits: l
         ubx = np.r_[np.ones(nz), [high] if statement.margin_variable else []]
         multipliers = {"lam_x0": warm.multipliers[0], "lam_g0": warm.multipliers[1]} \
             if warm else {}
-        out = solver(x0=x0, lbx=lbx, ubx=ubx, ubg=0.0, **multipliers)
-        _raise_callback_errors(statement, solver.stats()["return_status"])
+        out = built.function(x0=x0, lbx=lbx, ubx=ubx, ubg=0.0, **multipliers)
+        _raise_callback_errors(statement, built.function.stats()["return_status"])
     finally:
         statement.callback_errors = None
-        del statement.callbacks[kept:]
+        built.progress.report = None
+    solver, progress = built.function, built.progress
     stats = solver.stats()
     return Solution(np.array(out["x"]).ravel(), stats["return_status"], stats["iter_count"],
                     float(out["f"]), np.array(out["g"]).ravel(), progress.history, splits,
                     (np.array(out["lam_x"]).ravel(), np.array(out["lam_g"]).ravel()), rows,
-                    "exact" if row_hessians is not None else "limited-memory")
+                    "exact" if built.exact else "limited-memory")

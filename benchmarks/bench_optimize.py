@@ -275,11 +275,13 @@ def measure(methods: list[tuple[str, Statement, object]], run, splits: list[int]
                 continue  # an expensive run is timed once
             statement.evaluations, statement.cache, sweeps = 0, {}, [0]
             statement.damped = False  # a search may have left the damped criticals on
+            solvers = len(statement.solvers)
             with counting_force_sweeps(sweeps) if force_limits(statement) else nullcontext():
                 begin = time.perf_counter()
                 outcome = run(statement, solver, splits)
                 seconds = time.perf_counter() - begin
-            outcome.update(evaluations=statement.evaluations, force_sweeps=sweeps[0])
+            outcome.update(evaluations=statement.evaluations, force_sweeps=sweeps[0],
+                           solvers_built=len(statement.solvers) - solvers)
             runs[label].append((seconds, outcome))
     out = {}
     for label, timed in runs.items():
@@ -287,8 +289,11 @@ def measure(methods: list[tuple[str, Statement, object]], run, splits: list[int]
         counts = {(o["evaluations"], o["force_sweeps"]) for _, o in timed}
         # the optimiser's time, best of the same runs on its own (not the best total's share)
         optimiser = min(t - o["analysis_seconds"] for t, o in timed)
+        first_seconds, first = timed[0]  # Ipopt's solvers: built in the first run
         best.update(seconds=seconds, optimiser_seconds=optimiser, runs=len(timed),
-                    evaluations_differ=len(counts) > 1)
+                    evaluations_differ=len(counts) > 1,
+                    first_optimiser_seconds=first_seconds - first["analysis_seconds"],
+                    solvers_built=sum(o["solvers_built"] for _, o in timed))
         out[label] = best
     return out
 
@@ -549,6 +554,16 @@ def explanation(results: list[dict]) -> list[str]:
             f"round, its cost varying with the design; {rounds}. With them in the wall time, "
             f"an optimiser needing Ipopt's {ours['analyses']} analyses could not do better "
             f"than {bound:.1f}x here (SLSQP's whole search over those analyses alone).")
+        if ours["runs"] > 1:
+            first = ours["first_optimiser_seconds"]
+            cold = ", ".join(f"{optimiser_seconds(bench['rows'][label, 'search']) / first:.2f}x"
+                             f" ({label.split(', ')[-1]})" for label in list(METHODS)[1:])
+            lines.append(
+                f"  {pad}  Ipopt's solvers are built once per constraint structure and kept "
+                f"(Statement.solvers): its {ours['runs']} search runs built "
+                f"{ours['solvers_built']} (the rest were built by the earlier runs), the "
+                f"first {first:.3f} s without the analyses (SLSQP's best over it: {cold}), "
+                "the repeats reusing them as a multi-start's searches do.")
         for label in METHODS:
             row = bench["rows"][label, "search"]
             if not row["passed"] and not row["nlp_feasible"]:

@@ -749,3 +749,33 @@ def test_a_kept_solver_gives_a_fresh_solvers_result_to_the_bit(path, monkeypatch
     for a, b in ((second, first), (second, search(transcribe(problem), z, splits=splits))):
         assert a["iterations"] == b["iterations"] and a["values"] == b["values"]
         assert a["history"] == b["history"] and a["verified"] == b["verified"]
+
+
+def test_a_model_no_variable_moves_gives_the_same_roots_from_the_eigenvalues_alone():
+    # no derivative touches the pencil (a values-only model for finite differences, or
+    # only damping variables): the roots come from LAPACK's eigenvalues without the
+    # eigenvectors, the same to the bit as with them; the slopes are zero; modes only
+    # when asked for (the exact Hessian's recomputation)
+    from optirotor.optimize.sensitivity import forward_modes
+
+    statement = transcribe(optirotor.load_problem(MULTI_SUPPORT))
+
+    class Unmoved:  # the model with every derivative zero
+        def __init__(self, model):
+            self.model = model
+            self.zero = np.zeros((1, *model.base.M.shape))
+
+        def __getattr__(self, name):
+            return getattr(self.model, name)
+
+        def derivatives(self, values):
+            return (self.zero,) * 4
+
+    unmoved = Unmoved(statement.model)
+    for z in np.random.default_rng(2).uniform(0.0, 1.0, (20, len(statement.targets))):
+        values = statement.values(z)
+        speeds, _, _ = forward_modes(statement.model, values)
+        alone, slopes, modes = forward_modes(unmoved, values)
+        np.testing.assert_array_equal(alone, speeds)
+        assert not slopes.any() and modes is None
+    assert forward_modes(unmoved, values, modes=True)[2] is not None

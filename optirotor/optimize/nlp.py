@@ -235,7 +235,7 @@ class Statement:
         modes = self.cache.get(("modes",) + key)
         if modes is None:  # the cache held this point's damped criticals, or no plane model
             self.evaluations += 1
-            _, _, modes = forward_modes(self.model, self.values(z))
+            _, _, modes = forward_modes(self.model, self.values(z), modes=True)
         if modes is None:
             raise NumericalError("the exact Hessian needs the complex-coordinate model of an "
                                  "isotropic design, and this design is not isotropic here")

@@ -94,13 +94,20 @@ def forward_criticals(model, values: np.ndarray
     return speeds, slopes
 
 
-def forward_modes(model, values: np.ndarray
+def forward_modes(model, values: np.ndarray, modes: bool = False
                   ) -> tuple[np.ndarray, np.ndarray, PlaneModes | None]:
     """:func:`forward_criticals` and, for an isotropic design, its complex-coordinate modes
-    (None otherwise)."""
+    (None otherwise). When no variable touches the pencil (every derivative zero: a
+    values-only model for finite differences, or only damping variables) the slopes are
+    zero and an isotropic design's roots come from the eigenvalues alone (the same roots,
+    without the eigenvectors), with no modes unless ``modes``."""
     M, K, _, G = model.matrices(values)
     dM, dK, _, dG = model.derivatives(values)
     touched = _touched_entries(model, (dM, dK, dG))
+    if not modes and not any(len(rows) for rows, _ in touched):
+        mu = _plane_values(model, M, K, G)
+        if mu is not None:
+            return np.sqrt(mu) / TWO_PI, np.zeros((len(mu), dK.shape[0])), None
     B = M - 1j * G
     roots = _plane_roots(model, M, K, G)
     if roots is not None:
@@ -178,14 +185,20 @@ def critical_hessians(model, modes: PlaneModes, indices: list[int]
     return slopes, hessians
 
 
-def _pencil_roots(M: np.ndarray, K: np.ndarray, B: np.ndarray
+def _pencil_roots(M: np.ndarray, K: np.ndarray, B: np.ndarray, vectors: bool = True
                   ) -> tuple[np.ndarray, np.ndarray]:
     """Real positive roots mu (ascending) of (K - mu B) x = 0 with the massless dofs of M
-    condensed statically, and x on every dof."""
+    condensed statically, and x on every dof (not computed, None, unless ``vectors``:
+    LAPACK's eigenvalues alone, which are the same)."""
     n = M.shape[0]
     massless = np.flatnonzero(np.diag(M) == 0.0)
     kept = np.setdiff1d(np.arange(n), massless)
     K_kept, recovery = condense_static(K, massless.tolist(), kept.tolist())
+    if not vectors:
+        mu = scipy.linalg.eigvals(K_kept, B[np.ix_(kept, kept)])
+        real = np.isfinite(mu) & (np.abs(mu.imag) <= REAL_TOLERANCE * np.abs(mu)) & \
+            (mu.real > 0)
+        return np.sort(mu[real].real), None
     mu, vectors = scipy.linalg.eig(K_kept, B[np.ix_(kept, kept)])
     real = np.isfinite(mu) & (np.abs(mu.imag) <= REAL_TOLERANCE * np.abs(mu)) & (mu.real > 0)
     mu, vectors = mu[real].real, vectors[:, real]
@@ -228,6 +241,21 @@ def _plane_roots(model, M: np.ndarray, K: np.ndarray, G: np.ndarray
     b = m - g
     mu, vectors = _pencil_roots(m, k, b)
     return mu, lift @ vectors, PlaneModes(mu, vectors, k, b)
+
+
+def _plane_values(model, M: np.ndarray, K: np.ndarray, G: np.ndarray) -> np.ndarray | None:
+    """:func:`_plane_roots`' roots alone (no eigenvectors); None when not isotropic."""
+    from optirotor.methods.isotropic import plane_block
+
+    structure = _plane_structure(model)
+    if structure is None:
+        return None
+    x, y, sign, _ = structure
+    m, k = plane_block(M, x, y, sign), plane_block(K, x, y, sign)
+    g = plane_block(G, x, y, sign, gyroscopic=True)
+    if m is None or k is None or g is None:
+        return None
+    return _pencil_roots(m, k, m - g, vectors=False)[0]
 
 
 def _plane_structure(model):

@@ -12,10 +12,11 @@ the driver is not run here). SLSQP (``scipy.optimize.minimize(method="SLSQP")``,
 [0, 1], maxiter 200 as Ipopt's max_iter) gets the values only: constraint -g(x) >= 0 without
 a Jacobian, so scipy differences it (2-point, absolute step 1.49e-8 in z), and the objective
 without a gradient. Its model computes values only (:class:`ValuesOnly`: the same matrices and
-eigen-solve, bit for bit, without the exact derivatives, which a finite-difference user would
-not pay for). It runs at ftol 1e-10 (Ipopt's tol) and at scipy's default 1e-6. A model
-evaluation is one dense eigen-solve (``Statement.evaluations``; the counter and the one-point
-cache are reset before every run, so a repeated point costs nothing for either method);
+roots, bit for bit, without the exact derivatives, which a finite-difference user would not
+pay for, nor, for an isotropic design, the eigenvectors they need). It runs at ftol 1e-10
+(Ipopt's tol) and at scipy's default 1e-6. A model evaluation is one dense eigen-solve
+(``Statement.evaluations``; the counter and the one-point cache are reset before every run,
+so a repeated point costs nothing for either method);
 where the NLP carries a problem's force limits as rows, each new point also costs one force
 sweep (counted apart).
 
@@ -173,8 +174,10 @@ class ValuesOnly:
     ``derivatives`` answers for one variable, all zero, so an evaluation's exact-derivative
     sums (:func:`~optirotor.optimize.sensitivity.forward_criticals`, the force sweep's
     du / dv) shrink to one column, while the values (eigen-solve, sweep) are the model's,
-    bit for bit (:func:`check_same_values`). ``Statement`` broadcasts the zero column to
-    every variable; SLSQP never reads it."""
+    bit for bit (:func:`check_same_values`); an isotropic design's roots then come from the
+    eigenvalues alone (:func:`~optirotor.optimize.sensitivity.forward_modes`: no variable
+    moves the pencil). ``Statement`` broadcasts the zero column to every variable; SLSQP
+    never reads it."""
 
     def __init__(self, model) -> None:
         self.model = model
@@ -599,7 +602,8 @@ def report(results: list[dict]) -> str:
         "benchmark: Ipopt + exact derivatives (optirotor) against scipy SLSQP + finite "
         "differences on the same NLP (optirotor.optimize.nlp: variables, start, split, "
         "constraints, objective); one BLAS thread; SLSQP's model evaluates values only (the "
-        "same eigen-solves and sweeps, bit for bit, without the exact derivatives)",
+        "same roots and sweeps, bit for bit, without the exact derivatives and, where the "
+        "design is isotropic, without the eigenvectors)",
         "run 'nlp': one solve from the file's design, margins as declared; run 'search': "
         "driver.search = NLP + optirotor.analyze(scope='checks') verification + margin "
         "tightening, SLSQP in Ipopt's place; both on one split per problem (below)",

@@ -189,3 +189,20 @@ def test_blas_runs_single_threaded_whatever_the_import_order(first, environment,
                           env={**env, **environment}, timeout=120, check=True)
     threads = json.loads(done.stdout.strip().splitlines()[-1])
     assert threads == [min(expected, os.cpu_count() or 1)]
+
+
+def test_result_files_name_data_tables_relative_to_the_problem_file(tmp_path):
+    # a result file must not carry the absolute paths of the machine that wrote it: the
+    # support tables (and their realisations) are named as the problem file names them,
+    # relative to its folder, wherever the problem and the analysis run from
+    import shutil
+
+    folder = tmp_path / "case"
+    shutil.copytree(ROOT / "problems" / "data", folder / "data")
+    shutil.copy(ROOT / "problems" / "aero_hp_rotor_design.toml", folder / "p.toml")
+    out = optirotor.analyze(optirotor.load_problem(folder / "p.toml"), scope="checks")
+    files = [fit["file"] for fits in out.to_dict()["realisations"].values()
+             for fit in fits.values() if isinstance(fit, dict)]
+    assert files and all(f.startswith("data/") for f in files)
+    assert all((folder / f).is_file() for f in files)
+    assert str(tmp_path) not in json.dumps(out.to_dict())

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import os
+from pathlib import Path
 
 import numpy as np
 
@@ -99,7 +101,10 @@ def analyze(problem: Problem, progress=None, scope: str = "full") -> AnalysisRes
     })
     if full:
         extras["zero_speed_modes"] = rest.to_dict()
-    realised = {s.name: s.realisation for s in problem.supports if s.realisation}
+    realised = {s.name: {axis: {**fit, "file": _portable(fit["file"], problem)}
+                         if isinstance(fit, dict) else fit
+                         for axis, fit in s.realisation.items()}
+                for s in problem.supports if s.realisation}
     if realised:
         extras["realisations"] = realised
     if full:
@@ -189,11 +194,25 @@ def _nearest_resonance(problem: Problem, speed_hz: float) -> str | None:
     return best[1] if best else None
 
 
+def _portable(path: str, problem: Problem) -> str:
+    """A data file's path as the result files record it: relative to the problem file's
+    folder (as a problem file names it), not an absolute path of the machine that ran it;
+    absolute when there is no problem file or no relative path (another drive)."""
+    if problem.source is None:
+        return path
+    try:
+        return Path(os.path.relpath(Path(path).resolve(),
+                                    Path(problem.source).resolve().parent)).as_posix()
+    except ValueError:
+        return path
+
+
 def _support_tables(problem: Problem) -> dict:
     """The K_D curves of the tabulated supports (for plots from saved results)."""
     return {s.name: {axis: {"frequency_hz": t.frequency_hz.tolist(),
                             "real": t.dynamic_stiffness.real.tolist(),
-                            "imag": t.dynamic_stiffness.imag.tolist(), "file": t.file,
+                            "imag": t.dynamic_stiffness.imag.tolist(),
+                            "file": _portable(t.file, problem),
                             "resonances_hz": t.resonances_hz()}
                      for axis, t in zip("xy", s.dynamic_stiffness, strict=True)}
             for s in problem.supports if s.tabulated}

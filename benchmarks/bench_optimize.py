@@ -542,8 +542,9 @@ def explanation(results: list[dict]) -> list[str]:
             f"  {pad}  one model evaluation {1e3 * bench['evaluation_s']:.1f} ms with the exact "
             f"derivatives (Ipopt){per_iteration}; {1e3 * bench['values_only_s']:.1f} ms values "
             f"only (SLSQP). Ipopt's NLP time is {ours['seconds'] / cost:.2f} x the cost of its "
-            "evaluations and Hessians (the rest: Ipopt's own linear algebra, CasADi's "
-            "callbacks, building the solver); one optirotor.analyze of the file's design "
+            "evaluations and Hessians (the rest: Ipopt's own iterations and CasADi's "
+            "callbacks; its solver is built in the first run only); one optirotor.analyze of "
+            "the file's design "
             f"{bench['analysis_s']:.2f} s.")
         ours, theirs = bench["rows"][REFERENCE, "search"], bench["rows"][slsqp, "search"]
         bound = theirs["seconds"] / max(ours["analysis_seconds"], 1e-12)
@@ -563,10 +564,11 @@ def explanation(results: list[dict]) -> list[str]:
                              f" ({label.split(', ')[-1]})" for label in list(METHODS)[1:])
             lines.append(
                 f"  {pad}  Ipopt's solvers are built once per constraint structure and kept "
-                f"(Statement.solvers): its {ours['runs']} search runs built "
-                f"{ours['solvers_built']} (the rest were built by the earlier runs), the "
-                f"first {first:.3f} s without the analyses (SLSQP's best over it: {cold}), "
-                "the repeats reusing them as a multi-start's searches do.")
+                f"(Statement.solvers), and the repeats reuse them as a multi-start's searches "
+                f"do: the first of its {ours['runs']} search runs built "
+                f"{ours['solvers_built']} (any other it used was built by the NLP runs "
+                f"before) and took {first:.3f} s without the analyses, one run against the "
+                f"best of all (SLSQP's best over it: {cold}).")
         for label in METHODS:
             row = bench["rows"][label, "search"]
             if not row["passed"] and not row["nlp_feasible"]:

@@ -779,3 +779,62 @@ def test_a_model_no_variable_moves_gives_the_same_roots_from_the_eigenvalues_alo
         np.testing.assert_array_equal(alone, speeds)
         assert not slopes.any() and modes is None
     assert forward_modes(unmoved, values, modes=True)[2] is not None
+
+
+def test_damping_only_variables_cost_no_extra_eigen_solves_for_the_exact_hessian(tmp_path):
+    # no variable moves the undamped pencil: the roots come without eigenvectors, except
+    # where the exact Hessian needs the modes; it must take them from the point's one
+    # eigen-solve, not a second one per iteration (one evaluation per point g saw)
+    from optirotor.optimize import nlp
+    from optirotor.optimize.nlp import initial_margins, solve
+
+    path = variant(tmp_path, {
+        'objective = "min_support_mass"\n[[optimize.variable]]\ntarget = "support.S1.mass"\n'
+        'lower = 0.1\nupper = 100.0': 'objective = "max_margin"\n[[optimize.variable]]\n'
+        'target = "bearing.B1.c"\nlower = 10.0\nupper = 1000.0\n[[optimize.variable]]\n'
+        'target = "support.S1.c"\nlower = 10.0\nupper = 1000.0', "margin = 0.1": "margin = 0.0"})
+    statement = transcribe(optirotor.load_problem(path))
+    assert statement.exact_hessian()
+    points = set()
+    original = nlp.constraints
+
+    def seen(statement_, x, *args):
+        points.add(tuple(np.round(x[:len(statement_.targets)], 15)))
+        return original(statement_, x, *args)
+
+    nlp.constraints = seen
+    try:
+        z = start_point(statement)
+        out = solve(statement, z, split(statement, z), initial_margins(statement))
+    finally:
+        nlp.constraints = original
+    assert out.status == "Solve_Succeeded" and out.hessian == "exact"
+    assert statement.evaluations == len(points)
+
+
+def test_a_copy_of_a_statement_builds_its_own_solver_and_a_failing_objective_leaves_none():
+    # dataclasses.replace shares the solvers dict: a copy must not run the original's
+    # callbacks (its model, cache and counter); a user objective that raises while its
+    # expression is built leaves no callback behind
+    import dataclasses
+
+    from optirotor.optimize.nlp import initial_margins, solve
+
+    statement = transcribe(optirotor.load_problem(DESIGN))
+    z = start_point(statement)
+    splits = split(statement, z)
+    solve(statement, z, splits, initial_margins(statement))
+    before = statement.evaluations
+    copy = dataclasses.replace(statement, evaluations=0, cache={})
+    solve(copy, z, splits, initial_margins(copy))
+    assert copy.evaluations > 0 and statement.evaluations == before
+
+    def failing(q):
+        q.critical_hz(0)  # builds the criticals callback first
+        raise ValueError("objective not buildable")
+
+    custom = transcribe(optirotor.load_problem(DESIGN), objective=failing)
+    for _ in range(2):
+        with pytest.raises(ValueError, match="not buildable"):
+            solve(custom, z, splits, initial_margins(custom))
+    assert custom.callbacks == [] and custom.solvers == {}

@@ -37,7 +37,7 @@ def _criticals(statement, count: int):
 
 class Quantities:
     """The model quantities a user objective may use, as CasADi expressions of the NLP
-    variables (built once per solve)."""
+    variables (built once per solver: :func:`optirotor.optimize.nlp._solver`)."""
 
     COUNT = 12
     """How many of the lowest forward criticals :meth:`critical_hz` can reach."""

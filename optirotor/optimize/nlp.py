@@ -205,7 +205,9 @@ class Statement:
                                                       self.search_top_hz(),
                                                       self.problem.analysis.speed_step_hz)
             else:
-                speeds, dv, modes = forward_modes(self.model, self.values(z))
+                # the modes for the exact Hessian even when no variable moves the pencil
+                speeds, dv, modes = forward_modes(self.model, self.values(z),
+                                                  modes=self.exact_hessian())
             scale = np.array([s.dvalue_dz(float(zi)) for s, zi in zip(self.scalings, z,
                                                                         strict=True)])
             self.cache = {k: v for k, v in self.cache.items()  # keep this point's others
@@ -781,20 +783,24 @@ def _solver(statement: Statement, splits: list[int], margins: list[tuple[float, 
             rows: tuple, warm: bool, max_iterations: int) -> _Solver:
     """The Ipopt solver of these rows (:func:`constraint_rows`), cold or warm-started, built
     once per statement and kept (:attr:`Statement.solvers`: the searches of a multi-start,
-    a search's rounds and ``explore --optimize`` reuse it; building one costs ~2-4 ms of
-    CasADi and Ipopt set-up on the 25-variable benchmark). Its rows get ``margins``."""
+    a search's rounds and ``explore --optimize`` reuse it; building one costs ~3-7 ms of
+    CasADi and Ipopt set-up on the 25-variable benchmark). Its rows get ``margins``. A copy
+    of a statement (dataclasses.replace) builds its own: the solver's callbacks are bound to
+    the statement that built it."""
     exact = statement.exact_hessian()
-    key = (rows, warm, max_iterations, exact)
+    key = (rows, warm, max_iterations, exact, statement.objective, id(statement.custom))
     built = statement.solvers.get(key)
-    if built is None:
+    if built is None or built.g.owner is not statement:
         size = len(statement.targets) + statement.margin_variable
         g = constraint_callback(statement, splits, margins, size)
         kept = len(statement.callbacks)
         x = casadi.MX.sym("x", size)
         progress = _Progress(size, g.count, None, statement)
-        f = objective(statement)(x)
-        keep = statement.callbacks[kept:]  # a user objective's: they live with the solver
-        del statement.callbacks[kept:]
+        try:
+            f = objective(statement)(x)
+        finally:  # a user objective's callbacks live with the solver (or go with its error)
+            keep = statement.callbacks[kept:]
+            del statement.callbacks[kept:]
         hessian = LIMITED_MEMORY_OPTIONS
         if exact:
             function, row_hessians = _lagrangian_hessian(statement, splits, x, f, g.count)

@@ -104,32 +104,3 @@ def test_the_curvature_guard_finds_two_crossings_inside_one_grid_interval(from_t
     found, warnings = critical.scan_crossings(modes, (0.0, 100.0), 10.0)
     assert warnings == []
     assert [c.speed_hz for c in found] == pytest.approx([54.5, 55.5], rel=1e-9)
-
-
-def test_newtons_slope_from_inverse_iteration_equals_the_full_eigenvector_solve():
-    # the plane Newton step takes its eigenvalue from the eigenvalues alone and the left
-    # and right vectors by inverse iteration: on the state matrices of the 25-variable line
-    # shaft at speeds across its range the slope y^H S1 x / y^H x of every forward mode
-    # agrees with the one from scipy's left and right eigenvectors (measured 1.2e-12
-    # relative; both are exact to rounding times the modes' eigenvector condition, so
-    # 1e-9), and an exactly singular shift falls back to the full solve
-    import scipy.linalg
-
-    from optirotor.methods.critical import ForwardModes, _eigenpair_vectors
-    from optirotor.model.assembly import assemble
-
-    modes = ForwardModes(assemble(optirotor.load_problem(
-        ROOT / "benchmarks" / "multi_support_design.toml")))
-    state = modes.plane
-    assert state is not None
-    for speed_hz in (5.0, 37.0, 71.0, 147.0, 190.0):
-        matrix = state.S0 + 2 * np.pi * speed_hz * state.S1
-        values, left, right = scipy.linalg.eig(matrix, left=True)
-        alone = scipy.linalg.eigvals(matrix)  # what the Newton step has
-        for k in np.flatnonzero(values.imag > 0):
-            x, y = _eigenpair_vectors(matrix, alone[np.argmin(np.abs(alone - values[k]))])
-            expected = (left[:, k].conj() @ state.S1 @ right[:, k]) / \
-                (left[:, k].conj() @ right[:, k])
-            assert (y.conj() @ state.S1 @ x) / (y.conj() @ x) == \
-                pytest.approx(expected, rel=1e-9)
-    assert _eigenpair_vectors(np.diag([1.0, 2.0, 3.0]).astype(complex), 2.0) is None

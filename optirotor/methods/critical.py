@@ -13,7 +13,6 @@ as a critical speed.
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -128,48 +127,16 @@ class ForwardModes:
         from optirotor.methods.statespace import OVERDAMPED_TOLERANCE
 
         state = self.plane
-        matrix = state.S0 + TWO_PI * speed_hz * state.S1
-        values = scipy.linalg.eigvals(matrix, check_finite=False)
+        values, left, right = scipy.linalg.eig(state.S0 + TWO_PI * speed_hz * state.S1,
+                                               left=True, check_finite=False)
         candidates = np.flatnonzero(values.imag > OVERDAMPED_TOLERANCE * np.abs(values))
         if not len(candidates):
             return None
         k = candidates[np.argmin(np.abs(values[candidates].imag / TWO_PI - speed_hz))]
-        value = values[k]
-        vectors = _eigenpair_vectors(matrix, value)
-        if vectors is None:  # (S - lambda I) singular to the last bit: the full solve
-            values, left, right = scipy.linalg.eig(matrix, left=True, check_finite=False)
-            k = int(np.argmin(np.abs(values - value)))
-            vectors = right[:, k], left[:, k]
-        x, y = vectors
+        x, y = right[:, k], left[:, k]
         slope = (y.conj() @ state.S1 @ x) / (y.conj() @ x)
+        value = values[k]
         return value.imag / TWO_PI, float(slope.imag), -TWO_PI * value.real / value.imag, 1.0
-
-
-def _eigenpair_vectors(matrix: np.ndarray, value: complex
-                       ) -> tuple[np.ndarray, np.ndarray] | None:
-    """Right and left eigenvectors of ``matrix`` for its eigenvalue ``value`` by inverse
-    iteration (two steps on one LU of matrix - value I: the error in direction shrinks by
-    ~eps ||S|| / gap a step), in place of the full eigenvector solve, which costs ~2x the
-    eigenvalues alone on the plane state spaces; None when the shifted matrix is singular
-    to the last bit or the vectors come out non-finite."""
-    n = matrix.shape[0]
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", scipy.linalg.LinAlgWarning)
-        try:
-            factors = scipy.linalg.lu_factor(matrix - value * np.eye(n), check_finite=False)
-        except (scipy.linalg.LinAlgWarning, np.linalg.LinAlgError):
-            return None
-    start = np.exp(1j * np.arange(n))  # no eigenvector is orthogonal to it in practice
-    pair = []
-    for trans in (0, 2):  # (S - value I) x = b, (S - value I)^H y = b
-        vector = start
-        for _ in range(2):
-            vector = scipy.linalg.lu_solve(factors, vector, trans=trans, check_finite=False)
-            vector = vector / np.linalg.norm(vector)
-        pair.append(vector)
-    if not all(np.all(np.isfinite(v)) for v in pair):
-        return None
-    return pair[0], pair[1]
 
 
 def crossing_count(modes, frequencies: np.ndarray, speed: float) -> int:

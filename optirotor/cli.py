@@ -16,6 +16,8 @@ from pathlib import Path
 from optirotor.spec.errors import NumericalError, ProblemError
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_INVALID, EXIT_NUMERICAL = 0, 1, 2, 3
+EXIT_INTERRUPTED = 130
+"""Ctrl-C (128 + SIGINT, as a shell reports an interrupted command)."""
 
 
 def _summary(result) -> str:
@@ -332,6 +334,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"internal error: {type(exc).__name__}: {exc} (run with --debug for details)",
               file=sys.stderr)
         code = EXIT_NUMERICAL
+    except KeyboardInterrupt:  # Ctrl-C, also from inside Ipopt (raised once it returns)
+        print("interrupted", file=sys.stderr)
+        code = EXIT_INTERRUPTED
     if args.debug:
         traceback.print_exc()
     return code

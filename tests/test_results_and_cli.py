@@ -194,15 +194,48 @@ def test_blas_runs_single_threaded_whatever_the_import_order(first, environment,
 def test_result_files_name_data_tables_relative_to_the_problem_file(tmp_path):
     # a result file must not carry the absolute paths of the machine that wrote it: the
     # support tables (and their realisations) are named as the problem file names them,
-    # relative to its folder, wherever the problem and the analysis run from
+    # relative to its folder, wherever the problem and the analysis run from (its data
+    # folder a symbolic link here: not followed)
     import shutil
 
     folder = tmp_path / "case"
-    shutil.copytree(ROOT / "problems" / "data", folder / "data")
-    shutil.copy(ROOT / "problems" / "aero_hp_rotor_design.toml", folder / "p.toml")
-    out = optirotor.analyze(optirotor.load_problem(folder / "p.toml"), scope="checks")
-    files = [fit["file"] for fits in out.to_dict()["realisations"].values()
-             for fit in fits.values() if isinstance(fit, dict)]
-    assert files and all(f.startswith("data/") for f in files)
+    folder.mkdir()
+    shutil.copytree(ROOT / "problems" / "data", tmp_path / "elsewhere")
+    (folder / "data").symlink_to(tmp_path / "elsewhere", target_is_directory=True)
+    for name in ("aero_hp_rotor_design.toml", "aero_hp_rotor.toml"):
+        shutil.copy(ROOT / "problems" / name, folder / name)
+    realised = optirotor.analyze(optirotor.load_problem(folder / "aero_hp_rotor_design.toml"),
+                                 scope="checks").to_dict()
+    tabulated = optirotor.analyze(optirotor.load_problem(folder / "aero_hp_rotor.toml")
+                                  ).to_dict()
+    files = [fit["file"] for fits in realised["realisations"].values()
+             for fit in fits.values() if isinstance(fit, dict)] + \
+        [table["file"] for tables in tabulated["support_tables"].values()
+         for table in tables.values()]
+    assert len(files) == 8 and all(f.startswith("data/") for f in files)
     assert all((folder / f).is_file() for f in files)
-    assert str(tmp_path) not in json.dumps(out.to_dict())
+    assert str(tmp_path) not in json.dumps(realised) + json.dumps(tabulated)
+
+
+def test_ctrl_c_in_an_optimisation_exits_130_without_a_traceback(monkeypatch, capsys,
+                                                                 tmp_path):
+    # Ctrl-C inside Ipopt's callbacks is raised once Ipopt returns; the CLI reports it in
+    # one line, as it does its other errors
+    from optirotor.cli import main
+    from optirotor.optimize import nlp
+
+    calls = [0]
+    original = nlp.constraints
+
+    def interrupted(*args):
+        calls[0] += 1
+        if calls[0] == 3:
+            raise KeyboardInterrupt
+        return original(*args)
+
+    monkeypatch.setattr(nlp, "constraints", interrupted)
+    code = main(["optimize", str(ROOT / "problems" / "jeffcott_design.toml"), "--out",
+                 str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 130 and "interrupted" in err and "Traceback" not in err
+    assert not (tmp_path / "out").exists()  # nothing half-written

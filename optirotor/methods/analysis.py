@@ -196,15 +196,17 @@ def _nearest_resonance(problem: Problem, speed_hz: float) -> str | None:
 
 def _portable(path: str, problem: Problem) -> str:
     """A data file's path as the result files record it: relative to the problem file's
-    folder (as a problem file names it), not an absolute path of the machine that ran it;
-    absolute when there is no problem file or no relative path (another drive)."""
+    folder (as a problem file names it; symbolic links not followed), not an absolute path
+    of the machine that ran it; absolute when there is no problem file or no relative path
+    (another drive)."""
     if problem.source is None:
-        return path
+        return os.path.abspath(path)
     try:
-        return Path(os.path.relpath(Path(path).resolve(),
-                                    Path(problem.source).resolve().parent)).as_posix()
+        return Path(os.path.relpath(os.path.abspath(path),
+                                    os.path.dirname(os.path.abspath(problem.source)))
+                    ).as_posix()
     except ValueError:
-        return path
+        return os.path.abspath(path)
 
 
 def _support_tables(problem: Problem) -> dict:

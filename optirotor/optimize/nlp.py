@@ -164,12 +164,11 @@ class Statement:
         top speed, and d log dec / d z."""
         from optirotor.optimize.stability import log_decrements
 
-        key = ("stability",) + tuple(np.round(z, 15))
+        key = ("stability",) + _point(z)
         if key not in self.cache:
             top = self.problem.analysis.speed_range_hz[1]
             _, delta, dv = log_decrements(self.model, self.values(z), top, top)
-            scale = np.array([s.dvalue_dz(float(zi)) for s, zi in zip(self.scalings, z,
-                                                                        strict=True)])
+            scale = self.dvalues_dz(z)
             self.cache[key] = (delta, dv * scale[None, :])
         return self.cache[key]
 
@@ -177,11 +176,10 @@ class Statement:
         """Per force limit, the amplitudes on its speeds (N) and d amplitude / d z."""
         from optirotor.optimize.forces import bearing_force_amplitudes
 
-        key = ("forces",) + tuple(np.round(z, 15))
+        key = ("forces",) + _point(z)
         if key not in self.cache:
             values = self.values(z)
-            scale = np.array([s.dvalue_dz(float(zi)) for s, zi in zip(self.scalings, z,
-                                                                        strict=True)])
+            scale = self.dvalues_dz(z)
             out = []
             for bearing, speeds, _ in self.forces:
                 a, da = bearing_force_amplitudes(self.model, values, speeds, [bearing])[bearing]
@@ -193,10 +191,15 @@ class Statement:
         """Physical values of the design variables at z."""
         return np.array([s.value(float(zi)) for s, zi in zip(self.scalings, z, strict=True)])
 
+    def dvalues_dz(self, z: np.ndarray) -> np.ndarray:
+        """d value / d z of every design variable at z (the chain rule's scale)."""
+        return np.array([s.dvalue_dz(float(zi)) for s, zi in zip(self.scalings, z,
+                                                                   strict=True)])
+
     def criticals(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Forward criticals (Hz) and d W / d z at z (cached per z and model: undamped or
         damped)."""
-        point = tuple(np.round(z, 15))
+        point = _point(z)
         key = ("damped" if self.damped else "undamped",) + point
         if key not in self.cache:
             self.evaluations += 1
@@ -208,8 +211,7 @@ class Statement:
                 # the modes for the exact Hessian even when no variable moves the pencil
                 speeds, dv, modes = forward_modes(self.model, self.values(z),
                                                   modes=self.exact_hessian())
-            scale = np.array([s.dvalue_dz(float(zi)) for s, zi in zip(self.scalings, z,
-                                                                        strict=True)])
+            scale = self.dvalues_dz(z)
             self.cache = {k: v for k, v in self.cache.items()  # keep this point's others
                           if k[0] in ("forces", "stability", "modes") and k[1:] == point}
             self.cache[key] = (speeds, dv * scale[None, :])
@@ -232,9 +234,8 @@ class Statement:
         """d^2 W / d z^2 (len(indices), variables, variables) of the undamped forward
         criticals ``indices`` at z, from the point's eigen-solve (no evaluation of its own
         when the point is cached); needs :meth:`exact_hessian`."""
-        key = tuple(np.round(z, 15))
         self.criticals(z)
-        modes = self.cache.get(("modes",) + key)
+        modes = self.cache.get(("modes",) + _point(z))
         if modes is None:  # the cache held this point's damped criticals, or no plane model
             self.evaluations += 1
             _, _, modes = forward_modes(self.model, self.values(z), modes=True)
@@ -242,13 +243,17 @@ class Statement:
             raise NumericalError("the exact Hessian needs the complex-coordinate model of an "
                                  "isotropic design, and this design is not isotropic here")
         slopes, hessians = critical_hessians(self.model, modes, indices)
-        first = np.array([s.dvalue_dz(float(zi)) for s, zi in zip(self.scalings, z,
-                                                                    strict=True)])
+        first = self.dvalues_dz(z)
         second = np.array([s.d2value_dz2(float(zi)) for s, zi in zip(self.scalings, z,
                                                                        strict=True)])
         # v_i = s_i(z_i): d2W/dz_i dz_j = d2W/dv_i dv_j s_i' s_j' + delta_ij dW/dv_i s_i''
         return hessians * np.outer(first, first)[None] + \
             np.einsum("rv,vw->rvw", slopes * second[None, :], np.eye(len(z)))
+
+
+def _point(z: np.ndarray) -> tuple:
+    """The Statement cache's key of a point (z to 15 decimals)."""
+    return tuple(np.round(z, 15))
 
 
 def transcribe(problem: Problem, objective: Callable | None = None) -> Statement:
@@ -607,8 +612,7 @@ def constraint_callback(statement: Statement, splits: list[int],
         return np.r_[g, -np.ones(pad)], np.vstack([J, np.zeros((pad, size))])
 
     callback = VectorCallback("constraints", evaluate, size, count, statement)
-    callback.margins = margins
-    """The rows' margins: a cached solver's next solve sets its own (:func:`_solver`)."""
+    callback.margins = margins  # a kept solver's next solve sets its own (_solver)
     return callback
 
 
@@ -670,9 +674,11 @@ class _Progress(casadi.Callback):
     """Ipopt's iteration callback: records (objective, constraint violation) per iteration
     and hands them to ``report``."""
 
-    def __init__(self, size: int, count: int, report: Callable | None, owner) -> None:
+    def __init__(self, size: int, count: int, owner) -> None:
         casadi.Callback.__init__(self)
-        self.size, self.count, self.report, self.history = size, count, report, []
+        self.size, self.count, self.history = size, count, []
+        self.report: Callable | None = None
+        """Set per solve (:func:`_ipopt`)."""
         self.owner = owner
         self.construct("progress", {})
 
@@ -795,7 +801,7 @@ def _solver(statement: Statement, splits: list[int], margins: list[tuple[float, 
         g = constraint_callback(statement, splits, margins, size)
         kept = len(statement.callbacks)
         x = casadi.MX.sym("x", size)
-        progress = _Progress(size, g.count, None, statement)
+        progress = _Progress(size, g.count, statement)
         try:
             f = objective(statement)(x)
         finally:  # a user objective's callbacks live with the solver (or go with its error)
@@ -823,25 +829,24 @@ def _ipopt(statement: Statement, start: np.ndarray, splits: list[int],
     extra variable and multipliers. An error raised by the model (or by ``report``) inside
     a callback that ends the run is raised here, as itself (:func:`_guarded`)."""
     nz = len(statement.targets)
+    extra = warm.x[nz:] if warm else [_extra_start(statement, start)]
+    x0 = np.r_[start, extra if statement.margin_variable else []]
+    low, high = (-1.0, 1.0) if statement.objective == "max_margin" else (0.0, 1e6)
+    lbx = np.r_[np.zeros(nz), [low] if statement.margin_variable else []]
+    ubx = np.r_[np.ones(nz), [high] if statement.margin_variable else []]
+    multipliers = {"lam_x0": warm.multipliers[0], "lam_g0": warm.multipliers[1]} if warm \
+        else {}
     built = _solver(statement, splits, margins, rows, warm is not None, max_iterations)
     built.progress.history, built.progress.report = [], report
     statement.callback_errors = []
     try:
-        extra = warm.x[nz:] if warm else [_extra_start(statement, start)]
-        x0 = np.r_[start, extra if statement.margin_variable else []]
-        low, high = (-1.0, 1.0) if statement.objective == "max_margin" else (0.0, 1e6)
-        lbx = np.r_[np.zeros(nz), [low] if statement.margin_variable else []]
-        ubx = np.r_[np.ones(nz), [high] if statement.margin_variable else []]
-        multipliers = {"lam_x0": warm.multipliers[0], "lam_g0": warm.multipliers[1]} \
-            if warm else {}
         out = built.function(x0=x0, lbx=lbx, ubx=ubx, ubg=0.0, **multipliers)
-        _raise_callback_errors(statement, built.function.stats()["return_status"])
+        stats = built.function.stats()
+        _raise_callback_errors(statement, stats["return_status"])
     finally:
         statement.callback_errors = None
         built.progress.report = None
-    solver, progress = built.function, built.progress
-    stats = solver.stats()
     return Solution(np.array(out["x"]).ravel(), stats["return_status"], stats["iter_count"],
-                    float(out["f"]), np.array(out["g"]).ravel(), progress.history, splits,
+                    float(out["f"]), np.array(out["g"]).ravel(), built.progress.history, splits,
                     (np.array(out["lam_x"]).ravel(), np.array(out["lam_g"]).ravel()), rows,
                     "exact" if built.exact else "limited-memory")

@@ -105,8 +105,9 @@ def forward_modes(model, values: np.ndarray, modes: bool = False
     dM, dK, _, dG = model.derivatives(values)
     touched = _touched_entries(model, (dM, dK, dG))
     if not modes and not any(len(rows) for rows, _ in touched):
-        mu = _plane_values(model, M, K, G)
-        if mu is not None:
+        roots = _plane_roots(model, M, K, G, vectors=False)
+        if roots is not None:
+            mu = roots[0]
             return np.sqrt(mu) / TWO_PI, np.zeros((len(mu), dK.shape[0])), None
     B = M - 1j * G
     roots = _plane_roots(model, M, K, G)
@@ -186,7 +187,7 @@ def critical_hessians(model, modes: PlaneModes, indices: list[int]
 
 
 def _pencil_roots(M: np.ndarray, K: np.ndarray, B: np.ndarray, vectors: bool = True
-                  ) -> tuple[np.ndarray, np.ndarray]:
+                  ) -> tuple[np.ndarray, np.ndarray | None]:
     """Real positive roots mu (ascending) of (K - mu B) x = 0 with the massless dofs of M
     condensed statically, and x on every dof (not computed, None, unless ``vectors``:
     LAPACK's eigenvalues alone, which are the same)."""
@@ -194,14 +195,14 @@ def _pencil_roots(M: np.ndarray, K: np.ndarray, B: np.ndarray, vectors: bool = T
     massless = np.flatnonzero(np.diag(M) == 0.0)
     kept = np.setdiff1d(np.arange(n), massless)
     K_kept, recovery = condense_static(K, massless.tolist(), kept.tolist())
-    if not vectors:
-        mu = scipy.linalg.eigvals(K_kept, B[np.ix_(kept, kept)])
-        real = np.isfinite(mu) & (np.abs(mu.imag) <= REAL_TOLERANCE * np.abs(mu)) & \
-            (mu.real > 0)
-        return np.sort(mu[real].real), None
-    mu, vectors = scipy.linalg.eig(K_kept, B[np.ix_(kept, kept)])
+    pencil = (K_kept, B[np.ix_(kept, kept)])
+    mu, vectors = scipy.linalg.eig(*pencil) if vectors else \
+        (scipy.linalg.eigvals(*pencil), None)
     real = np.isfinite(mu) & (np.abs(mu.imag) <= REAL_TOLERANCE * np.abs(mu)) & (mu.real > 0)
-    mu, vectors = mu[real].real, vectors[:, real]
+    mu = mu[real].real
+    if vectors is None:
+        return np.sort(mu), None
+    vectors = vectors[:, real]
     full = np.zeros((n, len(mu)), dtype=complex)
     full[kept] = vectors
     if len(massless):
@@ -222,11 +223,12 @@ def _two_plane_roots(model, M: np.ndarray, K: np.ndarray, B: np.ndarray
     return mu[forward], full[:, forward]
 
 
-def _plane_roots(model, M: np.ndarray, K: np.ndarray, G: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray, PlaneModes] | None:
+def _plane_roots(model, M: np.ndarray, K: np.ndarray, G: np.ndarray, vectors: bool = True
+                 ) -> tuple[np.ndarray, np.ndarray | None, PlaneModes | None] | None:
     """The forward roots of an isotropic design from its complex-coordinate pencil
-    (k - mu (m - g)), the modes lifted to the real dofs, and the pencil's own modes; None
-    when it is not isotropic.
+    (k - mu (m - g)), the modes lifted to the real dofs, and the pencil's own modes (both
+    None unless ``vectors``: the roots alone, :func:`_pencil_roots`); None when it is not
+    isotropic.
     The plane dofs and the lift depend on the dof map only: found once per design model."""
     from optirotor.methods.isotropic import plane_block
 
@@ -239,23 +241,10 @@ def _plane_roots(model, M: np.ndarray, K: np.ndarray, G: np.ndarray
     if m is None or k is None or g is None:
         return None
     b = m - g
-    mu, vectors = _pencil_roots(m, k, b)
-    return mu, lift @ vectors, PlaneModes(mu, vectors, k, b)
-
-
-def _plane_values(model, M: np.ndarray, K: np.ndarray, G: np.ndarray) -> np.ndarray | None:
-    """:func:`_plane_roots`' roots alone (no eigenvectors); None when not isotropic."""
-    from optirotor.methods.isotropic import plane_block
-
-    structure = _plane_structure(model)
-    if structure is None:
-        return None
-    x, y, sign, _ = structure
-    m, k = plane_block(M, x, y, sign), plane_block(K, x, y, sign)
-    g = plane_block(G, x, y, sign, gyroscopic=True)
-    if m is None or k is None or g is None:
-        return None
-    return _pencil_roots(m, k, m - g, vectors=False)[0]
+    mu, modes = _pencil_roots(m, k, b, vectors)
+    if modes is None:
+        return mu, None, None
+    return mu, lift @ modes, PlaneModes(mu, modes, k, b)
 
 
 def _plane_structure(model):

@@ -46,6 +46,7 @@ def closed_form_mass() -> float:
 
 
 MULTI_SUPPORT = ROOT / "benchmarks" / "multi_support_design.toml"
+LINE_SHAFT = ROOT / "benchmarks" / "line_shaft_design.toml"
 
 
 def with_optimize_table(tmp_path, problem: Path, targets: list[str]) -> Path:
@@ -61,6 +62,7 @@ def with_optimize_table(tmp_path, problem: Path, targets: list[str]) -> Path:
 
 @pytest.mark.parametrize("problem, targets", [
     (DESIGN, None),
+    (LINE_SHAFT, None),
     (ROOT / "problems" / "two_disk_rotor.toml", ["support.S1.k", "support.S1.mass",
                                                   "bearing.B1.k"])])
 def test_constraint_jacobian_matches_central_differences(problem, targets, tmp_path):
@@ -84,12 +86,14 @@ def test_constraint_jacobian_matches_central_differences(problem, targets, tmp_p
         np.testing.assert_allclose(J[:, j], central, rtol=1e-5, atol=1e-7)
 
 
-@pytest.mark.parametrize("case", ["jeffcott", "two_disk", "multi_support"])
+@pytest.mark.parametrize("case", ["jeffcott", "two_disk", "multi_support", "line_shaft"])
 def test_constraint_hessian_matches_central_differences_of_the_exact_jacobian(case, tmp_path):
     # the Hessian Ipopt gets (sum of multipliers x row Hessians, from Nelson's mode
-    # derivatives) against central differences of the exact Jacobian, on 1, 3 and 25
-    # variables (log- and linearly scaled), with random multipliers on every row
-    from optirotor.optimize.nlp import constraint_hessian
+    # derivatives and the smooth maximum's weights) against central differences of the exact
+    # Jacobian, on 1, 3, 25 and 45 variables (log- and linearly scaled), with random
+    # multipliers on every row; on the line shaft two bending criticals 0.2 % apart share
+    # the row above the run band
+    from optirotor.optimize.nlp import constraint_hessian, edge_clusters
 
     if case == "two_disk":
         path = with_optimize_table(tmp_path, ROOT / "problems" / "two_disk_rotor.toml",
@@ -98,12 +102,17 @@ def test_constraint_hessian_matches_central_differences_of_the_exact_jacobian(ca
         assert cap in path.read_text()  # force rows have no exact Hessian: left out
         path.write_text(path.read_text().replace(cap, ""))
     else:
-        path = DESIGN if case == "jeffcott" else MULTI_SUPPORT
+        path = {"jeffcott": DESIGN, "multi_support": MULTI_SUPPORT, "line_shaft": LINE_SHAFT}[case]
     statement = transcribe(optirotor.load_problem(path))
     assert statement.exact_hessian()
     z = np.clip(start_point(statement), 0.1, 0.9)
     x = np.r_[z, [0.05] if statement.margin_variable else []]
     splits = split(statement, z)
+    if case == "line_shaft":  # a shared row: the Hessian's cross terms between criticals
+        speeds, dz = statement.criticals(z)
+        shared = [c.weights for c in edge_clusters(statement, splits, speeds, dz)
+                  if c is not None and np.sum(c.weights > 0.1) >= 2]
+        assert shared
     margins = [(0.1, 0.1)] * len(splits)
     g, _ = constraints(statement, x, splits, margins)
     lam = np.random.default_rng(3).uniform(0.5, 2.0, len(g))
@@ -122,6 +131,55 @@ def test_constraint_hessian_matches_central_differences_of_the_exact_jacobian(ca
     assert scale > 0.0
     np.testing.assert_allclose(H, central, rtol=1e-5, atol=1e-6 * scale)
     np.testing.assert_array_equal(H, H.T)
+
+
+def test_a_band_row_is_a_smooth_maximum_exact_apart_and_ln_t_over_rho_for_t_equal():
+    # the row of the n-th critical below a band is KS over the criticals 0..n-1, that of
+    # the first above minus KS of -W / edge over the criticals above: closed forms
+    from types import SimpleNamespace
+
+    from optirotor.optimize.nlp import CLUSTER_RHO, edge_clusters
+
+    statement = SimpleNamespace(bands=[("run", 60.0, 100.0, 0.1)])
+    speeds = np.array([10.0, 50.0, 50.0, 80.0, 200.0])
+    dz = np.arange(10.0).reshape(5, 2)
+    below, above = edge_clusters(statement, [3], speeds, dz)
+    # two equal largest criticals below (the 10 Hz one adds exp(-200) = 0 to the sum):
+    # max + ln 2 / rho, the gradient their mean
+    assert below.value == pytest.approx(50.0 / 60.0 + math.log(2.0) / CLUSTER_RHO, rel=1e-15)
+    np.testing.assert_allclose(below.gradient, (dz[1] + dz[2]) / 2 / 60.0, rtol=1e-15)
+    # 80 and 200 Hz, 1.2 of the edge apart: the first alone, to the bit
+    assert above.value == -80.0 / 100.0
+    np.testing.assert_array_equal(above.gradient, -dz[3] / 100.0)
+    # two criticals 1 % of the edge apart: above the larger by ln(1 + exp(-3)) / rho
+    near = edge_clusters(statement, [3], np.array([10.0, 49.4, 50.0, 80.0, 200.0]), dz)[0]
+    assert near.value == pytest.approx(50.0 / 60.0 + math.log1p(math.exp(-CLUSTER_RHO * 0.6
+                                                                         / 60.0)) / CLUSTER_RHO,
+                                       rel=1e-14)
+
+
+def test_criticals_crowding_a_margin_edge_45_variables_verified_in_few_iterations():
+    # benchmarks/line_shaft_design.toml: at its optimum two criticals sit under the run
+    # band's lower margin edge and three bending criticals within 1 Hz above its upper one.
+    # With a row on the n-th critical alone (a kink wherever criticals cross) Ipopt took 200
+    # iterations here without a verified design; the smooth maximum's rows are solved and
+    # verified, the criticals above the edge by at most the smooth maximum's conservatism
+    from optirotor.optimize.driver import search
+    from optirotor.optimize.nlp import CLUSTER_RHO
+
+    statement = transcribe(optirotor.load_problem(LINE_SHAFT))
+    z0 = start_point(statement)
+    out = search(statement, z0, splits=split(statement, z0))
+    assert out["ipopt_status"] == "Solve_Succeeded" and out["verified"]
+    assert out["iterations"] <= 40  # measured 15 (with the kinked rows: 200, unverified)
+    z = np.array(out["history"][-1]["x"])[:len(statement.targets)]
+    statement.damped, statement.cache = False, {}
+    speeds, _ = statement.criticals(z)
+    edge = 110.0 * 1.15
+    above = speeds[speeds > 100.0]
+    assert np.sum(above < edge * 1.01) >= 3  # a cluster of three within 1 % of the edge
+    # its lowest is over the edge (feasible) by no more than ln(3) / rho of it
+    assert edge <= above[0] <= edge * (1 + math.log(3.0) / CLUSTER_RHO)
 
 
 def test_what_ipopt_evaluates_through_casadi_is_the_models_rows_jacobian_and_hessian():

@@ -26,6 +26,7 @@ only and the objective is a built-in one other than min_peak_force
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -52,6 +53,22 @@ LOG_DEC_BACKOFF = 1e-7
 FORCE_BACKOFF = 1e-7
 """The NLP keeps each force this fraction under its cap, so a design on the cap passes the
 analysis' check (peak <= cap) despite Ipopt's 1e-10 constraint tolerance."""
+CLUSTER_RHO = 300.0
+"""Sharpness of the smooth maximum (Kreisselmeier-Steinhauser) that holds a band's n-th
+critical: the row of the n-th critical below a band is
+
+    KS(s) = max s + ln(sum_k exp(rho (s_k - max s))) / rho,   s_k = W_k / edge,
+
+over the criticals 0..n-1 (the largest of them is the n-th), and the row of the first one
+above is the smooth minimum over it and the criticals above. The sorted n-th critical has a
+kink where two criticals cross; a cluster of criticals pressed against one margin edge
+(identical pedestals of a line shaft) sits on such kinks, where Ipopt took 200 iterations
+and failed on 35- and 45-variable line shafts. The smooth maximum is smooth there (a sum
+over the criticals on one side of a band, apart from those on the other), and conservative
+by at most ln(t) / rho of the edge for t coalesced criticals (0.23 % for two); criticals
+more than ~10 % of the edge apart add nothing (exp(-30)). rho = 300 against 1000 and
+3000, 7 line-shaft searches (35 and 45 variables): 15-119 iterations, all verified, against
+67-201 and 57-200 (five failed at 200)."""
 OBJECTIVES = ("min_support_mass", "max_margin", "min_peak_force")
 """Objectives the NLP transcribes."""
 IPOPT_OPTIONS = {
@@ -381,14 +398,15 @@ def constraints(statement: Statement, x: np.ndarray, splits: list[int],
     dt = [1.0] if statement.margin_variable else []
     if statement.objective == "min_peak_force":
         t, dt = 0.0, [0.0]  # the extra variable is the force bound, not a margin
-    for b, k, side in band_rows(statement, splits, len(speeds)):
-        (_, lo, hi, _), (below, above) = statement.bands[b], margins[b]
-        if side == "above":  # the next critical above the band
-            rows.append(1.0 + t + above - speeds[k] / hi + MARGIN_BACKOFF)
-            jac.append(np.r_[-dz[k] / hi, dt])
-        elif k is not None:  # the n-th critical below it
-            rows.append(speeds[k] / lo - 1.0 + t + below + MARGIN_BACKOFF)
-            jac.append(np.r_[dz[k] / lo, dt])
+    for (b, k, side), cluster in zip(band_rows(statement, splits, len(speeds)),
+                                     edge_clusters(statement, splits, speeds, dz), strict=True):
+        (_, lo, _, _), (below, above) = statement.bands[b], margins[b]
+        if side == "above":  # the next critical above the band (a smooth minimum)
+            rows.append(1.0 + t + above + cluster.value + MARGIN_BACKOFF)
+            jac.append(np.r_[cluster.gradient, dt])
+        elif k is not None:  # the n-th critical below it (a smooth maximum)
+            rows.append(cluster.value - 1.0 + t + below + MARGIN_BACKOFF)
+            jac.append(np.r_[cluster.gradient, dt])
         else:  # the damped search (finite range) lost it: it left above the range,
             # past the band, so the row is violated (taken at the top of the search)
             rows.append(statement.search_top_hz() / lo - 1.0 + t + below)
@@ -418,20 +436,79 @@ def constraint_hessian(statement: Statement, x: np.ndarray, splits: list[int],
     row order; ``multipliers`` may be padded): each row is a critical W over a band edge
     plus terms linear in x, so its Hessian is the critical's, divided by the edge."""
     nz = len(statement.targets)
-    speeds, _ = statement.criticals(x[:nz])
-    terms = [(k, multipliers[row] / statement.bands[b][1] if side == "below"
-              else -multipliers[row] / statement.bands[b][2])  # (critical, coefficient)
-             for row, (b, k, side) in enumerate(band_rows(statement, splits, len(speeds)))
-             if k is not None]
+    speeds, dz = statement.criticals(x[:nz])
+    terms = [(multipliers[row], cluster) for row, cluster in
+             enumerate(edge_clusters(statement, splits, speeds, dz))
+             if cluster is not None and multipliers[row] != 0.0]
     H = np.zeros((len(x), len(x)))
-    indices = sorted({k for k, c in terms if c != 0.0})
+    indices = sorted({int(k) for _, cluster in terms for k in cluster.hessian_criticals})
     if indices:
         hessians = dict(zip(indices, statement.critical_hessians(x[:nz], indices),
                             strict=True))
-        for k, c in terms:
-            if c != 0.0:
-                H[:nz, :nz] += c * hessians[k]
+        for multiplier, cluster in terms:
+            H[:nz, :nz] += multiplier * cluster.hessian(hessians)
     return H
+
+
+@dataclass
+class EdgeCluster:
+    """The smooth maximum (CLUSTER_RHO) of s_k = sign W_k / edge over the criticals on one
+    side of a band, at one point: a band row's critical term (sign -1 for an "above" row:
+    minus the smooth minimum of W / edge)."""
+
+    value: float
+    gradient: np.ndarray
+    """d value / d z."""
+    criticals: np.ndarray
+    weights: np.ndarray
+    """The criticals' weights in the gradient (softmax, summing to 1)."""
+    slopes: np.ndarray
+    """d s_k / d z of the criticals (rows)."""
+    sign: float
+    edge: float
+    """s_k = sign W_k / edge."""
+
+    @property
+    def hessian_criticals(self) -> np.ndarray:
+        """The criticals whose Hessians the row's needs (a weight below 1e-16 adds nothing
+        to it at double precision)."""
+        return self.criticals[self.weights > 1e-16]
+
+    def hessian(self, hessians: dict[int, np.ndarray]) -> np.ndarray:
+        """d^2 value / d z^2 from the criticals' d^2 W / d z^2 (``hessians``):
+        sum_k p_k s_k'' + rho (sum_k p_k s_k' s_k'^T - value' value'^T)."""
+        kept = self.weights > 1e-16
+        p, slopes = self.weights[kept], self.slopes[kept]
+        H = sum(self.sign * pk * hessians[int(k)] / self.edge
+                for k, pk in zip(self.criticals[kept], p, strict=True))
+        spread = (slopes * p[:, None]).T @ slopes
+        spread = 0.5 * (spread + spread.T)  # symmetric to the bit, as Ipopt's triangle
+        return H + CLUSTER_RHO * (spread - np.outer(self.gradient, self.gradient))
+
+
+def edge_clusters(statement: Statement, splits: list[int], speeds: np.ndarray,
+                  dz: np.ndarray) -> list[EdgeCluster | None]:
+    """Per row of :func:`band_rows` (None for a lost critical's row): the smooth maximum of
+    the criticals 0..n-1 over the band's lower edge ("below"), or minus the smooth maximum
+    of -W / upper edge over the criticals n.. ("above"; the row holds minus its value)."""
+    clusters = []
+    for b, k, side in band_rows(statement, splits, len(speeds)):
+        _, lo, hi, _ = statement.bands[b]
+        if k is None:
+            clusters.append(None)
+            continue
+        criticals = np.arange(k, len(speeds)) if side == "above" else np.arange(k + 1)
+        sign, edge = (-1.0, hi) if side == "above" else (1.0, lo)
+        s, slopes = sign * speeds[criticals] / edge, sign * dz[criticals] / edge
+        top = int(np.argmax(s))
+        w = np.exp(CLUSTER_RHO * (s - s[top]))
+        w[top] = 1.0
+        total = float(np.sum(w))
+        weights = w / total
+        value = s[top] + math.log(total) / CLUSTER_RHO
+        clusters.append(EdgeCluster(value, weights @ slopes, criticals, weights, slopes,
+                                    sign, edge))
+    return clusters
 
 
 def objective(statement: Statement) -> Callable:

@@ -40,7 +40,11 @@ def to_dict(out: dict) -> dict:
         "nlp_constraints_after": best["constraints"],
         "nlp_constraints_note": "g <= 0: per band W_n/min - 1 + margin_below + 1e-8 and "
                                 "1 + margin_above - W_(n+1)/max + 1e-8 (undamped criticals, "
-                                "or damped after a switch; + t, the margin, for max_margin; a "
+                                "or damped after a switch; W_n a smooth maximum of W_1..W_n / "
+                                "min and W_(n+1) a smooth minimum of W_(n+1).. / max, "
+                                "ln(sum exp(rho s)) / rho with rho 300, equal to the critical "
+                                "itself unless others lie within ~10 % of it; + t, the "
+                                "margin, for max_margin; a "
                                 "critical the damped search lost: top/min - 1 + margin_below; "
                                 "a vanished W_(n+1) row: -1), then per force limit force/cap "
                                 "- 1 + 1e-7 per speed (and force/cap - s per speed for "

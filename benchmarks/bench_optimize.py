@@ -25,9 +25,11 @@ problems/two_disk_rotor.toml with a 350-450 Hz band and four variables (support 
 stiffness and mass, both bearings' stiffness), the variant written to a temporary file: once
 with B2's stiffness bounded at 8e6 N/m (the optimum is a vertex of two active constraints and
 two active bounds) and once up to 5e7 N/m ("valley": the optimum lies in a nearly flat
-valley of the two bearing stiffnesses); and benchmarks/multi_support_design.toml (25
+valley of the two bearing stiffnesses); benchmarks/multi_support_design.toml (25
 variables: a line shaft on five bearings, each in its own pedestal with mass; every
-pedestal's k, c and mass and every bearing's k and c; two bands; see its header).
+pedestal's k, c and mass and every bearing's k and c; two bands; see its header); and
+benchmarks/line_shaft_design.toml (45 variables: the same shaft twice as long, on nine
+bearings and pedestals; at its optimum criticals crowd the margin edges).
 
 Two measurements per method:
 
@@ -88,6 +90,7 @@ ROOT = Path(__file__).resolve().parent.parent
 JEFFCOTT = ROOT / "problems" / "jeffcott_design.toml"
 TWO_DISK = ROOT / "problems" / "two_disk_rotor.toml"
 MULTI_SUPPORT = ROOT / "benchmarks" / "multi_support_design.toml"
+LINE_SHAFT = ROOT / "benchmarks" / "line_shaft_design.toml"
 REPEATS = 7
 CHEAP_S = 2.0
 """A run shorter than this is repeated REPEATS times (best time kept)."""
@@ -595,7 +598,12 @@ def problems_line(names: list[str]) -> str:
                          "shaft with four 80 kg impellers on five bearings, each in its own "
                          "pedestal with mass; 25 variables (every pedestal's k, c, mass, every "
                          "bearing's k, c; all isotropic), bands 20-25 and 90-110 Hz at 15 %, "
-                         "min_support_mass from five 400 kg pedestals; no force limit"}
+                         "min_support_mass from five 400 kg pedestals; no force limit",
+        "line_shaft": "line_shaft = benchmarks/line_shaft_design.toml: the same shaft at 6.4 m, "
+                      "eight impellers on nine bearings and pedestals; 45 variables; the same "
+                      "bands and objective (from nine 400 kg pedestals); at the optimum two "
+                      "criticals under the run band's lower margin edge and three within 1 Hz "
+                      "above its upper one"}
     return "problems: " + "; ".join(described[n] for n in names)
 
 
@@ -645,7 +653,8 @@ def report(results: list[dict]) -> str:
 PROBLEMS = {"jeffcott": lambda: optirotor.load_problem(JEFFCOTT),
             "two_disk": lambda: two_disk_variant(b2_upper=8.0e6),
             "two_disk_valley": lambda: two_disk_variant(b2_upper=5.0e7),
-            "multi_support": lambda: optirotor.load_problem(MULTI_SUPPORT)}
+            "multi_support": lambda: optirotor.load_problem(MULTI_SUPPORT),
+            "line_shaft": lambda: optirotor.load_problem(LINE_SHAFT)}
 """The problems, in the order of the output (loaded when run)."""
 
 

@@ -91,8 +91,8 @@ def test_constraint_hessian_matches_central_differences_of_the_exact_jacobian(ca
     # the Hessian Ipopt gets (sum of multipliers x row Hessians, from Nelson's mode
     # derivatives and the smooth maximum's weights) against central differences of the exact
     # Jacobian, on 1, 3, 25 and 45 variables (log- and linearly scaled), with random
-    # multipliers on every row; on the line shaft two bending criticals 0.2 % apart share
-    # the row above the run band
+    # multipliers on every row; on the line shaft three bending criticals share the row
+    # above the run band (weights 0.58, 0.37, 0.04)
     from optirotor.optimize.nlp import constraint_hessian, edge_clusters
 
     if case == "two_disk":
@@ -172,7 +172,7 @@ def test_criticals_crowding_a_margin_edge_45_variables_verified_in_few_iteration
     out = search(statement, z0, splits=split(statement, z0))
     assert out["ipopt_status"] == "Solve_Succeeded" and out["verified"]
     assert out["iterations"] <= 40  # measured 15 (with the kinked rows: 200, unverified)
-    z = np.array(out["history"][-1]["x"])[:len(statement.targets)]
+    z = np.array([s.z(v) for s, v in zip(statement.scalings, out["values"], strict=True)])
     statement.damped, statement.cache = False, {}
     speeds, _ = statement.criticals(z)
     edge = 110.0 * 1.15
@@ -180,6 +180,59 @@ def test_criticals_crowding_a_margin_edge_45_variables_verified_in_few_iteration
     assert np.sum(above < edge * 1.01) >= 3  # a cluster of three within 1 % of the edge
     # its lowest is over the edge (feasible) by no more than ln(3) / rho of it
     assert edge <= above[0] <= edge * (1 + math.log(3.0) / CLUSTER_RHO)
+
+
+def test_hessian_where_two_criticals_of_a_row_coincide_is_by_differences_and_right():
+    # the line shaft is mirror-symmetric, so along symmetric designs its symmetric and
+    # antisymmetric criticals cross without veering: walk two of the run band's "above"
+    # row to a crossing (Newton on their gap, symmetric steps). There each critical's
+    # Hessian is ~1 / the gap and their weighted sum lost every digit (300 % at a relative
+    # gap of 2e-9); the row's Hessian is then taken by differences of its exact Jacobian
+    from optirotor.optimize.driver import search
+    from optirotor.optimize.nlp import COINCIDENT_GAP, constraint_hessian, edge_clusters
+
+    statement = transcribe(optirotor.load_problem(LINE_SHAFT))
+    targets = statement.targets
+    mirror = np.array([targets.index(re.sub(r"([SB])(\d)", lambda m: m.group(1)
+                                            + str(10 - int(m.group(2))), t)) for t in targets])
+    z0 = start_point(statement)
+    splits = split(statement, z0)
+    out = search(statement, z0, splits=splits)
+    z = np.array([s.z(v) for s, v in zip(statement.scalings, out["values"], strict=True)])
+    z = 0.5 * (z + z[mirror])  # the verified design, symmetric to 2e-14: to the bit
+    statement.damped, statement.cache = False, {}
+    i = splits[1]  # the first two criticals above the run band
+    for _ in range(30):
+        speeds, dz = statement.criticals(z)
+        gap = speeds[i + 1] - speeds[i]
+        if gap < 1e-9 * speeds[i]:
+            break
+        d = dz[i] - dz[i + 1]
+        d = 0.5 * (d + d[mirror])
+        z = np.clip(z + gap / (d @ d) * d, 0.0, 1.0)
+    speeds, dz = statement.criticals(z)
+    assert speeds[i + 1] - speeds[i] < 1e-9 * speeds[i]
+    row = 2  # band rows: idle above, run below, run above
+    cluster = edge_clusters(statement, splits, speeds, dz)[row]
+    assert cluster.criticals[0] == i and cluster.coincident()
+    margins = [(0.15, 0.15)] * 2
+    lam = np.zeros(3)
+    lam[row] = 1.0
+    H = constraint_hessian(statement, z, splits, lam)
+    h = 1e-4  # not the Hessian's own step (3e-5): an independent difference
+    central = np.zeros_like(H)
+    for j in range(len(z)):
+        up, down = z.copy(), z.copy()
+        up[j] += h
+        down[j] -= h
+        central[:, j] = (constraints(statement, up, splits, margins)[1][row]
+                         - constraints(statement, down, splits, margins)[1][row]) / (2 * h)
+    # at a crossing the exact Jacobian carries ~1e-8 of rounding, so either difference is
+    # good to ~1e-8 / h + h^2 J'''/6: 4e-5 of the largest entry measured at h = 1e-4 (the
+    # summed criticals' Hessians were off by 3x at a gap of 2e-9)
+    scale = np.abs(central).max()
+    np.testing.assert_allclose(H, central, rtol=1e-3, atol=2e-4 * scale)
+    assert COINCIDENT_GAP * speeds[i] > speeds[i + 1] - speeds[i]
 
 
 def test_what_ipopt_evaluates_through_casadi_is_the_models_rows_jacobian_and_hessian():

@@ -7,6 +7,8 @@ edge a and upper edge b, on the ascending undamped forward criticals W_k:
     W_n / a - 1 + m_below <= 0      (the n-th critical stays below the band)
     1 + m_above - W_(n+1) / b <= 0  (the next one stays above it)
 
+W_n / a being the smooth maximum of W_1..W_n / a and W_(n+1) / b the smooth minimum of
+W_(n+1).. / b (CLUSTER_RHO: the critical itself unless others lie within ~10 % of it);
 m = the band's margin (fixed), or t plus an extra (``max_margin``); with ``"api684"`` the
 driver sets m_below / m_above from the amplification factors of the verified design.
 
@@ -67,8 +69,10 @@ and failed on 35- and 45-variable line shafts. The smooth maximum is smooth ther
 over the criticals on one side of a band, apart from those on the other), and conservative
 by at most ln(t) / rho of the edge for t coalesced criticals (0.23 % for two); criticals
 more than ~10 % of the edge apart add nothing (exp(-30)). rho = 300 against 1000 and
-3000, 7 line-shaft searches (35 and 45 variables): 15-119 iterations, all verified, against
-67-201 and 57-200 (five failed at 200)."""
+3000, 7 line-shaft searches (benchmarks/line_shaft_design.toml and six variants of it, 35
+and 45 variables, generated for the measurement and not kept): 15-119 iterations, all
+verified, against 67-201 and 57-200 (five failed at 200). With max_margin the margin t is
+the smooth one: up to ln(t) / rho under the verified design's own."""
 OBJECTIVES = ("min_support_mass", "max_margin", "min_peak_force")
 """Objectives the NLP transcribes."""
 IPOPT_OPTIONS = {
@@ -433,13 +437,19 @@ def constraints(statement: Statement, x: np.ndarray, splits: list[int],
 def constraint_hessian(statement: Statement, x: np.ndarray, splits: list[int],
                        multipliers: np.ndarray) -> np.ndarray:
     """sum_r multipliers_r d^2 g_r / d x^2 of the band rows of :func:`constraints` (in its
-    row order; ``multipliers`` may be padded): each row is a critical W over a band edge
-    plus terms linear in x, so its Hessian is the critical's, divided by the edge."""
+    row order; ``multipliers`` may be padded): each row is a smooth maximum of criticals
+    over a band edge (:class:`EdgeCluster`) plus terms linear in x, so its Hessian is the
+    smooth maximum's, from the criticals' Hessians. Where two criticals of one row nearly
+    coincide (COINCIDENT_GAP) those are exact but huge, ~1 / the gap, and their sum loses
+    every digit; that Hessian is taken by central differences of the exact Jacobian
+    instead (:func:`_differenced_hessian`)."""
     nz = len(statement.targets)
     speeds, dz = statement.criticals(x[:nz])
     terms = [(multipliers[row], cluster) for row, cluster in
              enumerate(edge_clusters(statement, splits, speeds, dz))
              if cluster is not None and multipliers[row] != 0.0]
+    if any(cluster.coincident() for _, cluster in terms):
+        return _differenced_hessian(statement, x, splits, multipliers)
     H = np.zeros((len(x), len(x)))
     indices = sorted({int(k) for _, cluster in terms for k in cluster.hessian_criticals})
     if indices:
@@ -448,6 +458,46 @@ def constraint_hessian(statement: Statement, x: np.ndarray, splits: list[int],
         for multiplier, cluster in terms:
             H[:nz, :nz] += multiplier * cluster.hessian(hessians)
     return H
+
+
+COINCIDENT_GAP = 1e-5
+"""Two criticals of one band row closer than this (relative) make its Hessian by
+differences: the criticals' own Hessians grow as 1 / the gap and the smooth maximum's sum of
+them cancels to a finite value, computed with an error ~eps / gap^2 (against central
+differences on the 45-variable line shaft, whose mirror-symmetric designs have symmetric and
+antisymmetric criticals crossing: 7e-5 at a gap of 2e-7, 3 % at 2e-8; ~3e-8 expected at
+1e-5)."""
+DIFFERENCE_STEP = 3e-5
+"""Step in z of :func:`_differenced_hessian`. At a crossing the exact Jacobian carries ~1e-8
+of rounding (the two criticals' vectors are any mix of the pair's), so the differences'
+error is ~1e-8 / h + h^2 J^(3) / 6: on the line shaft's crossing, against steps from 1e-7 to
+1e-4, 1e-6 gave 6e-4 of the largest entry, 2e-5 to 3e-5 agreed to 3e-6, 1e-4 to 4e-5."""
+
+
+def _differenced_hessian(statement: Statement, x: np.ndarray, splits: list[int],
+                         multipliers: np.ndarray) -> np.ndarray:
+    """:func:`constraint_hessian` by central differences of the band rows' exact Jacobian
+    (2 model evaluations per variable; the rows are smooth where criticals cross, so the
+    differences are as accurate there as elsewhere). The point's cache is kept."""
+    nz = len(statement.targets)
+    kept = statement.cache
+
+    def gradient(z: np.ndarray) -> np.ndarray:
+        speeds, dz = statement.criticals(z)
+        return sum((multipliers[row] * cluster.gradient for row, cluster in
+                    enumerate(edge_clusters(statement, splits, speeds, dz))
+                    if cluster is not None and multipliers[row] != 0.0), np.zeros(nz))
+
+    H = np.zeros((len(x), len(x)))
+    try:
+        for j in range(nz):
+            up, down = x[:nz].copy(), x[:nz].copy()
+            up[j] += DIFFERENCE_STEP
+            down[j] -= DIFFERENCE_STEP
+            H[:nz, j] = (gradient(up) - gradient(down)) / (2.0 * DIFFERENCE_STEP)
+    finally:
+        statement.cache = kept
+    return 0.5 * (H + H.T)
 
 
 @dataclass
@@ -467,6 +517,13 @@ class EdgeCluster:
     sign: float
     edge: float
     """s_k = sign W_k / edge."""
+    values: np.ndarray
+    """s_k of the criticals."""
+
+    def coincident(self) -> bool:
+        """Whether two of the criticals the Hessian takes are within COINCIDENT_GAP."""
+        s = np.sort(self.values[self.weights > 1e-16])
+        return bool(np.any(np.diff(s) <= COINCIDENT_GAP * np.abs(s[1:])))
 
     @property
     def hessian_criticals(self) -> np.ndarray:
@@ -489,8 +546,9 @@ class EdgeCluster:
 def edge_clusters(statement: Statement, splits: list[int], speeds: np.ndarray,
                   dz: np.ndarray) -> list[EdgeCluster | None]:
     """Per row of :func:`band_rows` (None for a lost critical's row): the smooth maximum of
-    the criticals 0..n-1 over the band's lower edge ("below"), or minus the smooth maximum
-    of -W / upper edge over the criticals n.. ("above"; the row holds minus its value)."""
+    W / lower edge over the criticals 0..n-1 ("below"), or the smooth maximum of
+    -W / upper edge over the criticals n.. ("above": minus the smooth minimum of W / edge;
+    the row adds it as it adds -W_n / edge)."""
     clusters = []
     for b, k, side in band_rows(statement, splits, len(speeds)):
         _, lo, hi, _ = statement.bands[b]
@@ -506,8 +564,9 @@ def edge_clusters(statement: Statement, splits: list[int], speeds: np.ndarray,
         total = float(np.sum(w))
         weights = w / total
         value = s[top] + math.log(total) / CLUSTER_RHO
-        clusters.append(EdgeCluster(value, weights @ slopes, criticals, weights, slopes,
-                                    sign, edge))
+        counted = weights > 0.0  # a critical with no weight adds nothing, even a non-finite slope
+        clusters.append(EdgeCluster(value, weights[counted] @ slopes[counted], criticals,
+                                    weights, slopes, sign, edge, s))
     return clusters
 
 

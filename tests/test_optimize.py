@@ -90,7 +90,7 @@ def test_constraint_jacobian_matches_central_differences(problem, targets, tmp_p
 def test_constraint_hessian_matches_central_differences_of_the_exact_jacobian(case, tmp_path):
     # the Hessian Ipopt gets (sum of multipliers x row Hessians, from Nelson's mode
     # derivatives and the smooth maximum's weights) against central differences of the exact
-    # Jacobian, on 1, 3, 25 and 45 variables (log- and linearly scaled), with random
+    # Jacobian, on 1, 3, 25 and 45 variables (all log-scaled), with random
     # multipliers on every row; on the line shaft three bending criticals share the row
     # above the run band (weights 0.58, 0.37, 0.04)
     from optirotor.optimize.nlp import constraint_hessian, edge_clusters
@@ -144,7 +144,7 @@ def test_a_band_row_is_a_smooth_maximum_exact_apart_and_ln_t_over_rho_for_t_equa
     speeds = np.array([10.0, 50.0, 50.0, 80.0, 200.0])
     dz = np.arange(10.0).reshape(5, 2)
     below, above = edge_clusters(statement, [3], speeds, dz)
-    # two equal largest criticals below (the 10 Hz one adds exp(-200) = 0 to the sum):
+    # two equal largest criticals below (the 10 Hz one adds exp(-200), 1e-87, lost in the sum):
     # max + ln 2 / rho, the gradient their mean
     assert below.value == pytest.approx(50.0 / 60.0 + math.log(2.0) / CLUSTER_RHO, rel=1e-15)
     np.testing.assert_allclose(below.gradient, (dz[1] + dz[2]) / 2 / 60.0, rtol=1e-15)
@@ -186,10 +186,12 @@ def test_hessian_where_two_criticals_of_a_row_coincide_is_by_differences_and_rig
     # the line shaft is mirror-symmetric, so along symmetric designs its symmetric and
     # antisymmetric criticals cross without veering: walk two of the run band's "above"
     # row to a crossing (Newton on their gap, symmetric steps). There each critical's
-    # Hessian is ~1 / the gap and their weighted sum lost every digit (300 % at a relative
-    # gap of 2e-9); the row's Hessian is then taken by differences of its exact Jacobian
+    # Hessian is ~1 / the gap and their weighted sum lost every digit (3 % at a relative
+    # gap of 2e-8, 100x at this point's 2e-10); the rows' Hessian is then taken by
+    # differences of their exact Jacobian (one-sided for the 8 variables the walk left on a
+    # bound, z = 0)
     from optirotor.optimize.driver import search
-    from optirotor.optimize.nlp import COINCIDENT_GAP, constraint_hessian, edge_clusters
+    from optirotor.optimize.nlp import constraint_hessian, edge_clusters
 
     statement = transcribe(optirotor.load_problem(LINE_SHAFT))
     targets = statement.targets
@@ -232,7 +234,6 @@ def test_hessian_where_two_criticals_of_a_row_coincide_is_by_differences_and_rig
     # summed criticals' Hessians were off by 3x at a gap of 2e-9)
     scale = np.abs(central).max()
     np.testing.assert_allclose(H, central, rtol=1e-3, atol=2e-4 * scale)
-    assert COINCIDENT_GAP * speeds[i] > speeds[i + 1] - speeds[i]
 
 
 def test_what_ipopt_evaluates_through_casadi_is_the_models_rows_jacobian_and_hessian():

@@ -67,12 +67,14 @@ kink where two criticals cross; a cluster of criticals pressed against one margi
 (identical pedestals of a line shaft) sits on such kinks, where Ipopt took 200 iterations
 and failed on 35- and 45-variable line shafts. The smooth maximum is smooth there (a sum
 over the criticals on one side of a band, apart from those on the other), and conservative
-by at most ln(t) / rho of the edge for t coalesced criticals (0.23 % for two); criticals
-more than ~10 % of the edge apart add nothing (exp(-30)). rho = 300 against 1000 and
-3000, 7 line-shaft searches (benchmarks/line_shaft_design.toml and six variants of it, 35
-and 45 variables, generated for the measurement and not kept): 15-119 iterations, all
-verified, against 67-201 and 57-200 (five failed at 200). With max_margin the margin t is
-the smooth one: up to ln(t) / rho under the verified design's own."""
+by at most ln(N) / rho of the edge frequency for N coincident criticals (0.23 % for two);
+1 % apart they add 0.016 %, 3 % apart nothing to speak of, 12 % apart nothing at all.
+rho = 300 against 1000 and 3000, 7 line-shaft searches (benchmarks/line_shaft_design.toml
+and six variants of it, 35 and 45 variables, generated for the measurement and not kept):
+15-119 iterations, all verified, against 67-201 and 57-200 (five failed at 200). The price
+of the conservatism there: the line shaft's design is 0.2 % heavier than with rho = 3000.
+With max_margin the margin variable is the smooth one: up to ln(N) / rho under the verified
+design's own."""
 OBJECTIVES = ("min_support_mass", "max_margin", "min_peak_force")
 """Objectives the NLP transcribes."""
 IPOPT_OPTIONS = {
@@ -441,7 +443,7 @@ def constraint_hessian(statement: Statement, x: np.ndarray, splits: list[int],
     over a band edge (:class:`EdgeCluster`) plus terms linear in x, so its Hessian is the
     smooth maximum's, from the criticals' Hessians. Where two criticals of one row nearly
     coincide (COINCIDENT_GAP) those are exact but huge, ~1 / the gap, and their sum loses
-    every digit; that Hessian is taken by central differences of the exact Jacobian
+    every digit; the rows' Hessian is then taken by differences of their exact Jacobian
     instead (:func:`_differenced_hessian`)."""
     nz = len(statement.targets)
     speeds, dz = statement.criticals(x[:nz])
@@ -461,12 +463,13 @@ def constraint_hessian(statement: Statement, x: np.ndarray, splits: list[int],
 
 
 COINCIDENT_GAP = 1e-5
-"""Two criticals of one band row closer than this (relative) make its Hessian by
+"""Two criticals of one band row closer than this (relative) make the rows' Hessian by
 differences: the criticals' own Hessians grow as 1 / the gap and the smooth maximum's sum of
-them cancels to a finite value, computed with an error ~eps / gap^2 (against central
+them cancels to a finite value, computed with an error growing as ~1 / gap^2 (against
 differences on the 45-variable line shaft, whose mirror-symmetric designs have symmetric and
-antisymmetric criticals crossing: 7e-5 at a gap of 2e-7, 3 % at 2e-8; ~3e-8 expected at
-1e-5)."""
+antisymmetric criticals crossing, reached by a Newton walk: 4e-5, the differences' own
+floor, at gaps of 1e-5 to 8e-7, 7e-5 at 2e-7, 3 % at 2e-8, 100x at 2e-10). Its searches
+came no closer than 4.6e-4, so this is a guard, not a path they take."""
 DIFFERENCE_STEP = 3e-5
 """Step in z of :func:`_differenced_hessian`. At a crossing the exact Jacobian carries ~1e-8
 of rounding (the two criticals' vectors are any mix of the pair's), so the differences'
@@ -476,25 +479,36 @@ error is ~1e-8 / h + h^2 J^(3) / 6: on the line shaft's crossing, against steps 
 
 def _differenced_hessian(statement: Statement, x: np.ndarray, splits: list[int],
                          multipliers: np.ndarray) -> np.ndarray:
-    """:func:`constraint_hessian` by central differences of the band rows' exact Jacobian
-    (2 model evaluations per variable; the rows are smooth where criticals cross, so the
-    differences are as accurate there as elsewhere). The point's cache is kept."""
+    """:func:`constraint_hessian` by differences of the band rows' exact Jacobian (the rows
+    are smooth where criticals cross, so the differences are as accurate there as
+    elsewhere): central ones, one-sided (second order, 3 points away from z) within a step
+    of a bound of z, so no physical value leaves its range by more than rounding; 2 or 3
+    model evaluations per variable that moves the criticals (a damping coefficient does
+    not: its column is 0). The point's cache is kept."""
     nz = len(statement.targets)
     kept = statement.cache
+    z = x[:nz]
 
-    def gradient(z: np.ndarray) -> np.ndarray:
-        speeds, dz = statement.criticals(z)
+    def gradient(point: np.ndarray) -> np.ndarray:
+        speeds, dz = statement.criticals(point)
         return sum((multipliers[row] * cluster.gradient for row, cluster in
                     enumerate(edge_clusters(statement, splits, speeds, dz))
                     if cluster is not None and multipliers[row] != 0.0), np.zeros(nz))
 
+    h = DIFFERENCE_STEP
     H = np.zeros((len(x), len(x)))
     try:
-        for j in range(nz):
-            up, down = x[:nz].copy(), x[:nz].copy()
-            up[j] += DIFFERENCE_STEP
-            down[j] -= DIFFERENCE_STEP
-            H[:nz, j] = (gradient(up) - gradient(down)) / (2.0 * DIFFERENCE_STEP)
+        moving = np.any(statement.criticals(z)[1] != 0.0, axis=0)
+        for j in np.flatnonzero(moving):
+            step = np.zeros(nz)
+            step[j] = h if z[j] - h < 0.0 else -h if z[j] + h > 1.0 else 0.0
+            if step[j]:  # one-sided, not at z (where the criticals coincide):
+                # (-5 g(z + h) + 8 g(z + 2h) - 3 g(z + 3h)) / 2h, h of either sign
+                H[:nz, j] = (-5.0 * gradient(z + step) + 8.0 * gradient(z + 2.0 * step)
+                             - 3.0 * gradient(z + 3.0 * step)) / (2.0 * step[j])
+            else:
+                step[j] = h
+                H[:nz, j] = (gradient(z + step) - gradient(z - step)) / (2.0 * h)
     finally:
         statement.cache = kept
     return 0.5 * (H + H.T)

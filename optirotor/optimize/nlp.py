@@ -446,10 +446,7 @@ def constraint_hessian(statement: Statement, x: np.ndarray, splits: list[int],
     every digit; the rows' Hessian is then taken by differences of their exact Jacobian
     instead (:func:`_differenced_hessian`)."""
     nz = len(statement.targets)
-    speeds, dz = statement.criticals(x[:nz])
-    terms = [(multipliers[row], cluster) for row, cluster in
-             enumerate(edge_clusters(statement, splits, speeds, dz))
-             if cluster is not None and multipliers[row] != 0.0]
+    terms = _weighted_clusters(statement, splits, multipliers, x[:nz])
     if any(cluster.coincident() for _, cluster in terms):
         return _differenced_hessian(statement, x, splits, multipliers)
     H = np.zeros((len(x), len(x)))
@@ -460,6 +457,15 @@ def constraint_hessian(statement: Statement, x: np.ndarray, splits: list[int],
         for multiplier, cluster in terms:
             H[:nz, :nz] += multiplier * cluster.hessian(hessians)
     return H
+
+
+def _weighted_clusters(statement: Statement, splits: list[int], multipliers: np.ndarray,
+                       z: np.ndarray) -> list[tuple[float, EdgeCluster]]:
+    """(multiplier, :class:`EdgeCluster`) of the band rows at z with a nonzero multiplier."""
+    speeds, dz = statement.criticals(z)
+    return [(multipliers[row], cluster) for row, cluster in
+            enumerate(edge_clusters(statement, splits, speeds, dz))
+            if cluster is not None and multipliers[row] != 0.0]
 
 
 COINCIDENT_GAP = 1e-5
@@ -490,10 +496,8 @@ def _differenced_hessian(statement: Statement, x: np.ndarray, splits: list[int],
     z = x[:nz]
 
     def gradient(point: np.ndarray) -> np.ndarray:
-        speeds, dz = statement.criticals(point)
-        return sum((multipliers[row] * cluster.gradient for row, cluster in
-                    enumerate(edge_clusters(statement, splits, speeds, dz))
-                    if cluster is not None and multipliers[row] != 0.0), np.zeros(nz))
+        return sum((multiplier * cluster.gradient for multiplier, cluster in
+                    _weighted_clusters(statement, splits, multipliers, point)), np.zeros(nz))
 
     h = DIFFERENCE_STEP
     H = np.zeros((len(x), len(x)))
@@ -534,21 +538,26 @@ class EdgeCluster:
     values: np.ndarray
     """s_k of the criticals."""
 
+    @property
+    def kept(self) -> np.ndarray:
+        """Which criticals the row's Hessian takes (a weight below 1e-16 adds nothing to it
+        at double precision)."""
+        return self.weights > 1e-16
+
     def coincident(self) -> bool:
         """Whether two of the criticals the Hessian takes are within COINCIDENT_GAP."""
-        s = np.sort(self.values[self.weights > 1e-16])
+        s = np.sort(self.values[self.kept])
         return bool(np.any(np.diff(s) <= COINCIDENT_GAP * np.abs(s[1:])))
 
     @property
     def hessian_criticals(self) -> np.ndarray:
-        """The criticals whose Hessians the row's needs (a weight below 1e-16 adds nothing
-        to it at double precision)."""
-        return self.criticals[self.weights > 1e-16]
+        """The criticals whose Hessians the row's needs."""
+        return self.criticals[self.kept]
 
     def hessian(self, hessians: dict[int, np.ndarray]) -> np.ndarray:
         """d^2 value / d z^2 from the criticals' d^2 W / d z^2 (``hessians``):
         sum_k p_k s_k'' + rho (sum_k p_k s_k' s_k'^T - value' value'^T)."""
-        kept = self.weights > 1e-16
+        kept = self.kept
         p, slopes = self.weights[kept], self.slopes[kept]
         H = sum(self.sign * pk * hessians[int(k)] / self.edge
                 for k, pk in zip(self.criticals[kept], p, strict=True))

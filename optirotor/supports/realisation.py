@@ -40,7 +40,7 @@ solved exactly by non-negative least squares (scipy.optimize.nnls);
 scipy.optimize.least_squares moves the 2 x (modes + 1) pole parameters (log w_r, log zeta_r)
 to minimise the absolute misfit |H_fit - H|, the measure that ``relative_error`` reports.
 Starting poles of the modes in the table are peak-picked: the ``modes`` most prominent maxima
-of |H|, damping from their half-power bandwidths; the residual mode starts from each of
+of |H|, damping from their half-power bandwidths above each peak's base; the residual mode starts from each of
 RESIDUAL_MODE_STARTS times the top of the table, and the best of those fits is kept. Why this
 and not vector fitting: vector fitting relocates poles robustly but returns general complex
 residues, so the realisability constraints (real a >= 0, R >= 0) would have to be imposed
@@ -68,7 +68,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import least_squares, nnls
-from scipy.signal import find_peaks
+from scipy.signal import find_peaks, peak_widths
 
 from optirotor.spec.errors import NumericalError, ProblemError
 from optirotor.supports.measurement import from_structure
@@ -211,21 +211,23 @@ def _table(frequency_hz: ArrayLike, dynamic_stiffness: ArrayLike, modes: int,
     return f, 1.0 / k
 
 
-def _half_power_damping(f: np.ndarray, magnitude: np.ndarray, peak: int) -> float:
-    """zeta ~ (f2 - f1) / (2 f_r) from the half-power points around ``peak`` (0.05 if none)."""
-    level = magnitude[peak] / math.sqrt(2.0)
-    widths = []
-    for step in (-1, 1):
-        i = peak
-        while 0 <= i + step < len(f) and magnitude[i] > level:
-            i += step
-        if magnitude[i] <= level:                  # crossing between i and i - step
-            j = i - step
-            crossing = f[i] + (level - magnitude[i]) * (f[j] - f[i]) / (magnitude[j] - magnitude[i])
-            widths.append(abs(f[peak] - crossing))
-    if not widths or f[peak] == 0:
-        return 0.05
-    return float(np.clip(np.mean(widths) / f[peak], 1e-4, 0.5))
+def _half_power_damping(f: np.ndarray, magnitude: np.ndarray,
+                        peaks: np.ndarray) -> np.ndarray:
+    """zeta_r ~ (f2 - f1) / (2 f_r) of each peak, its half-power band measured on the peak
+    above its own base (scipy.signal.peak_widths at 1 - 1/sqrt(2) of the prominence).
+
+    A weak mode rides on the receptance of the others: its |H| need never fall to 0.707 of
+    its peak, and the band measured from the peak value alone spans the neighbours (a mode
+    with zeta 0.02 and 2.5 % of the stronger mode's residue read as zeta 0.39, a start from
+    which the fit left the mode at the box's edge). Above the base, the peak is the mode's
+    own term to first order, whose half-power width is 2 zeta f_r. Clipped to [1e-4, 0.5].
+    """
+    widths = peak_widths(magnitude, peaks, rel_height=1.0 - 1.0 / math.sqrt(2.0))
+    index = np.arange(len(f), dtype=float)
+    band_hz = np.interp(widths[3], index, f) - np.interp(widths[2], index, f)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        zeta = np.where(f[peaks] > 0, band_hz / (2.0 * f[peaks]), 0.05)
+    return np.clip(np.nan_to_num(zeta, nan=0.05), 1e-4, 0.5)
 
 
 def _peak_picked(f: np.ndarray, receptance: np.ndarray, modes: int) -> tuple[np.ndarray, ...]:
@@ -240,7 +242,7 @@ def _peak_picked(f: np.ndarray, receptance: np.ndarray, modes: int) -> tuple[np.
                            "give a table that resolves each resonance",
                            field="modes")
     chosen = np.sort(peaks[np.argsort(properties["prominences"])[::-1][:modes]])
-    zeta = np.array([_half_power_damping(f, magnitude, p) for p in chosen])
+    zeta = _half_power_damping(f, magnitude, chosen)
     return f[chosen], zeta
 
 

@@ -7,13 +7,13 @@ import json
 from pathlib import Path
 
 import pytest
+from conftest import ROOT
 
 import optirotor
 from optirotor.reporting.html import load_source
 from optirotor.results.analysis import AnalysisResult
 from optirotor.spec.errors import ProblemError
 
-ROOT = Path(__file__).resolve().parent.parent
 PROBLEMS = ["problems/jeffcott.toml", "problems/two_disk_rotor.toml",
             "problems/aero_hp_rotor_design.toml", "benchmarks/multi_support_design.toml"]
 """Mass-spring supports with mass, realised support tables, five pedestals (each declares

@@ -3,16 +3,14 @@ robust scan, and its fallback when verification fails."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
+from conftest import ROOT
 
 import optirotor
 from optirotor.methods import critical
 from optirotor.methods.critical import critical_speeds, scan_critical_speeds
 
-ROOT = Path(__file__).resolve().parent.parent
 PROBLEMS = ["problems/two_disk_rotor.toml", "problems/jeffcott.toml",
             "tests/ross/stepped_shaft.toml", "tests/ross/overhung_disk.toml",
             "tests/ross/support_mass.toml"]

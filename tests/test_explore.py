@@ -12,15 +12,14 @@ import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ROOT
 
 import optirotor
 from optirotor.exploration.samples import design_points
 
-ROOT = Path(__file__).resolve().parent.parent
 DESIGN = ROOT / "problems" / "jeffcott_design.toml"
 EXPLORE = ROOT / "problems" / "jeffcott_explore.toml"
 

@@ -8,11 +8,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ROOT
 
 import optirotor
 from optirotor import plotting
 
-ROOT = Path(__file__).resolve().parent.parent
 EXPLORE = ROOT / "problems" / "jeffcott_explore.toml"
 MASS, STIFFNESS = "support.S1.mass", "support.S1.k"
 

@@ -11,10 +11,10 @@ two-plane route and of the full scan, and anything anisotropic is refused.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ROOT
 
 import optirotor
 from optirotor.methods import tabulated_critical
@@ -30,7 +30,6 @@ from optirotor.methods.statespace import StateSpace
 from optirotor.methods.tabulated_critical import tabulated_critical_speeds
 from optirotor.methods.whirl import forward_fraction
 
-ROOT = Path(__file__).resolve().parent.parent
 TWO_PI = 2 * math.pi
 
 

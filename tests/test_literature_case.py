@@ -3,16 +3,13 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
+from conftest import ROOT
 
 import optirotor
 from optirotor.methods.analysis import _nearest_resonance
 from optirotor.methods.critical import critical_speeds
-
-ROOT = Path(__file__).resolve().parent.parent
 
 
 def criticals(name):

@@ -13,13 +13,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ROOT
 
 import optirotor
 from optirotor.cli import main
 from optirotor.optimize.driver import optimize
 from optirotor.optimize.nlp import constraints, split, start_point, transcribe
 
-ROOT = Path(__file__).resolve().parent.parent
 DESIGN = ROOT / "problems" / "jeffcott_design.toml"
 
 

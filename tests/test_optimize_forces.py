@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from builders import bearing, rotor_problem, segment
+from conftest import ROOT
 
 import optirotor
 from optirotor.methods.unbalance import unbalance_sweep
@@ -21,7 +22,6 @@ from optirotor.optimize.forces import (
     bearing_force_amplitudes,
 )
 
-ROOT = Path(__file__).resolve().parent.parent
 TWO_DISK = ROOT / "problems" / "two_disk_rotor.toml"
 JEFFCOTT_SUPPORT = ROOT / "problems" / "jeffcott_support_mass.toml"
 SUPPORT_TARGETS = ["support.S1.k", "support.S1.mass", "support.S1.c"]

@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 import scipy.linalg
 from builders import STEEL, bearing, rotor_problem, segment
+from conftest import ROOT
 
 import optirotor
 from optirotor.methods.unbalance import unbalance_forces
@@ -23,7 +23,6 @@ from optirotor.optimize.morph import morphed_model, moved
 from optirotor.optimize.sensitivity import forward_criticals
 from optirotor.spec.errors import ProblemError
 
-ROOT = Path(__file__).resolve().parent.parent
 JEFFCOTT = ROOT / "problems" / "jeffcott.toml"
 TWO_DISK = ROOT / "problems" / "two_disk_rotor.toml"
 TWO_DISK_TARGETS = ["support.S1.k", "disk.disk1.position", "bearing.B1.k",

@@ -6,16 +6,15 @@ import json
 import re
 import shutil
 import subprocess
-from pathlib import Path
 
 import pytest
+from conftest import ROOT
 
 import optirotor
 from optirotor.optimize.driver import optimize
 from optirotor.reporting.html import write_report
 from optirotor.results.optimization import save
 
-ROOT = Path(__file__).resolve().parent.parent
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 PROBE = """<script>window.addEventListener('load', () => { const im = [...document.images];
 document.title = 'images=' + im.length + ' broken=' +

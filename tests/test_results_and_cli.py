@@ -11,12 +11,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 from builders import STEEL, bearing, rotor_problem, section, segment
+from conftest import ROOT
 
 import optirotor
 from optirotor.methods.csmap import critical_speed_map
 from optirotor.results.analysis import SCHEMA, AnalysisResult
 
-ROOT = Path(__file__).resolve().parent.parent
 JEFFCOTT = ROOT / "problems" / "jeffcott.toml"
 CONTRACT_FIELDS = {"schema", "name", "dof", "natural_frequencies_hz", "campbell",
                    "critical_speeds_hz", "unbalance_response", "bearing_forces", "checks",

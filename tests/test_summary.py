@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-from pathlib import Path
+from conftest import ROOT
 
 import optirotor
 from optirotor.reporting.summary import analysis_summary
-
-ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_the_summary_of_a_checks_only_analysis_says_what_it_skipped():

@@ -9,10 +9,10 @@ is lost, checked against scans of the full model on fine grids (independent eval
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ROOT
 
 import optirotor
 from optirotor.methods.critical import ForwardModes, critical_speeds, scan_crossings
@@ -22,7 +22,6 @@ from optirotor.methods.tabulated_critical import (
     tabulated_critical_speeds,
 )
 
-ROOT = Path(__file__).resolve().parent.parent
 TWO_PI = 2 * math.pi
 
 

@@ -7,10 +7,10 @@ K_D = k - m w^2 + i w c, must give the numbers of the same support given as mass
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ROOT
 
 import optirotor
 from optirotor.methods.critical import critical_speeds, speed_grid
@@ -19,7 +19,6 @@ from optirotor.methods.tabulated import modes_own_kd
 from optirotor.methods.unbalance import unbalance_sweep
 from optirotor.spec.errors import ProblemError
 
-ROOT = Path(__file__).resolve().parent.parent
 MASS, STIFFNESS, DAMPING = 20.0, 5.0e7, 1000.0  # S1 of problems/two_disk_rotor.toml
 
 

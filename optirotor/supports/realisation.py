@@ -40,8 +40,8 @@ solved exactly by non-negative least squares (scipy.optimize.nnls);
 scipy.optimize.least_squares moves the 2 x (modes + 1) pole parameters (log w_r, log zeta_r)
 to minimise the absolute misfit |H_fit - H|, the measure that ``relative_error`` reports.
 Starting poles of the modes in the table are peak-picked: the ``modes`` most prominent maxima
-of |H|, damping from their half-power bandwidths above each peak's base; the residual mode starts from each of
-RESIDUAL_MODE_STARTS times the top of the table, and the best of those fits is kept. Why this
+of |H|, damping from their half-power bandwidths above each peak's base; the residual mode
+starts from each of RESIDUAL_MODE_STARTS times the top of the table, and the best of those fits is kept. Why this
 and not vector fitting: vector fitting relocates poles robustly but returns general complex
 residues, so the realisability constraints (real a >= 0, R >= 0) would have to be imposed
 afterwards, changing the fit; here they hold at every iterate, and only 2 x (modes + 1)

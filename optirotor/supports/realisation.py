@@ -34,18 +34,18 @@ static join gives it exactly) and no mode below its lowest line, and its inertia
 -1 / (m w^2) only above its highest mode, far above any table. Modes below the table have to
 be asked for as ``modes`` (their peak must be in the table).
 
-Method: separable nonlinear least squares (variable projection). For given poles
-(w_r, zeta_r), the residual mode's among them, the model is linear in (a_r, a_u, R), which are
+Method: separable nonlinear least squares (variable projection). For given poles (w_r,
+zeta_r), the residual mode's among them, the model is linear in (a_r, a_u, R), which are
 solved exactly by non-negative least squares (scipy.optimize.nnls);
 scipy.optimize.least_squares moves the 2 x (modes + 1) pole parameters (log w_r, log zeta_r)
 to minimise the absolute misfit |H_fit - H|, the measure that ``relative_error`` reports.
-Starting poles of the modes in the table are peak-picked: the ``modes`` most prominent maxima
-of |H|, damping from their half-power bandwidths above each peak's base; the residual mode
-starts from each of RESIDUAL_MODE_STARTS times the top of the table, and the best of those fits is kept. Why this
-and not vector fitting: vector fitting relocates poles robustly but returns general complex
-residues, so the realisability constraints (real a >= 0, R >= 0) would have to be imposed
-afterwards, changing the fit; here they hold at every iterate, and only 2 x (modes + 1)
-parameters are iterated.
+Starting poles of the modes in the table are peak-picked: the ``modes`` most prominent
+maxima of |H|, damping from their half-power bandwidths above each peak's base; the residual
+mode starts from each of RESIDUAL_MODE_STARTS times the top of the table, and the best of
+those fits is kept. Why this and not vector fitting: vector fitting relocates poles robustly
+but returns general complex residues, so the realisability constraints (real a >= 0, R >= 0)
+would have to be imposed afterwards, changing the fit; here they hold at every iterate, and
+only 2 x (modes + 1) parameters are iterated.
 
 Limits: every mode in the table must show as its own peak of |H| (closely spaced or
 heavily damped modes that merge into one peak are not separated; ask for fewer modes);

@@ -15,8 +15,8 @@ def disk_element(mass: Any, Id: Any, Ip: Any) -> dict[str, Any]:
 
     Examples
     --------
-    >>> disk_element(10.0, 0.1, 0.2)["G"][2, 3]
-    np.float64(0.2)
+    >>> float(disk_element(10.0, 0.1, 0.2)["G"][2, 3])
+    0.2
     """
     M = matrix([[mass, 0.0, 0.0, 0.0], [0.0, mass, 0.0, 0.0], [0.0, 0.0, Id, 0.0],
                 [0.0, 0.0, 0.0, Id]])

@@ -12,7 +12,7 @@ import pytest
 from builders import STEEL, bearing, rotor_problem, section, segment
 
 from optirotor import assemble
-from optirotor.methods.critical import critical_speeds
+from optirotor.methods.critical import NEWTON_ACCEPT, critical_speeds
 from optirotor.methods.csmap import undamped_critical_speeds
 from optirotor.methods.modal import modal_analysis
 from optirotor.methods.unbalance import unbalance_sweep
@@ -124,9 +124,9 @@ def test_timoshenko_slender_beam_keeps_the_euler_bernoulli_rate_while_phi_is_sma
 
 
 def light_shaft_rotor(k_bearing, disk_position=0.5, Id=0.0, Ip=0.0, supports=(), length=1.0,
-                      c_bearing=0.0, elements=8):
+                      c_bearing=0.0, elements=8, rho=1e-4):
     """A 10 kg disk on a shaft of negligible mass (rho 1e-4 kg/m^3): the Jeffcott model."""
-    light = {"steel": STEEL, "light": {"E": E, "rho": 1e-4, "G": G}}
+    light = {"steel": STEEL, "light": {"E": E, "rho": rho, "G": G}}
     support_names = [s["name"] for s in supports]
     bearings = [bearing("A", 0.0, k_bearing, c_bearing, support_names[0] if supports else None),
                 bearing("B", length, k_bearing, c_bearing, support_names[1] if supports else None)]
@@ -142,20 +142,56 @@ def shaft_midspan_stiffness(length=1.0, diameter=0.03):
     return 48 * E * section(diameter)[1] / length**3
 
 
+JEFFCOTT_RHO = 0.1
+"""Shaft density of the Jeffcott tests, kg/m^3: shaft mass 7.1e-5 kg against the 10 kg disk.
+
+A lighter shaft makes the closed form's mass error smaller but widens the model's spectrum
+(its stiffest element modes rise like 1 / sqrt(shaft mass)), and the eigen-solve's rounding
+of the lowest root grows with that spread: at rho 1e-4 it reached 2e-7 under some BLAS
+kernels. With the shaft's mass taken into the closed form at first order (Rayleigh) the
+remaining mass error is second order, (7e-6)^2 ~ 5e-11, so a heavier shaft costs nothing.
+"""
+
+
+def jeffcott_hz(k_bearing, length=1.0, diameter=0.03, disk_mass=10.0):
+    """First natural frequency of a midspan disk on a uniform shaft and two bearings k_b,
+    with the shaft's mass at first order: Rayleigh's quotient on the static deflection.
+
+    Per unit load, the disk moves d_b = 1 / (2 k_b) (each bearing carries half) plus
+    d_s = 1 / k_shaft; the shape is a d_b + b d_s s(x), s the midspan-load bending shape
+    (int s dx = 5/8 L, int s^2 dx = 17/35 L), so the shaft adds the effective mass
+    m_s (a^2 + 2 a b 5/8 + b^2 17/35), a = d_b / (d_b + d_s), b = d_s / (d_b + d_s).
+    Rayleigh's quotient with the static shape is exact to second order in m_s / m_d.
+    """
+    area = section(diameter)[0]
+    shaft_mass = JEFFCOTT_RHO * area * length
+    d_b, d_s = 1.0 / (2.0 * k_bearing), 1.0 / shaft_midspan_stiffness(length, diameter)
+    a, b = d_b / (d_b + d_s), d_s / (d_b + d_s)
+    effective = shaft_mass * (a * a + 2.0 * a * b * 5.0 / 8.0 + b * b * 17.0 / 35.0)
+    return math.sqrt(1.0 / ((d_b + d_s) * (disk_mass + effective))) / (2.0 * math.pi)
+
+
+# Tolerance of both Jeffcott tests, 1e-7: the closed form leaves out the shaft's rotary
+# inertia (rho I int y'^2 ~ 9 rho I / L against 10 kg: 2e-9 in frequency) and the second
+# order of the shaft mass (5e-11); the rounding of the lowest root grows like eps x the
+# spread (f_max / f)^2 of the model's spectrum, which the first-order shaft mass makes 1e3
+# times smaller than the spread of a massless shaft. A wrong series stiffness or a lost
+# disk mass moves the root by percent.
+
 def test_jeffcott_rigid_bearings_sqrt_k_over_m():
-    k = shaft_midspan_stiffness()
-    exact = math.sqrt(k / 10.0) / (2 * math.pi)
-    # shaft mass 1e-4 * A * L ~ 7e-8 kg against 10 kg: the closed form holds to ~1e-8;
-    # the pin stand-in adds k / PIN ~ 5e-10
-    assert natural_hz(light_shaft_rotor(PIN))[:2] == pytest.approx([exact, exact], rel=1e-7)
+    # the pin stand-in PIN enters jeffcott_hz as the bearing stiffness (k / PIN ~ 5e-10)
+    exact = jeffcott_hz(PIN)
+    found = natural_hz(light_shaft_rotor(PIN, rho=JEFFCOTT_RHO))[:2]
+    assert found == pytest.approx([exact, exact], rel=1e-7)
+    # and it is the textbook sqrt(k / m) to the shaft's mass ratio (7e-6)
+    assert exact == pytest.approx(math.sqrt(shaft_midspan_stiffness() / 10.0) / (2 * math.pi),
+                                  rel=1e-5)
 
 
 @pytest.mark.parametrize("k_bearing", [1e5, 1e6, 1e7])
 def test_jeffcott_flexible_bearings_series_stiffness(k_bearing):
-    k = shaft_midspan_stiffness()
-    series = 1 / (1 / k + 1 / (2 * k_bearing))  # each bearing carries half the load
-    exact = math.sqrt(series / 10.0) / (2 * math.pi)
-    assert natural_hz(light_shaft_rotor(k_bearing))[0] == pytest.approx(exact, rel=1e-7)
+    found = natural_hz(light_shaft_rotor(k_bearing, rho=JEFFCOTT_RHO))[0]
+    assert found == pytest.approx(jeffcott_hz(k_bearing), rel=1e-7)
 
 
 def two_mass_frequencies_hz(m_d, k_r, k_b, m_s, k_s):
@@ -183,10 +219,14 @@ def test_two_mass_rotor_support_model_of_the_seed_paper():
     expected = np.sort(np.r_[exact, rocking])
     # same 7e-8 kg shaft-mass argument as the Jeffcott test
     np.testing.assert_allclose(frequencies[[0, 2, 4]], expected, rtol=1e-7)
-    # the forward critical speeds equal them (no gyroscopics: Id = Ip = 0, no damping)
+    # the forward critical speeds equal them (no gyroscopics: Id = Ip = 0, no damping),
+    # to the shaft-mass 1e-7 plus the critical-speed Newton's stopping step: it accepts a
+    # step below NEWTON_ACCEPT x the 200 Hz top of the range, so each root is guaranteed
+    # to about that step (2e-4 Hz); a lost support mode or a wrong mode is off by Hz
     found, warnings = critical_speeds(assemble(problem), (0.0, 200.0), 1.0)
     assert not warnings
-    np.testing.assert_allclose([c.speed_hz for c in found], expected, rtol=1e-7)
+    np.testing.assert_allclose([c.speed_hz for c in found], expected, rtol=1e-7,
+                               atol=NEWTON_ACCEPT * 200.0)
     # the support mass lowers the first critical below the rigid-support Jeffcott value
     # and adds a second, support-driven one
     rigid = math.sqrt(k_r * 2 * k_b / (k_r + 2 * k_b) / 10.0) / (2 * math.pi)
@@ -196,13 +236,24 @@ def test_two_mass_rotor_support_model_of_the_seed_paper():
 
 
 def test_massless_support_is_condensed_exactly():
+    from optirotor.methods.isotropic import modal_state
+
     k_b, k_s = 5e6, 2e6
-    condensed = natural_hz(light_shaft_rotor(k_b, supports=support_tables(0.0, k_s)))
-    series = natural_hz(light_shaft_rotor(k_b * k_s / (k_b + k_s)))
-    # algebraically identical; this light-shaft model spans 30 Hz to 1e7 Hz and LAPACK
-    # returns its double roots split by ~1e-8 relative, so 1e-7 (a symmetric-definite
-    # eigh(K, M) on the same near-singular M is off by 0.3 %: not used)
-    np.testing.assert_allclose(condensed, series, rtol=1e-7)
+    problems = (light_shaft_rotor(k_b, supports=support_tables(0.0, k_s)),
+                light_shaft_rotor(k_b * k_s / (k_b + k_s)))
+    condensed, series = (natural_hz(p) for p in problems)
+    # algebraically identical models, so only the eigen-solve's rounding separates them.
+    # The light shaft (7e-8 kg) puts the state matrix's top root at f_max ~ 1.9e8 Hz
+    # against 30 Hz: a backward-stable eigen-solve of this first-order form gives root k
+    # to ~ eps (f_max / f_k)^2 relative (the error of lambda = w^2 relative to the largest),
+    # 8.6e-3 at 30 Hz and 4e-12 at the 1.4e6 Hz roots (measured 1.9e-7 and 2.8e-13 under
+    # OPENBLAS_CORETYPE=Prescott). A wrong condensation bites: the bearing alone (5e6
+    # N/m instead of the series 1.43e6) moves the 30 Hz root by 4.7 % and the 1.4e6 Hz
+    # roots by 32 %, the support alone (2e6) by 1.8 % and 10 %.
+    f_max = max(np.abs(modal_state(assemble(p), damped=False).roots(0.0).eigenvalues).max()
+                for p in problems) / (2 * math.pi)
+    rtol = np.finfo(float).eps * (f_max / series) ** 2
+    assert np.all(np.abs(condensed - series) <= rtol * series), (condensed, series, rtol)
     model = assemble(light_shaft_rotor(k_b, supports=support_tables(0.0, k_s)))
     assert model.lateral_dof_count == 4 * 9  # massless supports do not count as dofs
 
@@ -290,7 +341,9 @@ def test_thin_disk_gyroscopics_raise_the_forward_critical():
     for inertia, found in ((Id - Ip, found_gyro), (Id, found_plain)):
         mu = np.linalg.eigvals(np.linalg.solve(np.diag([m, inertia]), k2))
         first = math.sqrt(min(mu[mu > 0].real)) / (2 * math.pi)
-        assert found[0].speed_hz == pytest.approx(first, rel=1e-6)
+        # shaft mass and pins ~1e-7 (as above) plus the Newton's stopping step, below
+        # NEWTON_ACCEPT x the 100 Hz top of the range; gyroscopics raise it by percent
+        assert abs(found[0].speed_hz - first) <= 1e-6 * first + NEWTON_ACCEPT * 100.0
 
 
 @pytest.mark.parametrize("anisotropic", [False, True])
@@ -308,6 +361,10 @@ def test_undamped_critical_speeds_two_methods_agree(anisotropic):
     scanned, warnings = critical_speeds(model, (0.0, 300.0), 2.0, damped=False)
     assert not warnings
     pencil = undamped_critical_speeds(model, 300.0)
-    # Brent converged to 1e-10 relative; the pencil is exact to rounding
-    np.testing.assert_allclose([c.speed_hz for c in scanned], pencil, rtol=1e-8)
+    # critical_speeds takes the fast path here: the pencil's roots seed a Newton on the
+    # (undamped) forward frequencies that stops at a step below NEWTON_ACCEPT x the 300 Hz
+    # top, so each root is guaranteed to about that step; the pencil is exact to rounding
+    # (eps x cond, far below). A mis-classified whirl or a lost mode is off by Hz.
+    np.testing.assert_allclose([c.speed_hz for c in scanned], pencil, rtol=0,
+                               atol=NEWTON_ACCEPT * 300.0)
     assert len(pencil) >= 2

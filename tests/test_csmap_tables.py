@@ -21,7 +21,9 @@ from optirotor.methods.csmap import (
     critical_speed_map,
     static_supports,
     undamped_critical_speeds,
+    with_stiffness,
 )
+from optirotor.model.assembly import assemble
 from optirotor.supports.measurement import from_structure
 
 LIGHT = {"steel": STEEL, "light": {"E": STEEL["E"], "rho": 1e-4, "G": STEEL["G"]}}
@@ -39,6 +41,17 @@ def write_table(path, mass: float, stiffness: float, top_hz: float = 150.0):
         f"{a!r},{b.real!r},{b.imag!r}" for a, b in zip(f.tolist(), kd.tolist(), strict=True))
         + "\n")
     return {"file": str(path), "quantity": "dynamic_stiffness"}
+
+
+def same_map_inputs(a, b, parameter: str) -> bool:
+    """True when critical_speed_map assembles bitwise the same base and unit-stiffness
+    models (M, K, C, G and the condensed dofs) from problems ``a`` and ``b``."""
+    for stiffness in (0.0, 1.0):
+        ma, mb = (assemble(with_stiffness(p, stiffness, parameter)) for p in (a, b))
+        if not (all(np.array_equal(getattr(ma, n), getattr(mb, n)) for n in "MKCG")
+                and np.array_equal(ma.massless, mb.massless)):
+            return False
+    return True
 
 
 def jeffcott_on_supports(supports, shaft_material="light", disk_inertia=0.0):
@@ -67,8 +80,13 @@ def test_flat_table_gives_the_maps_of_the_same_plain_spring(tmp_path):
         expected = critical_speed_map(plain, STIFFNESS, math.inf, 6, parameter)
         ours = critical_speed_map(problem, STIFFNESS, math.inf, 6, parameter)
         assert [len(r) for r in ours] == [len(r) for r in expected]
-        # the same matrices up to the spline of a constant (exact): rounding only
-        np.testing.assert_allclose(np.concatenate(ours), np.concatenate(expected), rtol=1e-9)
+        # a flat table is the plain spring exactly (the support map drops it for the swept
+        # spring; the bearing map holds it at K_D(0 Hz), a table node, where the spline
+        # returns the stored value): the map's inputs are bitwise the same, and the maps are
+        # then the same function on the same inputs in one process: identical by
+        # construction. A table read or held wrongly changes K and fails the first check.
+        assert same_map_inputs(problem, plain, parameter)
+        np.testing.assert_array_equal(np.concatenate(ours), np.concatenate(expected))
 
 
 def test_bearing_map_refuses_tables_that_are_not_held_constant(tmp_path):
@@ -110,6 +128,7 @@ def test_map_meets_the_dynamic_stiffness_where_the_rotor_has_its_critical(shared
     tabulated, plain, result = shared_mass_table
     support_map = result.extras["support_critical_speed_map"]
     curve = support_map["dynamic_stiffness_curves"]["S1"]
+    # K_D at the table node 0 Hz is the stored value k - m 0^2 = k: exact equality
     assert curve["static_n_per_m"] == [SUPPORT_STIFFNESS] * 2
     assert support_map["actual_stiffness_n_per_m"]["S1"] == [SUPPORT_STIFFNESS] * 2
     (meet,) = map_meets_curve_hz(support_map, curve)
@@ -142,8 +161,13 @@ def test_bearing_map_holds_the_tables_at_their_static_stiffness(shared_mass_tabl
     massless = jeffcott_on_supports([{"name": n, "mass": 0.0, "k": SUPPORT_STIFFNESS}
                                      for n in ("S1", "S2")])
     expected = critical_speed_map(massless, STIFFNESS, math.inf)
-    np.testing.assert_allclose(np.concatenate(bearing_map["critical_speeds_hz"]),
-                               np.concatenate(expected), rtol=1e-9)
+    # analyze's bearing map is critical_speed_map(static_supports(problem, 0 Hz), the same
+    # grid, inf): Re K_D(0) at the table node is SUPPORT_STIFFNESS exactly, so its inputs
+    # are bitwise those of the massless problem (checked) and, in the same process, the
+    # map is identical by construction; tables held at another frequency change K
+    assert same_map_inputs(static_supports(tabulated, 0.0), massless, "bearing")
+    np.testing.assert_array_equal(np.concatenate(bearing_map["critical_speeds_hz"]),
+                                  np.concatenate(expected))
 
 
 def test_map_figure_draws_only_the_positive_dynamic_stiffness(shared_mass_table):

@@ -83,16 +83,20 @@ def test_a_lifted_mode_is_an_eigenvector_of_the_real_model(literature):
 def test_the_batch_equals_one_state_space_per_speed(literature):
     # the batch's template adds K_D to the first-order form; StateSpace of the reduced
     # matrices from scratch at each speed (at rest: massless table dofs condensed): the
-    # same forward roots up to the eigen-solver's rounding, below 1e-10 of these
+    # same forward roots up to the eigen-solver's rounding, which for a backward-stable
+    # eig of an n x n state matrix S is ~ n eps ||S|| absolute (well-conditioned roots);
+    # a wrong K_D row or a mis-classified root is off by Hz
     plane = plane_of(literature)
     reduced = PlaneReducedModel(literature, plane, (0.0, 500.0), 2000.0)
     speeds = [0.0, 1.0, 160.0, 327.5, 334.7, 500.0]
     reduced.evaluate(np.array(speeds))
     for speed in speeds:
         state = reduced.state(speed)
-        expected = forward(np.linalg.eigvals(state.S0 + TWO_PI * speed * state.S1))
-        np.testing.assert_allclose(reduced.values(speed), expected, rtol=1e-10)
-        np.testing.assert_allclose(reduced.roots(speed)[0], expected, rtol=1e-10)
+        S = state.S0 + TWO_PI * speed * state.S1
+        expected = forward(np.linalg.eigvals(S))
+        rounding = S.shape[0] * np.finfo(float).eps * np.linalg.norm(S, 2)
+        np.testing.assert_allclose(reduced.values(speed), expected, rtol=0, atol=rounding)
+        np.testing.assert_allclose(reduced.roots(speed)[0], expected, rtol=0, atol=rounding)
     assert reduced.evaluations == len(speeds)
 
 
@@ -240,11 +244,13 @@ def test_modal_analysis_in_complex_coordinates_is_the_two_plane_one(name, monkey
 @pytest.mark.parametrize("name", STATIC_ROTORS)
 def test_static_critical_speeds_in_complex_coordinates_are_the_two_plane_ones(name,
                                                                               monkeypatch):
-    # both routes are Newton from the same undamped seeds, each accepting a step below
-    # 1e-6 of the range, so each root carries ~curvature x step^2 (measured up to 8e-9
-    # relative against Brent scans of either route); between the routes measured up to
-    # 2.8e-9: 1e-8
-    from optirotor.methods.critical import critical_speeds
+    # both routes are critical.critical_speeds' Newton from the same undamped seeds, each
+    # stopping at the first step below NEWTON_ACCEPT x max(speed, top of range) without
+    # another eigen-solve: the method guarantees each root to about one accepted step, so
+    # the routes may differ by up to 2 NEWTON_ACCEPT x top (absolute; measured 2e-6 Hz at
+    # 162 Hz for aero_hp_rotor_static, 1.3e-8 relative). A wrong route (another mode, a
+    # mis-classified whirl) is off by Hz, and the count check would reject a lost root.
+    from optirotor.methods.critical import NEWTON_ACCEPT, critical_speeds
 
     problem = optirotor.load_problem(ROOT / "problems" / f"{name}.toml")
     model, settings = optirotor.assemble(problem), problem.analysis
@@ -252,22 +258,27 @@ def test_static_critical_speeds_in_complex_coordinates_are_the_two_plane_ones(na
     _two_plane(monkeypatch)
     theirs, _ = critical_speeds(model, settings.speed_range_hz, settings.speed_step_hz)
     assert not warnings and len(ours) == len(theirs) > 0
+    top = settings.speed_range_hz[1]
     np.testing.assert_allclose([c.speed_hz for c in ours], [c.speed_hz for c in theirs],
-                               rtol=1e-8)
+                               rtol=0, atol=2 * NEWTON_ACCEPT * top)
+    # each log dec is taken at an iterate within one accepted step of the root; a log dec
+    # changes by O(itself) across the range, so that moves it by ~NEWTON_ACCEPT relative
+    # per route (2 NEWTON_ACCEPT between them), plus the eigen-solvers' absolute rounding of
+    # sigma (see the forward-modes test): 1e-7 absolute
     np.testing.assert_allclose([c.log_dec for c in ours], [c.log_dec for c in theirs],
-                               rtol=1e-6, atol=1e-7)
+                               rtol=2 * NEWTON_ACCEPT, atol=1e-7)
 
 
 def test_rest_frequencies_of_the_end_check_are_the_state_spaces(literature):
     # at rest and undamped the end check solves K q = omega^2 M q (massless dofs
     # condensed, eigh) instead of the complex state space: the same roots, each once per
     # direction; the state space rounds relative to its largest root (as above): 1e-7
-    from optirotor.methods.isotropic import _rest_frequencies
+    from optirotor.methods.isotropic import rest_frequencies
 
     plane = plane_of(literature)
     K, C = with_kd(plane.K, plane.C, plane.tabulated, 0.0)
     assert not C.any()
-    ours = _rest_frequencies(plane.M, K)
+    ours = rest_frequencies(plane.M, K)
     expected = whirling(_plane_roots(plane, 0.0)) / TWO_PI
     np.testing.assert_allclose(ours[ours < 2000.0], expected[expected < 2000.0], rtol=1e-7)
 
@@ -299,12 +310,12 @@ def test_own_kd_roots_from_the_batched_template_equal_one_state_space_per_freque
     # relative or 1e-7 absolute
     from optirotor.methods.isotropic import PlaneReducedModel, plane_of
     from optirotor.methods.statespace import StateSpace, with_kd
-    from optirotor.methods.tabulated import _ModesWithOwnKD, templated_roots, whirling_roots
-    from optirotor.methods.tabulated_critical import _StateTemplate
+    from optirotor.methods.tabulated import ModesWithOwnKD, templated_roots, whirling_roots
+    from optirotor.methods.tabulated_critical import StateTemplate
 
     plane = plane_of(literature)
     frequencies = np.array([1.0, 150.0, 327.0, 333.6, 391.0, 580.0])
-    full = _StateTemplate(plane.M, plane.K, plane.C, plane.G,
+    full = StateTemplate(plane.M, plane.K, plane.C, plane.G,
                           [dof for dof, _ in plane.tabulated])
     reduced = PlaneReducedModel(literature, plane, (0.0, 600.0), 2400.0)
     for spin in (0.0, 200.0, 450.0):
@@ -322,8 +333,10 @@ def test_own_kd_roots_from_the_batched_template_equal_one_state_space_per_freque
                 np.testing.assert_allclose(batch[f][0][keep], damped[keep], rtol=1e-7)
                 np.testing.assert_allclose(batch[f][1][keep], log_dec[keep], rtol=1e-6,
                                            atol=1e-7)
-    # and the full scanner takes that route (damped): its roots at f are the batch's
-    scanner = _ModesWithOwnKD(literature, 200.0, True)
+    # and the full scanner takes that route (damped): its roots at f are the batch's. The
+    # scanner calls templated_roots on a StateTemplate built from the same plane matrices
+    # and rows: same function, same inputs, same process: identical by construction
+    scanner = ModesWithOwnKD(literature, 200.0, True)
     assert scanner.template is not None
     np.testing.assert_array_equal(scanner(333.6)[0], templated_roots(
         full, plane.tabulated, np.array([333.6]), 200.0)[333.6][0])
@@ -361,9 +374,9 @@ def test_the_nlp_criticals_in_complex_coordinates_are_the_two_plane_pencils(name
                                          for _ in range(2)]
     values = [statement.values(z) for z in points]
     M, K, _, G = statement.model.matrices(values[0])
-    assert sensitivity._plane_roots(statement.model, M, K, G) is not None
+    assert sensitivity.plane_roots(statement.model, M, K, G) is not None
     ours = [sensitivity.forward_criticals(statement.model, v) for v in values]
-    monkeypatch.setattr(sensitivity, "_plane_roots", lambda *args: None)
+    monkeypatch.setattr(sensitivity, "plane_roots", lambda *args: None)
     for v, (speeds, slopes) in zip(values, ours, strict=True):
         expected, expected_slopes = sensitivity.forward_criticals(statement.model, v)
         low = expected < 1e4
@@ -384,7 +397,7 @@ def test_an_anisotropic_design_keeps_the_two_plane_pencil():
     M, K, _, G = statement.model.matrices(values)
     K = K.copy()
     K[0, 0] *= 1.01
-    assert sensitivity._plane_roots(statement.model, M, K, G) is None
+    assert sensitivity.plane_roots(statement.model, M, K, G) is None
 
 
 @pytest.mark.parametrize("name", ["two_disk_rotor", "jeffcott_support_mass", "aero_hp_rotor"])
@@ -424,9 +437,9 @@ def test_the_nlp_force_responses_in_complex_coordinates_are_the_two_plane_ones(m
     values = statement.values(start_point(statement))
     omega = 2 * np.pi * np.linspace(250.0, 350.0, 21)
     rotor = statement.model.rotor_model(values)
-    assert forces._isotropic(rotor, *statement.model.derivatives(values)) is not None
+    assert forces.isotropic_plane(rotor, *statement.model.derivatives(values)) is not None
     u, du = forces.responses(statement.model, values, omega)
-    monkeypatch.setattr(forces, "_isotropic", lambda *args: None)
+    monkeypatch.setattr(forces, "isotropic_plane", lambda *args: None)
     u_two, du_two = forces.responses(statement.model, values, omega)
     np.testing.assert_allclose(u, u_two, rtol=0, atol=1e-9 * np.abs(u_two).max())
     np.testing.assert_allclose(du, du_two, rtol=0, atol=1e-9 * np.abs(du_two).max())

@@ -18,7 +18,7 @@ import optirotor
 from optirotor.methods.critical import ForwardModes, critical_speeds, scan_crossings
 from optirotor.methods.tabulated_critical import (
     ReducedModel,
-    _eigenpair,
+    eigenpair,
     tabulated_critical_speeds,
 )
 
@@ -52,10 +52,10 @@ def test_root_slope_including_dkd_dw_matches_central_differences(literature):
     values, vectors, _ = reduced.roots(speed)
     k = int(np.argmin(np.abs(values.imag / TWO_PI - speed)))
     start = reduced.T @ vectors[:, k]
-    value, vector, slope = _eigenpair(literature, speed, values[k], start)
+    value, vector, slope = eigenpair(literature, speed, values[k], start)
     h = 1e-4
-    up = _eigenpair(literature, speed + h, value, vector)[0]
-    down = _eigenpair(literature, speed - h, value, vector)[0]
+    up = eigenpair(literature, speed + h, value, vector)[0]
+    down = eigenpair(literature, speed - h, value, vector)[0]
     central = (up - down) / (2 * TWO_PI * h)
     assert abs(slope - central) <= 1e-6 * abs(slope)
 
@@ -100,7 +100,8 @@ def test_batched_reduced_roots_are_those_of_the_reduced_state_space(literature, 
     # StateSpace built from scratch at each speed (massless table dofs as first-order
     # states; a tabulated support with mass, k and c added: massive dofs; a second,
     # massless and undamped support: condensed statically), the same roots up to the
-    # eigen-solver's rounding (~1e-16 of the largest root, below 1e-10 of these)
+    # eigen-solver's rounding: ~ n eps ||S|| absolute for a backward-stable eig of the
+    # n x n state matrix S (well-conditioned roots); a wrong K_D row is off by Hz
     from test_tabulated_supports import problem_pair
 
     if case == "literature":
@@ -120,10 +121,13 @@ def test_batched_reduced_roots_are_those_of_the_reduced_state_space(literature, 
     reduced = ReducedModel(model, (speeds[0], speeds[-1]), 2000.0)
     reduced.evaluate(np.array(speeds))
     for speed in speeds:
-        roots = reduced.state(speed).roots(TWO_PI * speed)
-        expected = reduced._forward(roots.eigenvalues, roots.vectors)
+        state = reduced.state(speed)
+        roots = state.roots(TWO_PI * speed)
+        expected = reduced.forward_roots(roots.eigenvalues, roots.vectors)
         values, vectors, fraction = reduced.roots(speed)
-        np.testing.assert_allclose(values, expected[0], rtol=1e-10)
+        S = state.S0 + TWO_PI * speed * state.S1
+        rounding = S.shape[0] * np.finfo(float).eps * np.linalg.norm(S, 2)
+        np.testing.assert_allclose(values, expected[0], rtol=0, atol=rounding)
         np.testing.assert_allclose(fraction, expected[2], atol=1e-9)
     assert reduced.evaluations == len(speeds)  # each speed once, asked twice
 
@@ -134,21 +138,26 @@ def test_a_count_jump_at_a_zero_of_re_kd_gets_brents_verdict(literature):
     # intervals converges to the same zeros (to its tolerance) and finds no crossing
     from scipy.optimize import brentq
 
-    from optirotor.methods.critical import JUMP_STEP, ROOT_TOLERANCE, _resolve, count_changes
-    from optirotor.methods.tabulated_critical import _jump_at_zero, kd_grid, stiffness_zeros
+    from optirotor.methods.critical import (
+        JUMP_STEP,
+        ROOT_TOLERANCE,
+        count_changes,
+        resolve_crossings,
+    )
+    from optirotor.methods.tabulated_critical import jump_at_zero, kd_grid, stiffness_zeros
 
     reduced = ReducedModel(literature, (0.0, 500.0), 2000.0)
     grid = kd_grid(literature, (0.0, 500.0), 1.0)
     zeros = stiffness_zeros(literature, (0.0, 500.0))
     jumps = [i for i in count_changes(reduced, (0.0, 500.0), 1.0, grid)
-             if i[2] != i[3] and _jump_at_zero(reduced, *i, zeros)]
+             if i[2] != i[3] and jump_at_zero(reduced, *i, zeros)]
     assert len(jumps) == len(zeros) == 2
     for (a, b, na, nb), zero in zip(jumps, zeros, strict=True):
         k = min(na, nb)
         root = brentq(lambda s, k=k: reduced(s)[0][k] - s, a, b, xtol=ROOT_TOLERANCE * 500.0)
         assert abs(root - zero) < JUMP_STEP * zero
         found, warnings = [], []
-        _resolve(reduced, a, b, na, nb, found, warnings, 500.0)
+        resolve_crossings(reduced, a, b, na, nb, found, warnings, 500.0)
         assert found == [] and warnings == []
 
 
@@ -165,21 +174,21 @@ def test_own_kd_modes_by_the_reduced_route_are_the_full_scans(literature, spin, 
     # 158.30 Hz), so the two routes are compared to 2 sqrt(eps)
     from optirotor.methods import tabulated
     from optirotor.methods.tabulated import (
-        _ModesWithOwnKD,
-        _reduced_roots,
+        ModesWithOwnKD,
+        reduced_own_kd_roots,
         table_range_hz,
     )
     from optirotor.methods.tabulated_critical import kd_grid
 
     newton = []
-    original = tabulated._newton_root
-    monkeypatch.setattr(tabulated, "_newton_root",
+    original = tabulated.own_kd_newton_root
+    monkeypatch.setattr(tabulated, "own_kd_newton_root",
                         lambda *args: newton.append(original(*args)) or newton[-1])
-    full = _ModesWithOwnKD(literature, spin, True)
+    full = ModesWithOwnKD(literature, spin, True)
     lo, hi = table_range_hz(literature)
     span = (max(lo, 1e-6), hi)
     grid = kd_grid(literature, span, 1.0)
-    fast, _ = _reduced_roots(literature, full, span, grid, 14)
+    fast, _ = reduced_own_kd_roots(literature, full, span, grid, 14)
     reference, _ = scan_crossings(full, span, 1.0, grid)
     assert len(fast) == min(14, len(reference)) >= 12
     # spinning, the roots are simple and most are Newton's; at rest they are x/y pairs
@@ -219,13 +228,13 @@ def test_a_root_refined_from_the_regula_falsi_estimate_must_lie_in_its_bracket(l
     # the reduced model's first crossing is 160.2246 Hz, the full model's 160.2242 Hz:
     # a bracket from 160.2244 Hz has the reduced sign change but not the full root, so
     # the direct refinement must refuse it (the caller then uses Brent's method)
-    from optirotor.methods.tabulated_critical import CUTOFF_FACTOR, ReducedModel, _direct
+    from optirotor.methods.tabulated_critical import CUTOFF_FACTOR, ReducedModel, direct_refinement
 
     reduced = ReducedModel(literature, (0.0, 500.0), CUTOFF_FACTOR * 500.0)
-    inside = _direct(literature, reduced, 160.0, 165.0, 0, 1)
+    inside = direct_refinement(literature, reduced, 160.0, 165.0, 0, 1)
     assert inside is not None and 160.2240 < inside[0] < 160.2244
     assert reduced(160.2244)[0][0] > 160.2244 and reduced(160.25)[0][0] < 160.25
-    assert _direct(literature, reduced, 160.2244, 160.25, 0, 1) is None
+    assert direct_refinement(literature, reduced, 160.2244, 160.25, 0, 1) is None
 
 
 def test_a_steep_bracket_refined_from_its_sampled_estimate_is_brents_critical(literature):
@@ -236,21 +245,26 @@ def test_a_steep_bracket_refined_from_its_sampled_estimate_is_brents_critical(li
     # Brent to 1e-10 with its jump test and then the same Newton, must give the same
     # critical: both Newtons converge to one root of the full model, to their 1e-11 steps
     # (1e-10 relative leaves room for the last iterate's rounding)
-    from optirotor.methods.critical import _resolve
-    from optirotor.methods.tabulated_critical import DIRECT_SLOPE, _direct, _estimates, refine
+    from optirotor.methods.critical import resolve_crossings
+    from optirotor.methods.tabulated_critical import (
+        DIRECT_SLOPE,
+        crossing_estimates,
+        direct_refinement,
+        refine,
+    )
 
     steep = []
-    for (a, b, na, nb), reduced in _estimates(literature, (0.0, 500.0), 1.0):
+    for (a, b, na, nb), reduced in crossing_estimates(literature, (0.0, 500.0), 1.0):
         k = min(na, nb)
         h = [reduced(s)[0][k] - s for s in (a, b)]
         if abs(h[1] - h[0]) > DIRECT_SLOPE * (b - a):
             steep.append((a, b, na, nb, reduced))
     assert len(steep) == 3 and all(333.0 < a < b < 338.0 for a, b, *_ in steep)
     for a, b, na, nb, reduced in steep:
-        direct = _direct(literature, reduced, a, b, na, nb)
+        direct = direct_refinement(literature, reduced, a, b, na, nb)
         assert direct is not None and a <= direct[0] <= b
         found, warnings = [], []
-        _resolve(reduced, a, b, na, nb, found, warnings, 500.0)
+        resolve_crossings(reduced, a, b, na, nb, found, warnings, 500.0)
         assert warnings == [] and len(found) == 1
         values, vectors, _ = reduced.roots(found[0].speed_hz)
         k = int(np.argmin(np.abs(values.imag / TWO_PI - found[0].speed_hz)))
@@ -264,7 +278,7 @@ def test_a_steep_bracket_whose_samples_count_more_crossings_is_refused():
     # changes sign three times among its samples: the scan's bracket hid two crossings, so
     # the direct route must not refine one and call it done; it raises ArithmeticError,
     # which makes tabulated_critical_speeds hand the range to the full scan
-    from optirotor.methods.tabulated_critical import STEEP_SAMPLES, _direct
+    from optirotor.methods.tabulated_critical import STEEP_SAMPLES, direct_refinement
 
     class Sampled:  # one forward frequency f(W), the reduced model's interface
         def evaluate(self, speeds):
@@ -276,7 +290,7 @@ def test_a_steep_bracket_whose_samples_count_more_crossings_is_refused():
 
     assert STEEP_SAMPLES == 4  # the samples 0.2, 0.4, 0.6, 0.8: signs - + - + + + with the ends
     with pytest.raises(ArithmeticError, match="count 3 crossings"):
-        _direct(None, Sampled(), 0.0, 1.0, 1, 0)
+        direct_refinement(None, Sampled(), 0.0, 1.0, 1, 0)
 
 
 def test_the_batched_reduced_evaluation_equals_one_state_space_per_speed(literature):
@@ -293,7 +307,7 @@ def test_the_batched_reduced_evaluation_equals_one_state_space_per_speed(literat
     single = ReducedModel(literature, (0.0, 500.0), CUTOFF_FACTOR * 500.0)
     for speed in map(float, grid):
         roots = single.state(speed).roots(2 * np.pi * speed)
-        expected, _, fraction = single._forward(roots.eigenvalues, roots.vectors)
+        expected, _, fraction = single.forward_roots(roots.eigenvalues, roots.vectors)
         got, _, got_fraction = batch.roots(speed)
         assert len(got) == len(expected)
         np.testing.assert_allclose(got, expected, rtol=1e-8)

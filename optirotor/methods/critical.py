@@ -312,7 +312,7 @@ def scan_crossings(modes, range_hz: tuple[float, float], step_hz: float,
     found: list[CriticalSpeed] = []
     warnings: list[str] = []
     for a, b, na, nb in count_changes(modes, range_hz, step_hz, grid):
-        _resolve(modes, a, b, na, nb, found, warnings, range_hz[1])
+        resolve_crossings(modes, a, b, na, nb, found, warnings, range_hz[1])
     found.sort(key=lambda c: c.speed_hz)
     return found, warnings
 
@@ -435,21 +435,26 @@ def _parabola_vertex(x: list[float], y: list[float]) -> tuple[float, float]:
     return x[1] - slope / (2 * curvature), y[1] - slope**2 / (4 * curvature)
 
 
-def _resolve(modes, a: float, b: float, na: int, nb: int,
-             found: list[CriticalSpeed], warnings: list[str], scale: float) -> None:
+def resolve_crossings(modes, a: float, b: float, na: int, nb: int,
+                      found: list[CriticalSpeed], warnings: list[str], scale: float) -> None:
     """Find the |nb - na| crossings in [a, b], bisecting until each is alone (a cluster of
     equal frequencies, e.g. an isotropic rotor's x/y pair, is one root listed as often as
-    its multiplicity)."""
+    its multiplicity).
+
+    Public because the tabulated routes (:mod:`optirotor.methods.tabulated`,
+    :mod:`optirotor.methods.tabulated_critical`) resolve their brackets with it: Brent's
+    method to :data:`ROOT_TOLERANCE` x ``scale`` with the jump test, appending to ``found``
+    and ``warnings``."""
     multiplicity = abs(nb - na)
     if multiplicity > 1 and _degenerate(modes, a, min(na, nb), multiplicity):
         for _ in range(multiplicity):
-            _resolve(modes, a, b, min(na, nb), min(na, nb) + 1, found, warnings, scale)
+            resolve_crossings(modes, a, b, min(na, nb), min(na, nb) + 1, found, warnings, scale)
         return
     if abs(nb - na) > 1 and b - a > ROOT_TOLERANCE * scale:
         mid = 0.5 * (a + b)
         nm = crossing_count(modes, modes(mid)[0], mid)
-        _resolve(modes, a, mid, na, nm, found, warnings, scale)
-        _resolve(modes, mid, b, nm, nb, found, warnings, scale)
+        resolve_crossings(modes, a, mid, na, nm, found, warnings, scale)
+        resolve_crossings(modes, mid, b, nm, nb, found, warnings, scale)
         return
     if na == nb:
         return

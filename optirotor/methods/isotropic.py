@@ -357,7 +357,7 @@ class PlaneReducedModel:
             K, C = with_kd(plane.K, plane.C, plane.tabulated, speed)
             K_reduced, C_reduced = with_kd(self.K, self.C, self.tables, speed)
             if w == 0.0 and not C.any():  # at rest, undamped: a symmetric definite problem
-                a, b = _rest_frequencies(plane.M, K), _rest_frequencies(self.M, K_reduced)
+                a, b = rest_frequencies(plane.M, K), rest_frequencies(self.M, K_reduced)
                 lam_full = lam_reduced = np.zeros(0, dtype=complex)  # no root below 1X = 0
             else:
                 full = StateSpace.of_matrices(plane.M, K, C, plane.G)
@@ -378,11 +378,13 @@ def _damped(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return values.imag / (2.0 * np.pi), -2.0 * np.pi * values.real / values.imag
 
 
-def _rest_frequencies(M: np.ndarray, K: np.ndarray) -> np.ndarray:
+def rest_frequencies(M: np.ndarray, K: np.ndarray) -> np.ndarray:
     """Natural frequencies (Hz, ascending) of M q'' + K q = 0 with the massless dofs
     condensed: the roots +-i omega of the undamped model at rest, each omega once per
     direction (forward and backward), as :func:`whirling` lists the complex equation's
-    roots; a non-positive eigenvalue (K not positive definite) is no underdamped root."""
+    roots; a non-positive eigenvalue (K not positive definite) is no underdamped root.
+    Public: the end check of :class:`PlaneReducedModel` at rest uses it in place of the
+    state space, and its agreement with the state space is tested directly."""
     import scipy.linalg
 
     massless = np.diag(M) == 0.0

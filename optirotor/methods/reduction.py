@@ -4,7 +4,7 @@ The dofs S of every tabulated support and every massless dof stay physical, so K
 enters exactly as in the full model; the rotor dofs R are spanned by the rotor's modes with S
 clamped below a cutoff and by the static shapes for unit displacements of S (Craig-Bampton
 constraint modes): q = T p, T = [[V, 0], [0, I]]. :class:`ReducedModel` evaluates its forward
-roots at many speeds in one batch of small eigen-solves (:class:`_StateTemplate`: the
+roots at many speeds in one batch of small eigen-solves (:class:`StateTemplate`: the
 first-order form assembled once, K_D added to its table rows per speed), and checks itself
 against the full model at the ends of a range (:func:`_ends_agree`). Used by the critical
 speeds (:mod:`optirotor.methods.tabulated_critical`), the own-K_D modes
@@ -87,18 +87,21 @@ class ReducedModel:
                                                fractions, strict=True):
                 keep = np.flatnonzero(lam.imag > OVERDAMPED_TOLERANCE * np.abs(lam))
                 keep = keep[np.argsort(lam[keep].imag)]
-                if _has_cluster(lam[keep]):  # whirl of a degenerate pair: see _forward
-                    self._roots[float(speed)] = self._forward(lam[keep], q[:, keep])
+                if _has_cluster(lam[keep]):  # whirl of a degenerate pair: see forward_roots
+                    self._roots[float(speed)] = self.forward_roots(lam[keep], q[:, keep])
                     continue
                 forward = keep[fraction[keep] > 0.5]
                 self._roots[float(speed)] = lam[forward], q[:, forward], fraction[forward]
         for speed in speeds[~fast]:  # at rest, or a table without damping there
             roots = self.state(speed).roots(TWO_PI * speed)
-            self._roots[float(speed)] = self._forward(roots.eigenvalues, roots.vectors)
+            self._roots[float(speed)] = self.forward_roots(roots.eigenvalues, roots.vectors)
 
-    def _forward(self, eigenvalues: np.ndarray, vectors: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The forward ones of roots ascending by Im with their reduced displacements."""
+    def forward_roots(self, eigenvalues: np.ndarray, vectors: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The forward ones of roots ascending by Im with their reduced displacements
+        (and forward fractions): the classification :meth:`evaluate` applies to a state
+        space's roots, public so that roots from any solve of the reduced state space
+        can be classified the same way (e.g. to check the batch against it)."""
         nx = len(self.x_rows)
         stacked = np.vstack([self.T_shaft @ vectors, vectors])
         if _has_cluster(eigenvalues):
@@ -136,7 +139,7 @@ def project(M: np.ndarray, K: np.ndarray, C: np.ndarray, G: np.ndarray,
             cutoff_hz: float):
     """The reduction of M q'' + (C + Omega G) q' + K q with K_D tables on the dofs of
     ``tabulated`` [(dof, table)]: (T of :func:`ritz_basis`, (T^T M T, T^T K T, T^T C T,
-    T^T G T), [(reduced row, table)], the batch's :class:`_StateTemplate`). The massless
+    T^T G T), [(reduced row, table)], the batch's :class:`StateTemplate`). The massless
     and tabulated dofs stay physical, a massless one keeps its zero mass exactly; every
     table is checked once for ``range_hz`` (the scans then evaluate them unchecked)."""
     S = np.union1d(np.flatnonzero(np.diag(M) == 0.0),
@@ -150,7 +153,7 @@ def project(M: np.ndarray, K: np.ndarray, C: np.ndarray, G: np.ndarray,
     tables = [(row[dof], table) for dof, table in tabulated]
     for _, table in tables:
         table(np.asarray(range_hz, dtype=float))  # outside its range: the table refuses
-    template = _StateTemplate(M_r, K_r, C_r, G_r, [row for row, _ in tables])
+    template = StateTemplate(M_r, K_r, C_r, G_r, [row for row, _ in tables])
     return T, (M_r, K_r, C_r, G_r), tables, template
 
 
@@ -195,14 +198,16 @@ def ritz_basis(M: np.ndarray, K: np.ndarray, S: np.ndarray, cutoff_hz: float) ->
     return T
 
 
-class _StateTemplate:
+class StateTemplate:
     """The first-order form B z' = (A0 + W A1) z that
     :class:`~optirotor.methods.statespace.StateSpace` builds from the reduced matrices (same
     state, same layout), assembled once: with K_D(W) only the diagonal entries of the table
     rows change (Re K_D in K, Im K_D / w in C), so each speed adds those and solves for
     B^-1 (A0 + W A1), many speeds in one batch. It holds wherever every massless table row
     is damped (w > 0 and Im K_D / w does not cancel its damping): which massless dofs are
-    first-order states and which are condensed is then the same at every speed.
+    first-order states and which are condensed is then the same at every speed. Public:
+    the reduction, the critical speeds and the own-K_D scanner
+    (:class:`~optirotor.methods.tabulated.ModesWithOwnKD`) all build their batches on it.
     """
 
     def __init__(self, M: np.ndarray, K: np.ndarray, C: np.ndarray, G: np.ndarray,

@@ -23,7 +23,7 @@ from optirotor.results.modal import CampbellResult, ModalResult
 TWO_PI = 2.0 * math.pi
 
 
-class _ModesWithOwnKD:
+class ModesWithOwnKD:
     """f -> frequencies of the model with K_D(f), at a fixed spin speed.
 
     Damped, its scans count from the top (:func:`~optirotor.methods.critical.crossing_count`):
@@ -31,19 +31,20 @@ class _ModesWithOwnKD:
     literature rotor, Im from 1e-4 to 4 Hz, proportional to the spin) that cross the
     overdamped tolerance as f moves, and counted from below each such crossing is a count
     change. Undamped there are none, but condensed massless supports send roots through
-    infinity, so it counts from below.
+    infinity, so it counts from below. Public: it is the ``modes`` object the scans of
+    :mod:`optirotor.methods.critical` evaluate, and the full model's reference scanner.
     """
 
     def __init__(self, model: RotorModel, speed_hz: float, damped: bool) -> None:
         from optirotor.methods.isotropic import plane_of
-        from optirotor.methods.reduction import _StateTemplate
+        from optirotor.methods.reduction import StateTemplate
 
         self.model, self.speed_hz, self.damped = model, speed_hz, damped
         self.COUNT_FROM_TOP = damped
         self.plane = plane_of(model)  # an isotropic rotor: solved in complex coordinates
         self._known: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         # damped, the first-order form with K_D added to its table rows per f (assembled once)
-        self.template = None if self.plane is None or not damped else _StateTemplate(
+        self.template = None if self.plane is None or not damped else StateTemplate(
             self.plane.M, self.plane.K, self.plane.C, self.plane.G,
             [dof for dof, _ in self.plane.tabulated])
 
@@ -99,7 +100,7 @@ def _whirling(eigenvalues: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
 def templated_roots(template, tables: list[tuple[int, object]], frequencies_hz: np.ndarray,
                     speed_hz: float) -> dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """:func:`whirling_roots` at spin ``speed_hz`` with K_D at each of ``frequencies_hz``,
-    from a complex-coordinate :class:`~optirotor.methods.reduction._StateTemplate`
+    from a complex-coordinate :class:`~optirotor.methods.reduction.StateTemplate`
     (``tables``: its [(row, table)]): the state matrices and their eigenvalues as one batch,
     for the frequencies where the template's layout holds (the others are left out; none
     without a template)."""
@@ -127,17 +128,17 @@ def modes_own_kd(model: RotorModel, speed_hz: float, modes: int, damped: bool = 
                  step_hz: float = 1.0) -> tuple[ModalResult, list[str]]:
     """The lowest ``modes`` roots at ``speed_hz`` with each K_D at its root's frequency.
 
-    The roots are found by the reduced route (:func:`_reduced_roots`) when it can vouch for
+    The roots are found by the reduced route (:func:`reduced_own_kd_roots`) when it can vouch for
     them, else by the scan of the full model; either way each is a root of the full model to
     the scan's 1e-10.
     """
     from optirotor.methods.tabulated_critical import kd_grid
 
-    scanner = _ModesWithOwnKD(model, speed_hz, damped)
+    scanner = ModesWithOwnKD(model, speed_hz, damped)
     lo, hi = table_range_hz(model)
     span = (max(lo, 1e-6), hi)
     grid = kd_grid(model, span, step_hz)
-    fast = _reduced_roots(model, scanner, span, grid, modes)
+    fast = reduced_own_kd_roots(model, scanner, span, grid, modes)
     roots, warnings = fast if fast is not None else scan_crossings(scanner, span, step_hz, grid)
     picked, previous, repeat = [], None, 0
     for root in roots[:modes]:
@@ -155,7 +156,7 @@ def modes_own_kd(model: RotorModel, speed_hz: float, modes: int, damped: bool = 
 class _ReducedOwnKD:
     """f -> frequencies of the Ritz-reduced model with K_D(f), at the fixed spin speed
     (the reduction of :class:`~optirotor.methods.reduction.ReducedModel`); counted
-    as :class:`_ModesWithOwnKD` counts."""
+    as :class:`ModesWithOwnKD` counts."""
 
     def __init__(self, reduced, speed_hz: float, damped: bool) -> None:
         from optirotor.methods.isotropic import PlaneReducedModel
@@ -186,8 +187,8 @@ class _ReducedOwnKD:
             np.full(len(values), np.nan)
 
 
-def _reduced_roots(model: RotorModel, full: _ModesWithOwnKD, span: tuple[float, float],
-                   grid: np.ndarray, modes: int):
+def reduced_own_kd_roots(model: RotorModel, full: ModesWithOwnKD,
+                         span: tuple[float, float], grid: np.ndarray, modes: int):
     """The lowest ``modes`` own-K_D roots: a scan of the Ritz reduction on ``grid``, each
     root then found on the full model by Brent in a bracket around its estimate; None when
     that cannot be vouched for (the caller scans the full model).
@@ -201,9 +202,10 @@ def _reduced_roots(model: RotorModel, full: _ModesWithOwnKD, span: tuple[float, 
     grid's points in a window of :data:`LOCAL_WINDOW` around those estimates (starting no
     lower than the last bracket ended). Brackets must not overlap, and the full model's
     count must not change in the gaps between them from the bottom of the span on: what the
-    reduction missed there is found by no bracket, so the route gives up.
+    reduction missed there is found by no bracket, so the route gives up. Public as the
+    fast route of :func:`modes_own_kd`, which is checked against the full scan directly.
     """
-    from optirotor.methods.critical import _resolve, count_changes, crossing_count
+    from optirotor.methods.critical import count_changes, crossing_count, resolve_crossings
     from optirotor.methods.tabulated_critical import CUTOFF_FACTOR, _reduction
 
     lo, hi = span
@@ -238,26 +240,27 @@ def _reduced_roots(model: RotorModel, full: _ModesWithOwnKD, span: tuple[float, 
         for interval in intervals:  # Newton where one estimate has a one-count bracket
             p, q, n_p, n_q = interval
             alone = [speeds[i] for i in inside if p <= speeds[i] <= q]
-            newton = _newton_root(reduced, alone[0], p, q) \
+            newton = own_kd_newton_root(reduced, alone[0], p, q) \
                 if len(alone) == 1 and abs(n_q - n_p) == 1 else None
             if newton is not None:
                 found.append(newton)
             else:
-                _resolve(full, *interval, found, more, hi)
+                resolve_crossings(full, *interval, found, more, hi)
         done, last, n_last = inside[-1] + 1, b, nb
     if more or len(found) < modes and n_last != count(hi):
         return None
     return sorted(found, key=lambda c: c.speed_hz)[:max(modes, 0)], []
 
 
-def _newton_root(reduced: _ReducedOwnKD, estimate: float, a: float, b: float):
+def own_kd_newton_root(reduced: _ReducedOwnKD, estimate: float, a: float, b: float):
     """The full model's own-K_D root in the bracket [a, b] (across which the full model's
     count changes by one) by Newton on the full complex-coordinate model
     (:func:`~optirotor.methods.tabulated_critical.refine` at the fixed spin) from the
     reduced model's root at ``estimate``, or None (then Brent's method on the full model):
     where it lands inside the bracket it finds what Brent's method would, a root of the full
     model in a bracket with one count change, with ~5 small linear solves instead of ~8
-    full eigen-solves. Complex coordinates (isotropic rotors), damped, only."""
+    full eigen-solves. Complex coordinates (isotropic rotors), damped, only. Public: the
+    step of :func:`reduced_own_kd_roots` whose use is observed by the tests."""
     from optirotor.methods.critical import CriticalSpeed
     from optirotor.methods.tabulated_critical import refine
 
@@ -284,7 +287,7 @@ def _newton_root(reduced: _ReducedOwnKD, estimate: float, a: float, b: float):
 
 LOCAL_WINDOW = 0.01
 """Half-width (relative) of the window of the full model scanned around estimates that no
-bracket of :func:`_reduced_roots` vouches for; it grows until no estimate lies within this
+bracket of :func:`reduced_own_kd_roots` vouches for; it grows until no estimate lies within this
 of its edges."""
 
 

@@ -47,9 +47,9 @@ from optirotor.methods.reduction import (  # noqa: F401 (the reduction's names, 
     AGREEMENT,
     WHIRL_MARGIN,
     ReducedModel,
+    StateTemplate,
     _ends_agree,
     _has_cluster,
-    _StateTemplate,
     frequencies_agree,
     project,
     ritz_basis,
@@ -92,7 +92,7 @@ and all three Newtons converge in their brackets, to the criticals of Brent's ro
 12 reduced eigen-solves in one batch where Brent's method to 1e-5 took 16 one by one."""
 NEWTON_TOLERANCE = 1e-11
 """Relative step that ends the Newton iterations: in W (:func:`refine`), in lambda
-(:func:`_eigenpair`)."""
+(:func:`eigenpair`)."""
 NEWTON_ITERATIONS = 30
 
 
@@ -167,12 +167,13 @@ def _with_kd(model: RotorModel, dofs: np.ndarray, kd: np.ndarray, w: float
     return K, C
 
 
-def _eigenpair(model: RotorModel, speed_hz: float, value: complex, vector: np.ndarray
+def eigenpair(model: RotorModel, speed_hz: float, value: complex, vector: np.ndarray
                ) -> tuple[complex, np.ndarray, complex]:
     """Newton on Z(lambda) x = 0, c^H x = 1 at fixed speed from (value, vector); returns
     lambda, x and d lambda / d omega (exact: left vector from the same bordered matrix).
     The model is taken with K_D at ``speed_hz`` (Re K_D in K, Im K_D / w in C, as
-    :meth:`~optirotor.model.assembly.RotorModel.at_frequency`)."""
+    :meth:`~optirotor.model.assembly.RotorModel.at_frequency`). Public: the optimiser's
+    critical-speed derivatives (:mod:`optirotor.optimize.sensitivity`) call it."""
     dofs, kd, dkd = _support_terms(model, speed_hz)
     w = TWO_PI * speed_hz
     K, C = _with_kd(model, dofs, kd, w)
@@ -257,13 +258,14 @@ def refine(model: RotorModel, speed_hz: float, value: complex, vector: np.ndarra
     raise ArithmeticError("critical-speed Newton did not converge")
 
 
-def _estimates(model: RotorModel, range_hz: tuple[float, float], step_hz: float):
+def crossing_estimates(model: RotorModel, range_hz: tuple[float, float], step_hz: float):
     """[(bracket (a, b, count at a, count at b), the reduced model that found it)] of every
     change of the forward-mode count in the range, or None.
 
     A bracket whose crossing root has |lambda| not well inside the basis cutoff (a heavily
     damped root next to a support resonance can have |lambda| ten times 1X) is scanned
-    again, in a window around it, with a basis whose cutoff covers that root.
+    again, in a window around it, with a basis whose cutoff covers that root. Public: the
+    first stage of :func:`tabulated_critical_speeds`, whose brackets the tests inspect.
     """
     lo, hi = range_hz
     plane = plane_of(model)
@@ -273,7 +275,7 @@ def _estimates(model: RotorModel, range_hz: tuple[float, float], step_hz: float)
     sampled = sampled_tables(model, range_hz)
     grid = kd_grid(model, range_hz, step_hz, sampled)
     zeros = stiffness_zeros(model, range_hz, sampled)
-    reduced.evaluate(np.r_[grid, _beside(zeros, range_hz)])  # one batch: see _jump_at_zero
+    reduced.evaluate(np.r_[grid, _beside(zeros, range_hz)])  # one batch: see jump_at_zero
     brackets = _brackets(reduced, range_hz, step_hz, grid, zeros)
     windows, wide = [], 0.0  # brackets whose root is too large for the basis
     for a, b, na, nb in brackets:
@@ -313,16 +315,16 @@ def _brackets(reduced: ReducedModel, range_hz: tuple[float, float], step_hz: flo
               grid: np.ndarray, zeros: np.ndarray) -> list[tuple[float, float, int, int]]:
     """The intervals of :func:`~optirotor.methods.critical.count_changes` on the reduced
     model whose count changes, except where a zero of Re K_D explains the change
-    (:func:`_jump_at_zero`): on a jump of h, Brent's method is bisection, ~20 evaluations
+    (:func:`jump_at_zero`): on a jump of h, Brent's method is bisection, ~20 evaluations
     to find the zero that the spline gives for free, to the same verdict."""
     from optirotor.methods.critical import count_changes
 
     return [(a, b, na, nb) for a, b, na, nb in count_changes(reduced, range_hz, step_hz, grid)
-            if na != nb and not _jump_at_zero(reduced, a, b, na, nb, zeros)]
+            if na != nb and not jump_at_zero(reduced, a, b, na, nb, zeros)]
 
 
-def _direct(model: RotorModel, reduced: ReducedModel, a: float, b: float, na: int, nb: int
-            ) -> tuple[float, complex, np.ndarray] | None:
+def direct_refinement(model: RotorModel, reduced: ReducedModel, a: float, b: float,
+                      na: int, nb: int) -> tuple[float, complex, np.ndarray] | None:
     """A bracket with one crossing refined on the full model straight from an estimate on
     the reduced model, or None: the regula falsi estimate of h = f_k - W across [a, b], or
     where h is steep across the bracket (:data:`DIRECT_SLOPE`) across the interval of its
@@ -330,7 +332,8 @@ def _direct(model: RotorModel, reduced: ReducedModel, a: float, b: float, na: in
     crossing raise ArithmeticError: the scan's bracket hid some). It counts only if the
     full model's critical lies inside [a, b]: then the full model has a crossing where the
     reduced count changes once, the verdict of the scan's Brent iterations to 1e-10 and
-    its jump test with fewer solves."""
+    its jump test with fewer solves. Public: the refinement step of
+    :func:`tabulated_critical_speeds`, whose guards are tested directly."""
     from optirotor.methods.critical import crossing_count
 
     h = _sign_change(reduced, a, b, na, nb)
@@ -429,7 +432,7 @@ def stiffness_zeros(model: RotorModel, range_hz: tuple[float, float],
 
 
 def _beside(zeros: np.ndarray, range_hz: tuple[float, float]) -> np.ndarray:
-    """The speeds just below and above each zero of Re K_D at which :func:`_jump_at_zero`
+    """The speeds just below and above each zero of Re K_D at which :func:`jump_at_zero`
     (and :func:`~optirotor.methods.critical._mode_enters_far_below`) compare the counts,
     the same floats, inside the range."""
     from optirotor.methods.critical import JUMP_STEP
@@ -439,14 +442,15 @@ def _beside(zeros: np.ndarray, range_hz: tuple[float, float]) -> np.ndarray:
     return points[(points > range_hz[0]) & (points < range_hz[1])]
 
 
-def _jump_at_zero(reduced: ReducedModel, a: float, b: float, na: int, nb: int,
-                  zeros: np.ndarray) -> bool:
+def jump_at_zero(reduced: ReducedModel, a: float, b: float, na: int, nb: int,
+                 zeros: np.ndarray) -> bool:
     """True when the count's change from ``na`` at ``a`` to ``nb`` at ``b`` is a jump at a
     zero z of Re K_D and nothing else: the forward-mode list changes length there, the
     count is ``na`` just below z and ``nb`` just above (by the step across which
     :func:`~optirotor.methods.critical._mode_enters_far_below` looks, whose verdict it
     takes), and h = f_k - W keeps its sign from a to z and from z to b. Brent's method
-    would converge to z (its only sign change) and reach the same verdict there."""
+    would converge to z (its only sign change) and reach the same verdict there. Public:
+    the shortcut of :func:`tabulated_critical_speeds`, tested against that Brent verdict."""
     from optirotor.methods.critical import JUMP_STEP, _mode_enters_far_below
 
     if abs(nb - na) != 1 or len(reduced(a)[0]) == len(reduced(b)[0]):
@@ -510,21 +514,21 @@ def tabulated_critical_speeds(model: RotorModel, range_hz: tuple[float, float],
     """Every forward critical speed of a model with tabulated supports (see the module), or
     None when the reduced route cannot vouch for its answer (the caller then scans)."""
     try:
-        estimates = _estimates(model, range_hz, step_hz)
+        estimates = crossing_estimates(model, range_hz, step_hz)
         return None if estimates is None else _refined(model, range_hz, estimates)
     except (np.linalg.LinAlgError, ValueError, ArithmeticError):
         return None
 
 
 def _refined(model: RotorModel, range_hz: tuple[float, float], estimates: list):
-    """The full model's criticals of every bracket of :func:`_estimates`, or None."""
-    from optirotor.methods.critical import CriticalSpeed, _resolve
+    """The full model's criticals of every bracket of :func:`crossing_estimates`, or None."""
+    from optirotor.methods.critical import CriticalSpeed, resolve_crossings
 
     lo, hi = range_hz
     found: list[CriticalSpeed] = []
     _sample_steep(estimates)
     for (a, b, na, nb), reduced in estimates:
-        direct = _direct(model, reduced, a, b, na, nb)
+        direct = direct_refinement(model, reduced, a, b, na, nb)
         if direct is not None and any(abs(direct[0] - c.speed_hz) <= 1e-8 * hi for c in found):
             return None  # two brackets refined to one root: let the full scan decide
         if direct is not None:
@@ -532,7 +536,7 @@ def _refined(model: RotorModel, range_hz: tuple[float, float], estimates: list):
         else:  # Brent's method on the reduced model, each root refined as before
             local: list = []
             warnings: list[str] = []
-            _resolve(reduced, a, b, na, nb, local, warnings, hi)
+            resolve_crossings(reduced, a, b, na, nb, local, warnings, hi)
             if warnings:
                 return None
             local.sort(key=lambda c: c.speed_hz)

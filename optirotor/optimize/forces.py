@@ -145,7 +145,7 @@ def responses(model, values: np.ndarray, omega: np.ndarray
     complex coordinates (:func:`_plane_responses`), half the size."""
     rotor = model.rotor_model(values)
     dM, dK, dC, dG = model.derivatives(values)
-    isotropic = _isotropic(rotor, dM, dK, dC, dG)
+    isotropic = isotropic_plane(rotor, dM, dK, dC, dG)
     if isotropic is not None:
         return _plane_responses(rotor, *isotropic, omega)
     return _solve(rotor, unbalance_forces(rotor, omega), omega, dM, dK, dC, dG)
@@ -172,9 +172,10 @@ def _solve(model, forces: np.ndarray, omega: np.ndarray, dM: np.ndarray, dK: np.
     return u, du
 
 
-def _isotropic(rotor, dM: np.ndarray, dK: np.ndarray, dC: np.ndarray, dG: np.ndarray):
+def isotropic_plane(rotor, dM: np.ndarray, dK: np.ndarray, dC: np.ndarray, dG: np.ndarray):
     """(the rotor's complex-coordinate model, (dk, dm - dg, dc) per variable on it), or
-    None when the rotor or a variable's derivative is not isotropic."""
+    None when the rotor or a variable's derivative is not isotropic. Public: it decides
+    whether :func:`responses` takes the half-size route (tests force the other by it)."""
     from optirotor.methods.isotropic import plane_block, plane_of
 
     plane = plane_of(rotor)

@@ -105,12 +105,12 @@ def forward_modes(model, values: np.ndarray, modes: bool = False
     dM, dK, _, dG = model.derivatives(values)
     touched = _touched_entries(model, (dM, dK, dG))
     if not modes and not any(len(rows) for rows, _ in touched):
-        roots = _plane_roots(model, M, K, G, vectors=False)
+        roots = plane_roots(model, M, K, G, vectors=False)
         if roots is not None:
             mu = roots[0]
             return np.sqrt(mu) / TWO_PI, np.zeros((len(mu), dK.shape[0])), None
     B = M - 1j * G
-    roots = _plane_roots(model, M, K, G)
+    roots = plane_roots(model, M, K, G)
     if roots is not None:
         mu, full, modes = roots
     else:
@@ -223,13 +223,15 @@ def _two_plane_roots(model, M: np.ndarray, K: np.ndarray, B: np.ndarray
     return mu[forward], full[:, forward]
 
 
-def _plane_roots(model, M: np.ndarray, K: np.ndarray, G: np.ndarray, vectors: bool = True
+def plane_roots(model, M: np.ndarray, K: np.ndarray, G: np.ndarray, vectors: bool = True
                  ) -> tuple[np.ndarray, np.ndarray | None, PlaneModes | None] | None:
     """The forward roots of an isotropic design from its complex-coordinate pencil
     (k - mu (m - g)), the modes lifted to the real dofs, and the pencil's own modes (both
     None unless ``vectors``: the roots alone, :func:`_pencil_roots`); None when it is not
     isotropic.
-    The plane dofs and the lift depend on the dof map only: found once per design model."""
+    The plane dofs and the lift depend on the dof map only: found once per design model.
+    Public: it decides whether :func:`forward_criticals` solves in complex coordinates
+    (tests compare both routes by it)."""
     from optirotor.methods.isotropic import plane_block
 
     structure = _plane_structure(model)
@@ -274,7 +276,7 @@ def damped_forward_criticals(model, values: np.ndarray, top_hz: float, step_hz: 
     d lambda / d omega from the same left and right vectors (DESIGN.md pitfall 5)."""
     from optirotor.methods.critical import critical_speeds
     from optirotor.methods.statespace import StateSpace
-    from optirotor.methods.tabulated_critical import _eigenpair
+    from optirotor.methods.tabulated_critical import eigenpair
     from optirotor.optimize.stability import _left_vector
 
     rotor = model.rotor_model(values)
@@ -290,7 +292,7 @@ def damped_forward_criticals(model, values: np.ndarray, top_hz: float, step_hz: 
         forward = forward_fraction(vectors[x_rows], vectors[y_rows]) > 0.5
         candidates = np.flatnonzero(forward)
         k = candidates[np.argmin(np.abs(roots.eigenvalues[candidates].imag - w))]
-        value, x, dlam_dw = _eigenpair(rotor, critical.speed_hz, roots.eigenvalues[k],
+        value, x, dlam_dw = eigenpair(rotor, critical.speed_hz, roots.eigenvalues[k],
                                        vectors[:, k])
         D = rotor.C + w * rotor.G
         Z = value**2 * rotor.M + value * D + rotor.K

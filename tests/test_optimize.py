@@ -130,7 +130,12 @@ def test_constraint_hessian_matches_central_differences_of_the_exact_jacobian(ca
     scale = np.abs(H).max()
     assert scale > 0.0
     np.testing.assert_allclose(H, central, rtol=1e-5, atol=1e-6 * scale)
-    np.testing.assert_array_equal(H, H.T)
+    # symmetric to rounding only: H[i, j] and H[j, i] are the same few products summed in
+    # another order (d2mu = RX + RX^T - beta dmu^T - dmu beta^T, the rows' weighted sums),
+    # a few eps of the terms, which here are not much larger than max |H| (measured 3e-18 of
+    # it); 1e-13 of max |H| (450 eps) leaves 100x for cancellation between them. A missing
+    # or mistransposed term (RX without RX^T, one cross term) is O(1) of max |H|
+    np.testing.assert_allclose(H, H.T, rtol=0, atol=1e-13 * scale)
 
 
 def test_a_band_row_is_a_smooth_maximum_exact_apart_and_ln_t_over_rho_for_t_equal():
@@ -145,13 +150,22 @@ def test_a_band_row_is_a_smooth_maximum_exact_apart_and_ln_t_over_rho_for_t_equa
     dz = np.arange(10.0).reshape(5, 2)
     below, above = edge_clusters(statement, [3], speeds, dz)
     # two equal largest criticals below (the 10 Hz one adds exp(-200), 1e-87, lost in the sum):
-    # max + ln 2 / rho, the gradient their mean
-    assert below.value == pytest.approx(50.0 / 60.0 + math.log(2.0) / CLUSTER_RHO, rel=1e-15)
-    np.testing.assert_allclose(below.gradient, (dz[1] + dz[2]) / 2 / 60.0, rtol=1e-15)
-    # 80 and 200 Hz, 1.2 of the edge apart: the first alone, to the bit
+    # max + ln 2 / rho, the gradient their mean. The closed forms are exact; the code's
+    # smooth maximum is a handful of rounded operations (a division per s_k, exp, a 3-term
+    # sum, log, a 3-term dot product), each within an ulp or two: ~1e-15 at most, so
+    # 1e-14 (45 eps). A dropped ln 2 / rho is 3e-3 off, an unhalved weight 100 %
+    assert below.value == pytest.approx(50.0 / 60.0 + math.log(2.0) / CLUSTER_RHO, rel=1e-14)
+    np.testing.assert_allclose(below.gradient, (dz[1] + dz[2]) / 2 / 60.0, rtol=1e-14)
+    # 80 and 200 Hz, 1.2 of the edge apart: the first alone. Exact by IEEE arithmetic, on
+    # any machine: exp(-360) = 5e-157 is below half an ulp of 1, so the weights' sum is
+    # exactly 1.0, log(1.0) exactly 0, and the gradient adds 5e-157 x an O(0.1) slope to
+    # an O(0.1) one (no rounding in any order); the value is -80 / 100 as written here
     assert above.value == -80.0 / 100.0
     np.testing.assert_array_equal(above.gradient, -dz[3] / 100.0)
-    # two criticals 1 % of the edge apart: above the larger by ln(1 + exp(-3)) / rho
+    # two criticals 1 % of the edge apart: above the larger by ln(1 + exp(-3)) / rho. The
+    # gap s_1 - s_2 = -0.01 cancels: its rounding (1e-16) is 1e-14 of it, but enters the
+    # value only through ln(1 + w) / rho, ~5e-18; 49.4 being no double moves it ~1e-18;
+    # the rest is rounding of the few operations as above: 1e-14
     near = edge_clusters(statement, [3], np.array([10.0, 49.4, 50.0, 80.0, 200.0]), dz)[0]
     assert near.value == pytest.approx(50.0 / 60.0 + math.log1p(math.exp(-CLUSTER_RHO * 0.6
                                                                          / 60.0)) / CLUSTER_RHO,
@@ -201,7 +215,10 @@ def test_hessian_where_two_criticals_of_a_row_coincide_is_by_differences_and_rig
     splits = split(statement, z0)
     out = search(statement, z0, splits=splits)
     z = np.array([s.z(v) for s, v in zip(statement.scalings, out["values"], strict=True)])
-    z = 0.5 * (z + z[mirror])  # the verified design, symmetric to 2e-14: to the bit
+    # the verified design is symmetric to ~2e-14 (the search's rounding); averaged with its
+    # mirror image it is symmetric exactly (a + b == b + a in IEEE arithmetic), and so are
+    # the walk's steps below
+    z = 0.5 * (z + z[mirror])
     statement.damped, statement.cache = False, {}
     i = splits[1]  # the first two criticals above the run band
     for _ in range(30):
@@ -240,10 +257,14 @@ def test_what_ipopt_evaluates_through_casadi_is_the_models_rows_jacobian_and_hes
     # the callbacks hand CasADi its numbers through raw buffers (column-major, as CasADi
     # stores them): the 25-variable problem's rows, their (non-square) Jacobian and the
     # rows' Hessian read back through CasADi functions equal constraints() and
-    # constraint_hessian() exactly (a transposed or misordered buffer would not)
+    # constraint_hessian() exactly (a transposed or misordered buffer would not). Exact by
+    # construction: the callbacks call those very functions on the same x (copied through
+    # the buffers, not recomputed), in this process, the point's criticals from the same
+    # cache; the padding is literal -1 and 0, and CasADi's Jacobian of g(x) in x is the
+    # callback's own times an identity (products by 1.0, no sums)
     import casadi
 
-    from optirotor.optimize.nlp import _ConstraintHessian, constraint_callback, constraint_hessian
+    from optirotor.optimize.nlp import ConstraintHessian, constraint_callback, constraint_hessian
 
     statement = transcribe(optirotor.load_problem(MULTI_SUPPORT))
     z = np.clip(start_point(statement), 0.1, 0.9)
@@ -259,7 +280,7 @@ def test_what_ipopt_evaluates_through_casadi_is_the_models_rows_jacobian_and_hes
     np.testing.assert_array_equal(value.ravel(), np.r_[g, -np.ones(pad)])
     np.testing.assert_array_equal(jacobian, np.vstack([J, np.zeros((pad, len(z)))]))
     lam = np.random.default_rng(5).uniform(0.5, 2.0, callback.count)
-    hessian = _ConstraintHessian(statement, splits, len(z), callback.count)
+    hessian = ConstraintHessian(statement, splits, len(z), callback.count)
     np.testing.assert_array_equal(np.array(hessian(z, lam)),
                                   constraint_hessian(statement, z, splits, lam))
 
@@ -287,8 +308,10 @@ def test_exact_hessian_where_implemented_limited_memory_elsewhere(tmp_path):
 
 @pytest.mark.parametrize("path", [DESIGN, MULTI_SUPPORT])
 def test_exact_and_limited_memory_hessians_reach_the_same_optimum(path, monkeypatch):
-    # the same NLP, one solve each way from the file's design: both converge to Ipopt's
-    # 1e-10, so their objectives agree to ~1e-10: 1e-8
+    # the same NLP, one solve each way from the file's design: both stop at Ipopt's tol =
+    # constr_viol_tol = 1e-10 (IPOPT_OPTIONS) on the same optimum, so their objectives
+    # agree to ~1e-10 x the O(1) multipliers: 1e-8 (another local optimum, or a wrong
+    # Hessian stalling short of it, is 1e-3 or more off)
     from optirotor.optimize import nlp
     from optirotor.optimize.nlp import Statement, initial_margins, solve
 
@@ -566,15 +589,17 @@ def test_user_objective_gradient_through_the_critical_speeds_is_exact(tmp_path):
 def test_written_problem_with_support_tables_loads_where_it_is_written(tmp_path):
     # a problem whose supports are tables (paths relative to the problem file): the
     # optimized.toml written elsewhere must point at the same data files
-    from optirotor.results.optimization import _relocated
+    from optirotor.results.optimization import relocated
 
     source = ROOT / "problems" / "aero_hp_rotor_design.toml"
     out = tmp_path / "elsewhere" / "design"
     out.mkdir(parents=True)
-    (out / "optimized.toml").write_text(_relocated(source.read_text(), source.parent, out))
+    (out / "optimized.toml").write_text(relocated(source.read_text(), source.parent, out))
     moved = optirotor.load_problem(out / "optimized.toml")
     original = optirotor.load_problem(source)
     for a, b in zip(moved.supports, original.supports, strict=True):
+        # the same data file read by the same loader: identical by construction (a wrong
+        # path would not load at all, another table would differ in its numbers)
         np.testing.assert_array_equal(a.structure[0].mass, b.structure[0].mass)
 
 
@@ -647,8 +672,10 @@ def test_quadratic_forms_on_the_touched_entries_equal_the_dense_sums():
     # x_k^H D_v x_k summed over the entries some D_v touches, against the dense sum over
     # every entry, for the 25 variables of benchmarks/multi_support_design.toml and random
     # complex x: the same products added in another order, so they agree to rounding, a
-    # few eps times the sum of the terms' sizes |x|^H |D_v| |x| (measured 1.6 eps; 1e-14
-    # is 45 eps)
+    # few eps times the sum of the terms' sizes |x|^H |D_v| |x|: a D_v here touches at most
+    # 8 entries, so each sum has <= 8 nonzero complex products and a worst-case rounding of
+    # ~(8 + 4) eps of that size either way (measured 1.6 eps); 1e-14 is 45 eps. A term
+    # left out or a wrong entry is O(1) of its size
     from optirotor.optimize.sensitivity import quadratic_forms
 
     model = transcribe(optirotor.load_problem(ROOT / "benchmarks" /
@@ -704,7 +731,11 @@ def test_a_critical_lost_by_the_damped_search_is_a_violated_row(tmp_path):
 def test_a_tightened_resolve_starts_warm_and_reaches_the_cold_optimum():
     # the driver's re-solve after a tightening: same rows, one margin 1e-3 tighter; from
     # the previous solve's point and multipliers Ipopt needs fewer iterations for the same
-    # optimum, and a previous solve with other rows is ignored (a cold start, bit for bit)
+    # optimum (both at Ipopt's tol 1e-10: objectives to 1e-8, as for the Hessians above),
+    # and a previous solve with other rows is ignored: a cold start. That one is exact by
+    # construction: the same statement, its same kept solver, the same inputs (first.x,
+    # tighter, no warm start), in this process, after the same solve; a leaked warm start
+    # would change its iterations
     import dataclasses
 
     from optirotor.optimize.nlp import initial_margins, solve
@@ -727,7 +758,13 @@ def test_a_tightened_resolve_starts_warm_and_reaches_the_cold_optimum():
 
 def test_searches_in_processes_give_the_serial_optimisation_to_the_bit(tmp_path, capsys):
     # every search starts from a reset statement, so running the plan's searches in a pool
-    # changes neither a run, nor their order, nor the evaluation count, nor the best design
+    # changes neither a run, nor their order, nor the evaluation count, nor the best design.
+    # Exact by construction (checked in the code): a search is the same function of its
+    # start and splits in any process (see the kept solver's test below), and the workers
+    # run BLAS as this process does: optirotor's import pins 1 thread in every process
+    # unless OPENBLAS_NUM_THREADS / OMP_NUM_THREADS is set, which the workers inherit (as
+    # OPENBLAS_CORETYPE), and a forked worker inherits the BLAS state itself. A tolerance
+    # would not do (the tightening carries rounding into the values: see there)
     problem = optirotor.load_problem(DESIGN)
     serial, pooled = optimize(problem, starts=3, seed=2), optimize(problem, starts=3, seed=2,
                                                                   workers=2)
@@ -773,29 +810,38 @@ def test_a_failing_search_in_a_pool_stops_the_pool_at_once(monkeypatch):
         optimize(optirotor.load_problem(DESIGN), workers=0)
 
 
-def test_the_hessian_of_a_double_root_is_finite():
+def test_the_hessian_of_a_double_root_is_finite(monkeypatch):
     # an exact double root has no second derivative and a singular bordered system: the
     # least-squares stand-in keeps the solve going; a simple root's Hessian is unchanged
     # (a 3-dof pencil k = diag(1, 1 + gap, 4), b = I; variable 0 scales k_00, 1 couples
     # dofs 0 and 1: mu_0 = 1 and d mu_0 / d v0 = x_0^2 = 1 for the simple root)
     from types import SimpleNamespace
 
-    from optirotor.optimize.sensitivity import PlaneModes, _pencil_roots, critical_hessians
+    from optirotor.optimize import sensitivity
+    from optirotor.optimize.sensitivity import PlaneModes, critical_hessians
 
     dk = np.zeros((2, 3, 3))
     dk[0, 0, 0] = 1.0
     dk[1, 0, 1] = dk[1, 1, 0] = 1.0
-    model = SimpleNamespace(_plane_derivatives=(dk, np.zeros((2, 3, 3))))
+    # the pencil's (dk, db), as plane_derivatives gives them for an affine isotropic model
+    monkeypatch.setattr(sensitivity, "plane_derivatives", lambda model: (dk, np.zeros((2, 3, 3))))
     for gap in (0.0, 1e-3):
         k, b = np.diag([1.0, 1.0 + gap, 4.0]), np.eye(3)
-        mu, vectors = _pencil_roots(b, k, b)
-        slopes, hessians = critical_hessians(model, PlaneModes(mu, vectors, k, b), [0])
+        # a diagonal pencil with b = I: its roots are k's diagonal, its modes the unit vectors
+        mu, vectors = np.diag(k).copy(), np.eye(3, dtype=complex)
+        slopes, hessians = critical_hessians(SimpleNamespace(), PlaneModes(mu, vectors, k, b),
+                                             [0])
         assert np.all(np.isfinite(hessians))
         if gap:
-            # d2 mu_0 / d v1^2 = 2 (x0^T dk_1 x1)^2 / (mu_0 - mu_1) = -2 / gap
-            w = math.sqrt(mu[0])
-            expected = (-2.0 / gap) / (2.0 * w * 2.0 * math.pi)
-            assert hessians[0, 1, 1] == pytest.approx(expected, rel=1e-9)
+            # d2 mu_0 / d v1^2 = 2 (x0^T dk_1 x1)^2 / (mu_0 - mu_1) = -2 / gap, with the gap
+            # the pencil holds (1 + 1e-3 is no double: exact by Sterbenz, 9e-13 off 1e-3)
+            w, held = math.sqrt(mu[0]), k[1, 1] - k[0, 0]
+            expected = (-2.0 / held) / (2.0 * w * 2.0 * math.pi)
+            # the bordered solve's rounding, cond ~ (mu_2 - mu_0) / gap = 3e3 times eps:
+            # 7e-13; 1e-10 leaves 100x (a wrong or missing Nelson term is O(1))
+            assert hessians[0, 1, 1] == pytest.approx(expected, rel=1e-10)
+            # d mu_0 / d v0 = x0^T dk_0 x0 = 1: a few roundings of the normalisation and
+            # the 1 / (2 W 2 pi), ~eps; 1e-12 (a wrong normalisation is O(1))
             assert slopes[0, 0] == pytest.approx(1.0 / (2.0 * w * 2.0 * math.pi), rel=1e-12)
 
 
@@ -808,6 +854,9 @@ def test_critical_hessians_recompute_the_modes_when_the_cache_has_none():
     statement.damped = True
     statement.criticals(z)
     statement.damped = False
+    # both call forward_modes(model, values(z), modes=True) and critical_hessians on the
+    # same z of the same file, in this process: identical by construction (the damped
+    # cache's criticals in place of the plane modes would fail or differ by O(zeta^2))
     np.testing.assert_array_equal(statement.critical_hessians(z, [0]), expected)
 
 
@@ -821,6 +870,8 @@ def test_the_criticals_cache_tells_the_undamped_model_from_the_damped_one():
     statement = transcribe(optirotor.load_problem(DESIGN))
     for flag, reference in ((False, undamped), (True, damped), (False, undamped)):
         statement.damped = flag
+        # the same model's criticals, the same function on the same z in this process:
+        # identical by construction; the other model's (a cache mix-up) differ by O(zeta^2)
         np.testing.assert_array_equal(statement.criticals(z)[0], reference.criticals(z)[0])
     assert not np.array_equal(undamped.criticals(z)[0], damped.criticals(z)[0])
 
@@ -829,8 +880,8 @@ def test_the_criticals_cache_tells_the_undamped_model_from_the_damped_one():
 def test_a_kept_solver_gives_a_fresh_solvers_result_to_the_bit(path, monkeypatch):
     # Ipopt's solvers are built once per constraint structure and kept on the statement:
     # a later solve with other margins, and a whole search after another, give what a
-    # fresh statement gives, bit for bit (the kept rows take the new margins and forget
-    # their last point), and no solver is built again
+    # fresh statement gives (the kept rows take the new margins and forget their last
+    # point), and no solver is built again
     import casadi
 
     from optirotor.optimize import nlp
@@ -849,15 +900,32 @@ def test_a_kept_solver_gives_a_fresh_solvers_result_to_the_bit(path, monkeypatch
     again = solve(kept, end, splits, tighter)  # from the point the kept rows saw last
     assert len(built) == 1
     fresh = solve(transcribe(problem), end, splits, tighter)
+    # kept and fresh solver are two routes (the kept statement's cache holds the last
+    # solve's point): compared to what rounding can do to a solve. A rounding-level
+    # difference (1e-16) is carried by Ipopt's Newton steps as any input change is: a
+    # start moved by 1e-14 (1e-12) moved these iterates and results by at most 2e-13
+    # (1.4e-12), and left the iterations and the status as they were, so 1e-9 in z (and
+    # in the O(1) scaled rows) leaves >= 1000x. A kept row with the old margins (2e-3
+    # and 1e-3 off) or its last point's rows moves the optimum and the first iterates by
+    # ~1e-3, and the iterations
     assert again.iterations == fresh.iterations and again.status == fresh.status
-    np.testing.assert_array_equal(again.x, fresh.x)
-    np.testing.assert_array_equal(again.constraints, fresh.constraints)
-    assert [h["x"] for h in again.history] == [h["x"] for h in fresh.history]
+    np.testing.assert_allclose(again.x, fresh.x, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(again.constraints, fresh.constraints, rtol=0, atol=1e-9)
+    assert len(again.history) == len(fresh.history)
+    for a, b in zip(again.history, fresh.history, strict=True):
+        np.testing.assert_allclose(a["x"], b["x"], rtol=0, atol=1e-9)
 
     first = search(kept, z, splits=splits)
     count = len(built)
     second = search(kept, z, splits=splits)
     assert len(built) == count  # the second search built nothing
+    # whole searches: identical by construction, so compared exactly. A search starts
+    # from a reset statement (no cache, no warm start: driver.search), each solve resets
+    # its kept solver's margins and last point (the solver set-up), and Ipopt builds its
+    # algorithm anew at every call: the same functions on the same inputs, in this process.
+    # No tolerance would serve here: the verification's tightening carries a rounding-level
+    # change of a damped critical into the margins (a start moved by 1e-14 moved the
+    # values by 2.5e-7), so two runs apart by rounding could only be told at ~1e-5
     for a, b in ((second, first), (second, search(transcribe(problem), z, splits=splits))):
         assert a["iterations"] == b["iterations"] and a["values"] == b["values"]
         assert a["history"] == b["history"] and a["verified"] == b["verified"]
@@ -866,8 +934,11 @@ def test_a_kept_solver_gives_a_fresh_solvers_result_to_the_bit(path, monkeypatch
 def test_a_model_no_variable_moves_gives_the_same_roots_from_the_eigenvalues_alone():
     # no derivative touches the pencil (a values-only model for finite differences, or
     # only damping variables): the roots come from LAPACK's eigenvalues without the
-    # eigenvectors, the same to the bit as with them; the slopes are zero; modes only
-    # when asked for (the exact Hessian's recomputation)
+    # eigenvectors, the same roots as with them; the slopes are zero; modes only when
+    # asked for (the exact Hessian's recomputation). Eigenvalues alone and with vectors
+    # are two LAPACK routes: each root is good to its backward error, ~eps x the pencil's
+    # largest root mu_max, i.e. W_k to eps mu_max / (2 mu_k) relative; 100x that (the
+    # dimension's growth factor) still tells a lost, added or misplaced root (O(1))
     from optirotor.optimize.sensitivity import forward_modes
 
     statement = transcribe(optirotor.load_problem(MULTI_SUPPORT))
@@ -888,7 +959,9 @@ def test_a_model_no_variable_moves_gives_the_same_roots_from_the_eigenvalues_alo
         values = statement.values(z)
         speeds, _, _ = forward_modes(statement.model, values)
         alone, slopes, modes = forward_modes(unmoved, values)
-        np.testing.assert_array_equal(alone, speeds)
+        assert len(alone) == len(speeds)
+        bound = 100 * np.finfo(float).eps * speeds.max() ** 2 / (2 * speeds)
+        assert np.all(np.abs(alone - speeds) <= bound)
         assert not slopes.any() and modes is None
     assert forward_modes(unmoved, values, modes=True)[2] is not None
 

@@ -13,7 +13,7 @@ from builders import bearing, rotor_problem, segment
 from conftest import ROOT
 
 import optirotor
-from optirotor.methods.unbalance import unbalance_sweep
+from optirotor.methods.unbalance import dynamic_stiffness_matrices, unbalance_sweep
 from optirotor.methods.whirl import major_semi_axis
 from optirotor.optimize.design import affine_model, get_value, with_values
 from optirotor.optimize.forces import (
@@ -56,6 +56,23 @@ def analysis_amplitudes(problem, targets, values, grid):
     return {name: major_semi_axis(f[:, 0], f[:, 1]) for name, f in sweep.bearing_force.items()}
 
 
+def assert_same_response(ours: dict, reference: dict, rotor, grid) -> None:
+    """Two routes to one unbalance response (the design model's matrices and one LU per
+    speed, against the assembler's and the analysis' batched solves, or its half-size
+    complex-coordinate solve): the matrices agree to a few eps entrywise and either solve
+    is backward stable, so the displacements agree to ~eps cond(Z(W)) of their norm at
+    each speed, and the bearing forces to that of the largest one; 100x for the
+    dimension's growth factor. A wrong or missing term (a journal block, the gyroscopic
+    sign) is percent-level or more."""
+    Z = dynamic_stiffness_matrices(rotor, 2 * math.pi * np.asarray(grid, dtype=float))
+    condition = np.linalg.cond(Z)
+    largest = np.max([reference[name] for name in reference], axis=0)
+    bound = 100 * np.finfo(float).eps * condition * largest
+    for name in reference:
+        error = np.abs(ours[name] - reference[name])
+        assert np.all(error <= bound), (name, np.max(error / bound))
+
+
 @pytest.mark.parametrize("scale", [1.0, 1.7])
 @pytest.mark.parametrize("case", CASES)
 def test_amplitudes_are_the_analysis_amplitudes(case, scale):
@@ -65,9 +82,10 @@ def test_amplitudes_are_the_analysis_amplitudes(case, scale):
     names = [b.name for b in problem.bearings]
     ours = bearing_force_amplitudes(model, values, grid, names)
     reference = analysis_amplitudes(problem, targets, values, grid)
+    # rounding only: see assert_same_response (cond(Z) here up to 1.3e7)
+    assert_same_response({name: ours[name][0] for name in names}, reference,
+                         optirotor.assemble(with_values(problem, targets, values)), grid)
     for name in names:
-        # the same matrices and the same LU algorithm (LAPACK getrf/getrs): rounding only
-        np.testing.assert_allclose(ours[name][0], reference[name], rtol=1e-10, atol=1e-300)
         assert ours[name][1].shape == (len(grid), len(targets))
     assert reference["B1"].max() > 10.0  # the grids cross the criticals (hundreds of N)
 
@@ -189,9 +207,19 @@ def test_grounded_bearing_from_targets_is_the_journal_block_change():
     model, values = design(optirotor.load_problem(path), targets, 1.3)
     a = bearing_coefficients(dataclasses.replace(model, targets=None), values, "B1")
     b = bearing_coefficients(model, values, "B1", targets)
-    for field in ("stiffness", "damping", "stiffness_derivative", "damping_derivative"):
-        np.testing.assert_array_equal(getattr(a, field), getattr(b, field))  # exact sums
-    assert a.stiffness[0, 0] == 1.3e7 and a.stiffness_derivative[3, 1, 1] == 1.0
+    # the journal-block route adds and subtracts the shaft's entries of that block (the
+    # base model, the affine sum over the variables, two assemblies per derivative): a few
+    # roundings of the block's largest entries, 16 eps of them; the targets route is the
+    # file's k, c and an exact indicator. A variable attributed to the wrong bearing, or a
+    # shaft entry left in, is off by its whole size (>= 1e6 N/m here)
+    rotor = model.base
+    for field, matrix in (("stiffness", rotor.K), ("damping", rotor.C),
+                          ("stiffness_derivative", rotor.K), ("damping_derivative", rotor.C)):
+        size = np.abs(matrix[np.ix_(a.journal, a.journal)]).max() + np.abs(
+            getattr(b, field)).max()
+        np.testing.assert_allclose(getattr(a, field), getattr(b, field), rtol=0,
+                                   atol=16 * np.finfo(float).eps * size, err_msg=field)
+    assert b.stiffness[0, 0] == 1.3e7 and b.stiffness_derivative[3, 1, 1] == 1.0  # literal
 
 
 def test_morphed_mesh_model_amplitudes_and_derivatives():
@@ -205,10 +233,11 @@ def test_morphed_mesh_model_amplitudes_and_derivatives():
     grid = np.arange(5.0, 301.0, 9.0)
     exact = bearing_force_amplitudes(model, values, grid, ["B1", "B2"])
     sweep = unbalance_sweep(model.rotor_model(values), grid)  # its problem is at the values
-    for name in ("B1", "B2"):
-        f = sweep.bearing_force[name]
-        np.testing.assert_allclose(exact[name][0], major_semi_axis(f[:, 0], f[:, 1]),
-                                   rtol=1e-10)  # rounding, as above
+    reference = {name: major_semi_axis(f[:, 0], f[:, 1]) for name, f in
+                 sweep.bearing_force.items()}
+    # rounding, as above (assert_same_response)
+    assert_same_response({name: exact[name][0] for name in ("B1", "B2")}, reference,
+                         model.rotor_model(values), grid)
     for j in range(len(targets)):
         central = central_differences(model, values, grid, ["B1", "B2"], j)
         for name in ("B1", "B2"):

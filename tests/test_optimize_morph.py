@@ -51,6 +51,11 @@ THREE_BOUNDS = {"disk.d1.position": (0.35, 0.55), "disk.d2.position": (0.58, 0.7
 
 
 def assert_same(actual, expected, rtol=1e-12):
+    """Each matrix to ``rtol`` of its largest entry. The default is for two assemblies of
+    the same mesh (the morph's and the mesher's): the node positions agree to ~1e-16 m, and
+    element matrices go as up to L^-3 (3 dL / L ~ 1e-14 on the 0.05-0.1 m elements), plus a
+    few eps of the sums taken in another order: ~1e-14 of the largest entry; 1e-12 leaves
+    100x. A wrong element length or a disk on the wrong node is percent-level."""
     for a, e in zip(actual, expected, strict=True):
         np.testing.assert_allclose(a, e, rtol=0, atol=rtol * max(np.max(np.abs(e)), 1e-300))
 
@@ -65,9 +70,11 @@ def test_matrices_equal_the_assembler_where_the_meshes_coincide(values):
     model = morphed_model(problem, THREE_TARGETS, THREE_BOUNDS)
     assembled = optirotor.assemble(moved(problem, THREE_TARGETS, np.array(values)))
     assert len(assembled.mesh.nodes_z) == model.base.dofs.n_nodes == 9
+    # positions <= 1 m from a few rounded operations either way (half an ulp of 1 m,
+    # 1.1e-16, each): 1e-15; a misplaced node is off by millimetres
     np.testing.assert_allclose(model.rotor_model(np.array(values)).mesh.nodes_z,
                                assembled.mesh.nodes_z, rtol=0, atol=1e-15)
-    # the same sums in another order: equal to rounding (~1e-16 of the largest entry)
+    # the same sums in another order: equal to rounding (assert_same)
     assert_same(model.matrices(np.array(values)), matrices(assembled))
 
 
@@ -183,8 +190,12 @@ def test_off_centre_jeffcott_first_critical_is_the_closed_form(a):
     # Hermite cubics are exact for a beam loaded at its nodes only (EI w'''' = 0 between
     # loads: the deflection is cubic there), so the stiffness condensed to the disk's node is
     # the exact inverse flexibility at every element length; the disk stays on its node while
-    # the mesh morphs. Left: shaft mass 7e-11 relative, the eigen-solve's rounding with
-    # bearings 1e10 N/m (measured 3e-11 on W, 1.2e-10 on dW/da).
+    # the mesh morphs. Left: the closed form's own idealisation, the shaft's 7e-11 of the
+    # disk's mass (it shifts W and dW/da by that order), and the eigen-solve's rounding,
+    # eps times the stiffness spread (bearings 1e10 N/m against k_eff ~1e6 N/m): ~2e-12
+    # on W, and on dW/da (first order in the mode's error, which the element derivatives'
+    # 1 / L weighting enlarges ~10-100x) ~1e-10 (measured 3e-11 on W, 1.2e-10 on dW/da):
+    # 1e-9 and 1e-8, 10-100x; a wrong morph or condensation moves W by percent.
     k_bearing = 1e10
     model = morphed_model(jeffcott_light(k_bearing), ["disk.disk.position"],
                           {"disk.disk.position": (0.15, 0.85)})
@@ -211,6 +222,8 @@ def test_rotor_model_moves_the_disk_its_unbalance_and_keeps_the_rest():
     assert set(loaded) == set(rotor.dofs.translation(node)) | set(
         rotor.dofs.translation(rotor.mesh.node_at(0.9)))
     assert rotor.journal("A") == rotor.dofs.translation(1)  # the node at 0.1 m stays node 1
+    # rotor_model takes its matrices from model.matrices(values) itself: the same function
+    # on the same values, identical by construction
     assert_same(matrices(rotor), model.matrices(values), rtol=0.0)
     # two distinct cross-sections: two element functions, built once
     assert len(model.shaft) == 2

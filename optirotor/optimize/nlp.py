@@ -782,8 +782,11 @@ def row_count(statement: Statement, splits: list[int]) -> int:
     return sum((n >= 1) + 1 for n in splits) + forces + statement.stability_rows
 
 
-class _ConstraintHessian(casadi.Callback):
-    """(x, lam_g) -> sum_r lam_g,r d^2 g_r / d x^2 (:func:`constraint_hessian`), dense."""
+class ConstraintHessian(casadi.Callback):
+    """(x, lam_g) -> sum_r lam_g,r d^2 g_r / d x^2 (:func:`constraint_hessian`), dense: the
+    CasADi callback through which Ipopt's exact Hessian of the Lagrangian gets the rows'
+    part (:func:`_lagrangian_hessian`), its numbers handed over through raw buffers as
+    :class:`VectorCallback`'s are; public so that what CasADi reads back can be checked."""
 
     def __init__(self, statement: Statement, splits: list[int], size: int, count: int
                  ) -> None:
@@ -816,14 +819,14 @@ class _ConstraintHessian(casadi.Callback):
 
 
 def _lagrangian_hessian(statement: Statement, splits: list[int], x, f, count: int
-                        ) -> tuple[casadi.Function, _ConstraintHessian]:
+                        ) -> tuple[casadi.Function, ConstraintHessian]:
     """Ipopt's Hessian of the Lagrangian lam_f f + lam_g^T g (upper triangle): the
-    objective's from CasADi, the constraints' from :class:`_ConstraintHessian` (returned
+    objective's from CasADi, the constraints' from :class:`ConstraintHessian` (returned
     too: the caller keeps it alive while the solver runs)."""
     size = x.shape[0]
     lam_f, lam_g, p = casadi.MX.sym("lam_f"), casadi.MX.sym("lam_g", count), \
         casadi.MX.sym("p", 0)
-    rows = _ConstraintHessian(statement, splits, size, count)
+    rows = ConstraintHessian(statement, splits, size, count)
     H = lam_f * casadi.hessian(f, x)[0] + rows(x, lam_g)
     return casadi.Function("lagrangian_hessian", [x, p, lam_f, lam_g], [casadi.triu(H)],
                            ["x", "p", "lam_f", "lam_g"], ["hess"]), rows

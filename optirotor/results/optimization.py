@@ -72,10 +72,12 @@ def _write(path: Path, text: str) -> None:
         raise
 
 
-def _relocated(text: str, source_dir: Path, directory: Path) -> str:
+def relocated(text: str, source_dir: Path, directory: Path) -> str:
     """The problem text with every data-file path (``file = "..."`` of a support table,
     relative to the problem file) made relative to ``directory`` instead, so the written
-    problem loads where it is written."""
+    problem loads where it is written (:func:`save` writes optimized.toml through it; an
+    absolute path is left as it is). Public: any writer of a problem file into another
+    folder needs it, and it is checked on its own."""
     import re
 
     def move(match: re.Match) -> str:
@@ -100,7 +102,7 @@ def save(out: dict, directory: str | Path) -> tuple[Path, Path]:
     source = statement.problem.source
     text = Path(source).read_text()
     values = dict(zip(statement.targets, out["best"]["values"], strict=True))
-    toml = _relocated(with_values(text, values, str(source)), Path(source).parent, directory)
+    toml = relocated(with_values(text, values, str(source)), Path(source).parent, directory)
     data = json.dumps(to_dict(out), indent=1)
     toml_path, json_path = directory / "optimized.toml", directory / "optimization.json"
     _write(toml_path, toml)

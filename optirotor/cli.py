@@ -164,7 +164,7 @@ def cmd_explore(args: argparse.Namespace) -> int:
     failed = sum(r["status"] == "failed" for r in rows)
     passing = sum(r["status"] == "done" and r["passed"] for r in rows)
     if args.optimize:
-        _print_optima(rows, store.targets, failed, passing, args.store)
+        print_optima(rows, store.targets, failed, passing, args.store)
     else:
         print(f"{args.store}: {len(rows)} designs ({passing} pass every check, "
               f"{len(rows) - failed - passing} fail one, {failed} could not be analysed)")
@@ -194,8 +194,8 @@ def _exploration_figures(rows: list[dict], problem, args: argparse.Namespace) ->
         print(f"  {kind} not drawn: {reason}")
 
 
-def _print_optima(rows: list[dict], targets: list[str], failed: int, verified: int,
-                  store: str) -> None:
+def print_optima(rows: list[dict], targets: list[str], failed: int, verified: int,
+                 store: str) -> None:
     """The summary of a store of searches: counts, then each distinct verified optimum: its
     objective, how many starts reached it (each counted once, for the first optimum it
     matches), the id of the start with its lowest objective, and its variables."""

@@ -58,7 +58,13 @@ def test_checks_scope_gives_the_full_analysis_checks_bit_for_bit(name, variants)
     full, quick = both(variants.get(name, ROOT / name))
     assert full.checks
     assert quick.scope == "checks" and full.scope == "full"
-    assert quick.checks == full.checks  # floats compared exactly
+    # floats compared exactly: not two routes. analyze runs the very same calls for both
+    # scopes (assemble, critical_speeds, the unbalance sweep, margin_checks,
+    # log_decrement_check) on the same problem in this process and thread setting; the full
+    # scope only adds _modes and _maps, which write nothing back into the model (no caches):
+    # identical by construction. A checks scope that skipped or changed a stage the checks
+    # use would move these numbers, not just their last bits.
+    assert quick.checks == full.checks
     assert quick.passed == full.passed
     assert quick.critical_speeds_hz == full.critical_speeds_hz
     assert quick.bearing_forces == full.bearing_forces

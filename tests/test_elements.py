@@ -36,7 +36,12 @@ def interdependent_shape_functions(xi, L, phi):
 
 @pytest.mark.parametrize("phi", [0.0, 0.05, 0.8])
 def test_plane_matrices_equal_quadrature_of_shape_functions(phi):
-    # 6-point Gauss integrates the degree <= 6 products exactly: agreement to rounding.
+    # 6-point Gauss integrates the degree <= 6 products exactly: agreement to rounding. The
+    # quadrature is six elementwise products and sums (no BLAS), the closed form a few
+    # terms: each entry errs by a few eps of the matrix's scale (rhoA L ~ 2 kg, rhoI L ~
+    # 3e-4 kg m^2, 12 EI / L^3 ~ 1.5e8 N/m), which atol (1e-14, 1e-6: ~20 eps of the scale)
+    # and rtol 1e-12 (1e-11 for K, whose shear and bending parts cancel) cover; a wrong
+    # coefficient in a closed form is off by percents.
     L, EI, rhoA, rhoI = 0.13, 2.7e4, 15.3, 2.1e-3
     kGA = 12 * EI / (phi * L**2) if phi else None
     points, weights = np.polynomial.legendre.leggauss(6)
@@ -82,4 +87,7 @@ def test_casadi_symbols_give_the_float_matrices():
     numeric = shaft_element(0.15, 0.05, 0.01, 2.11e11, 8.12e10, 7810.0, 0.3)
     for name in ("M", "K", "G"):
         f = casadi.Function("f", [L, D], [symbolic[name]])
+        # the same formulas evaluated by CasADi's virtual machine (its own operation order
+        # and simplifications) against numpy: a few eps per entry, rtol 1e-13 (~450 eps),
+        # atol 1e-9 against entries of 1e3-1e9; a formula the backend misses is O(1)
         np.testing.assert_allclose(np.array(f(0.15, 0.05)), numeric[name], rtol=1e-13, atol=1e-9)

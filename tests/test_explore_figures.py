@@ -42,7 +42,8 @@ def test_pareto_front_is_exactly_the_non_dominated_passing_designs():
             row(7, 0.5, None, None, status="failed"),
             row(8, 20.0, 49.0, 1)]   # heaviest, least force: on the front
     assert plotting.pareto_designs(rows, problem) == [0, 1, 3, 4, 8]
-    # the total support mass of a row is its own S1 mass (the problem's only support)
+    # the total support mass of a row is its own S1 mass (the problem's only support): a sum
+    # of one float (0 + 2.0) is exact, identical by construction
     np.testing.assert_array_equal(plotting.total_support_mass_kg(rows[:2], problem), [2.0, 5.0])
 
 
@@ -57,7 +58,10 @@ def test_violation_probability_is_the_fraction_of_analysed_points_failing():
     rows += [row(40, 10.0, None, None, status="failed")]  # not analysed: not counted
     p, standard_error, n = plotting.violation_probability(rows)
     assert (p, n) == (10 / 40, 40)
-    assert standard_error == pytest.approx(np.sqrt(0.25 * 0.75 / 40), rel=1e-15)
+    # p = 10/40 = 0.25 exactly; sqrt(p (1 - p) / n) is then the same correctly rounded IEEE
+    # operations in the same order as here (no BLAS, no summation): identical by
+    # construction. A wrong n or formula (n - 1, no sqrt) is off by percents.
+    assert standard_error == np.sqrt(0.25 * 0.75 / 40)
     figure = plotting.margin_distribution_figure(rows, optirotor.load_problem(EXPLORE))
     assert "P(violation) = 0.250 ± 0.068" in figure.axes[0].texts[0].get_text()
 

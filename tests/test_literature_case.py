@@ -8,7 +8,7 @@ import pytest
 from conftest import ROOT
 
 import optirotor
-from optirotor.methods.analysis import _nearest_resonance
+from optirotor.methods.analysis import nearest_resonance
 from optirotor.methods.critical import critical_speeds
 
 
@@ -82,7 +82,7 @@ def test_the_table_method_finds_every_physical_critical_and_flags_what_it_adds()
     extra = [s for s in table if np.min(np.abs([c.speed_hz for c in exact] - s)) > 5e-3 * s]
     assert extra
     for s in extra:
-        assert _nearest_resonance(problem, s) is not None
+        assert nearest_resonance(problem, s) is not None
         assert found[s].log_dec > 1.0
     # plain floats whichever route refined them (numpy scalars print as np.float64(...))
     assert all(type(v) is float for c in found.values()
@@ -163,9 +163,14 @@ def test_one_mode_and_the_residual_mode_fit_the_literature_tables_to_their_round
     assert relative.max() < 2e-9
     near = np.abs(f - natural_hz[0]) <= 0.05 * natural_hz[0]
     assert near.sum() > 30 and relative[near].max() < 2e-9
-    # exact static join (the weighted equation, met to rounding: measured 1e-15)
+    # exact static join: the static row weighs STATIC_WEIGHT^2 = 1e4 tables, so it is met to
+    # ~1e-4 of the tables' misfit (< 1e-9 above) plus the solve's rounding: <= ~1e-13
+    # (measured 1e-15); a static value left out of the fit misses by the residual mode's
+    # share of the static flexibility, percents
     assert fit.static_stiffness == pytest.approx(static, rel=1e-12)
-    # realised: no massless dof, and the bearing dof carries the 2 kg housing
+    # realised: no massless dof, and the bearing dof carries the 2 kg housing: 1 / the sum
+    # of all residues, which the high-frequency mass line of the table fixes (the tables'
+    # 11-digit rounding 5e-11, fit to < 1e-9 above); 1e-9, as that misfit
     support = realise(fit)
     assert support.massless_dofs == ()
     assert support.mass[0, 0] == pytest.approx(gen.HOUSING_MASS, rel=1e-9)

@@ -33,13 +33,18 @@ def test_result_json_round_trip_is_exact(jeffcott_result, tmp_path):
     jeffcott_result.save(path)
     loaded = AnalysisResult.load(path)
     assert loaded.to_dict() == json.loads(path.read_text())
-    assert loaded.to_dict() == jeffcott_result.to_dict()  # floats survive JSON exactly
+    # floats survive JSON exactly by construction: json writes repr(float), the shortest
+    # string that reads back as the same double, and reads it back correctly rounded; the
+    # same numbers, no computation between (a lossy writer, e.g. %.6g, would fail here)
+    assert loaded.to_dict() == jeffcott_result.to_dict()
     assert CONTRACT_FIELDS <= set(json.loads(path.read_text()))
     assert loaded.to_dict()["schema"] == SCHEMA
 
 
 def test_loading_a_problem_twice_builds_the_same_model():
     a, b = (optirotor.assemble(optirotor.load_problem(JEFFCOTT)) for _ in range(2))
+    # the same function on the same file in one process: identical by construction (a model
+    # that depended on state left by the first load would differ)
     for name in ("M", "K", "C", "G"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
 
@@ -50,6 +55,7 @@ def test_result_fields_are_consistent(jeffcott_result):
     assert r["natural_frequencies_hz"] == sorted(r["natural_frequencies_hz"])
     assert len(r["campbell"]["damped_hz"]) == len(r["campbell"]["speed_rpm"])
     peak = r["bearing_forces"]["peak_n"]["B1"]
+    # the peak is the stored amplitude at its argmax: the same float, exact by construction
     assert peak == max(r["bearing_forces"]["amplitude_n"]["B1"])
     # the unbalance response peaks at the critical speed (0.5 Hz grid, light damping)
     amplitude = np.array(r["unbalance_response"]["amplitude_m"]["disk"])
@@ -148,6 +154,7 @@ def test_modal_result_round_trips_through_json():
 
     modes = modal_analysis(optirotor.assemble(optirotor.load_problem(JEFFCOTT)), 50.0, modes=4)
     loaded = ModalResult.from_dict(json.loads(json.dumps(modes.to_dict())))
+    # the same numbers through JSON (repr, read back correctly rounded): exact by construction
     np.testing.assert_array_equal(loaded.shape_x, modes.shape_x)
     np.testing.assert_array_equal(loaded.shape_y, modes.shape_y)
     assert loaded.damped_hz == modes.damped_hz and loaded.whirl == modes.whirl

@@ -87,10 +87,14 @@ def test_single_mass_spring_damper_is_k_minus_m_w2_plus_i_w_c():
     f = np.linspace(0.0, 500.0, 11)
     w = TWO_PI * f
     kd = from_structure([[m]], [[k]], [[c]], 0, f)
-    # one dof: no condensation, the same three products as the closed form: to rounding
-    np.testing.assert_allclose(kd, k - m * w**2 + 1j * w * c, rtol=1e-15, atol=1e-9)
+    # one dof: no condensation, the same three terms as the closed form, possibly summed in
+    # another order: each rounding is an eps of a partial sum, so the two differ by a few
+    # eps of |k| + m w^2 + w c (not of |K_D|, which cancels near the 130 Hz resonance);
+    # 4 eps of it. A wrong term (w instead of w^2, c without w) is O(1) of it.
+    eps = np.finfo(float).eps
+    assert np.all(np.abs(kd - (k - m * w**2 + 1j * w * c)) <= 4 * eps * (k + m * w**2 + w * c))
     kd = from_structure([[m]], [[k]], None, 0, f, loss_factor=0.04)
-    np.testing.assert_allclose(kd, k * (1 + 0.04j) - m * w**2, rtol=1e-15, atol=1e-9)
+    assert np.all(np.abs(kd - (k * (1 + 0.04j) - m * w**2)) <= 4 * eps * (1.04 * k + m * w**2))
     kd = from_structure([[m]], [[k]], None, 0, f, modal_damping=0.02)
     # modal damping of one mode is the viscous c = 2 zeta sqrt(k m)
     np.testing.assert_allclose(kd, k - m * w**2 + 2j * w * 0.02 * math.sqrt(k * m),
@@ -122,7 +126,11 @@ def test_modal_damping_gives_every_mode_its_ratio():
     wr = np.sqrt(values)
     receptance = np.sum(phi0**2 / (wr**2 - w[:, None] ** 2 + 2j * zeta * wr * w[:, None]), axis=1)
     kd = from_structure(M, K, None, 0, f, modal_damping=zeta)
-    # the modal sum is the same receptance by another route: rounding of a 2 x 2 eigensolve
+    # the modal sum is the same receptance by another route: the 2 x 2 eigensolve gives each
+    # w_r^2 to eps x lambda_max / lambda_min (~2.6), which the resonance amplifies by
+    # 1 / (2 zeta) = 50 and the cancellation of the two modes near the antiresonance by at
+    # most as much again: ~1e-12. 1e-10 is above that; a wrong zeta or mode scaling is
+    # off by percents at the peaks
     np.testing.assert_allclose(kd, 1 / receptance, rtol=1e-10)
 
 
@@ -227,6 +235,8 @@ def test_noisy_hammer_test_recovers_the_accelerance_where_coherent():
 def test_exponential_window_adds_its_decay_rate_to_every_pole():
     result = from_hammer_test(*hammer_records(), FS, window="force-exponential")
     sigma = result.added_decay_rate
+    # a log and two divisions, possibly in another order or another libm's log: a few ulp;
+    # rel 1e-12 is far above that and far below a window of another length (1 / 8191)
     assert sigma == pytest.approx(-math.log(0.01) / ((SAMPLES - 1) / FS), rel=1e-12)
     s = TWO_PI * 1j * result.frequency_hz + sigma
     # windowing both channels by exp(-sigma t) turns H(i w) into H(i w + sigma)
@@ -282,8 +292,14 @@ def three_mode_receptance(f, zeta=0.01):
 
 def test_fit_modal_reproduces_an_exact_three_mode_table():
     fit = fit_modal(TABLE_HZ, 1 / three_mode_receptance(TABLE_HZ), modes=3)
-    # the model family contains the table: the optimiser (xtol, ftol 1e-12) lands on it to
-    # rounding, measured 2e-15; 1e-9 leaves room for other BLAS/LAPACK builds
+    # the model family contains the table: a zero-residual least-squares problem, on which
+    # the Gauss-Newton steps converge quadratically, stopped by xtol = ftol = 1e-12 (the last
+    # step below 1e-12 of the parameters): the parameters come back to ~1e-12 plus the
+    # rounding floor eps x cond(J) (measured 2e-15 in all). 1e-9 for the misfit and the
+    # natural frequencies leaves cond(J) up to ~1e6; damping and modal mass are read from a
+    # peak's width and height, 1 / zeta = 100 times less well conditioned: 1e-7; the
+    # residual, 10 % of the static flexibility beside three modes, ten times less: 1e-6.
+    # A fit that missed a mode or a peak is off by percents.
     assert fit.relative_error.max < 1e-9
     np.testing.assert_allclose(fit.natural_hz, MODES_HZ, rtol=1e-9)
     np.testing.assert_allclose(fit.damping_ratio, 0.01, rtol=1e-7)
@@ -380,7 +396,8 @@ def test_realise_reproduces_the_fit_with_a_physical_chain():
     assert M.shape == (4, 4) and support.massless_dofs == (0,)
     # an ordinary structure: diagonal M >= 0, K a chain of positive springs (negative
     # neighbour couplings, positive springs to ground = row sums), C symmetric PSD;
-    # tolerances are rounding relative to the largest entry
+    # tolerances are rounding relative to the largest entry; the zero pattern (diagonal M,
+    # tridiagonal K, massless dof 0) is exact: realise writes only those entries
     assert np.all(M == np.diag(np.diag(M))) and np.all(np.diag(M)[1:] > 0) and M[0, 0] == 0
     np.testing.assert_array_equal(K, np.triu(np.tril(K, 1), -1))
     assert np.all(np.diag(K, 1) < 0) and np.all(K.sum(axis=1) > -1e-12 * np.abs(K).max())
@@ -391,8 +408,11 @@ def test_realise_reproduces_the_fit_with_a_physical_chain():
     # the driving-point mass is 1 / sum a_r: the modes' combined high-frequency mass
     assert M[1, 1] == pytest.approx(1 / np.sum(1 / MODAL_MASS), rel=1e-7)
     f = np.linspace(0.0, 1000.0, 2001)
-    # same receptance by another route (chain solve against modal sum); the chain's
-    # matrices span (w_max/w_min)^2 ~ 30, measured error 7e-14
+    # same receptance by another route (chain solve against modal sum): rounding of the
+    # realisation and of the chain's solve, eps x the chain's spectral width
+    # (w_max/w_min)^2 ~ 30, amplified at the resonances by 1 / (2 zeta) = 50 and at the
+    # antiresonances by the modes' cancellation (as much again): ~1e-11 at worst (measured
+    # 7e-14); 1e-10 is above that, a chain with a wrong mass or spring is off by percents
     np.testing.assert_allclose(support.dynamic_stiffness(f), fit.dynamic_stiffness(f),
                                rtol=1e-10)
 
@@ -404,7 +424,7 @@ def test_realise_without_residual_flexibility_has_no_massless_dof():
     assert support.mass.shape == (2, 2) and support.massless_dofs == ()
     f = np.linspace(0.0, 300.0, 301)
     np.testing.assert_allclose(support.dynamic_stiffness(f), fit.dynamic_stiffness(f),
-                               rtol=1e-10)  # rounding, as above
+                               rtol=1e-10)  # rounding of two routes, derived as above
 
 
 def test_hammer_test_to_fit_to_structure():

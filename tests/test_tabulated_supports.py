@@ -107,6 +107,11 @@ def test_every_quantity_converts_to_the_same_dynamic_stiffness(tmp_path, quantit
     table = tabulated.supports[0].dynamic_stiffness[0]
     f = np.array([10.0, 123.4, 499.0])
     w = 2 * math.pi * f
+    # the CSV holds each value to the bit (repr); the conversion to K_D is a complex
+    # division or two (a few eps each), and the not-a-knot spline reproduces the quadratic
+    # Re and linear Im K_D exactly but for its node errors times its Lebesgue constant (< 2):
+    # ~1e-14 of |K_D| away from a zero of K_D (10-499 Hz: |K_D| >= 3e6 N/m). 1e-10 stays far
+    # above that and far below a wrong conversion (a missing i w or w^2: orders of magnitude)
     np.testing.assert_allclose(table(f), STIFFNESS - MASS * w**2 + 1j * w * DAMPING, rtol=1e-10)
 
 
@@ -205,7 +210,10 @@ def test_uff58_receptance_gives_the_dynamic_stiffness(tmp_path):
     f = np.array([12.0, 251.0, 480.0])
     w = 2 * math.pi * f
     # the header says receptance (displacement over force); the spline reproduces the
-    # quadratic K_D exactly, so only the file's double precision remains
+    # quadratic K_D exactly, so only the file's rounding remains: pyuff writes each part as
+    # %20.11e, 12 significant digits (5e-12 relative), inverted and interpolated (Lebesgue
+    # constant < 2): ~1e-11; 1e-9 is above that, and a receptance read as another quantity
+    # is off by orders of magnitude
     np.testing.assert_allclose(table(f), STIFFNESS - MASS * w**2 + 1j * w * DAMPING, rtol=1e-9)
 
 
@@ -243,36 +251,68 @@ def test_negative_added_stiffness_on_a_tabulated_support_is_refused(tmp_path):
         problem_pair(tmp_path, extra="\nk = -1.0e7")
 
 
-def test_one_two_column_spline_is_the_two_splines_bit_for_bit():
-    # the table keeps Re and Im K_D as two columns of one CubicSpline (one evaluation):
-    # the same tridiagonal solve per column and the same Horner evaluation, so the values
-    # and derivatives equal those of a spline of each part exactly, which the docstring
-    # claims and the results' reproducibility relies on
+EPS = np.finfo(float).eps
+
+
+def rounding_scale(spline, f, derivative):
+    """Sum over the cubic's terms of |c_i d^d/ds^d s^i| at ``f`` (s = f - x_k on f's piece,
+    as PPoly chooses it): the scale of the rounding of evaluating it in any order of
+    operations (each of its ~6 operations errs by eps relative to a partial sum of these)."""
+    x, c = spline.x, spline.c  # c: (4, pieces), s^3 ... s^0
+    k = np.clip(np.searchsorted(x, f, side="right") - 1, 0, len(x) - 2)
+    s = np.abs(f - x[k])
+    return sum(math.perm(i, derivative) * np.abs(c[3 - i, k]) * s ** (i - derivative)
+               for i in range(derivative, 4))
+
+
+def test_one_two_column_spline_is_the_two_splines_to_rounding():
+    # the table keeps Re and Im K_D as two columns of one CubicSpline (one evaluation): the
+    # same tridiagonal solve per column and the same evaluation, so the values and
+    # derivatives equal those of a spline of each part. Not bit for bit by construction: the
+    # one- and two-column solves are two branches of LAPACK's tridiagonal solver, whose
+    # build may contract them into FMAs differently; each is the rounding of a well
+    # conditioned (diagonally dominant) solve and of the cubic's few operations, a few eps
+    # of rounding_scale. 64 eps of it: a wrong column, piece or derivative is O(1) of it.
     from scipy.interpolate import CubicSpline
 
     model = optirotor.assemble(optirotor.load_problem(ROOT / "problems" / "aero_hp_rotor.toml"))
     for _, (table, _) in model.tabulated:
         f = np.r_[np.linspace(*table.range_hz, 20001), table.frequency_hz]
+        one = [CubicSpline(table.frequency_hz, part) for part in
+               (table.dynamic_stiffness.real, table.dynamic_stiffness.imag)]
         for derivative in (0, 1, 2):
-            real = CubicSpline(table.frequency_hz, table.dynamic_stiffness.real)(f, derivative)
-            imag = CubicSpline(table.frequency_hz, table.dynamic_stiffness.imag)(f, derivative)
             value = table.unchecked(f, derivative)
-            assert np.array_equal(value.real, real) and np.array_equal(value.imag, imag)
+            for got, spline in zip((value.real, value.imag), one, strict=True):
+                bound = 64 * EPS * rounding_scale(spline, f, derivative)
+                assert np.all(np.abs(got - spline(f, derivative)) <= bound)
 
 
-def test_scalar_value_and_slope_are_the_splines_bit_for_bit_and_range_checked():
+def test_scalar_value_and_slope_are_the_splines_to_rounding_and_range_checked():
     # DynamicStiffnessTable.at (the refinements' scalar path, and unchecked's for a float)
     # evaluates the same cubic pieces as scipy's PPoly in the same order of operations, so
-    # it must equal the spline's array call exactly, nodes and both ends included; outside
-    # the range it refuses as a call
+    # it must equal the spline's array call, nodes and both ends included; outside the
+    # range it refuses as a call. Not bit for bit by construction: PPoly's compiled loop
+    # may be contracted into FMAs (as on aarch64) where Python's floats are not; both are
+    # the cubic's few operations, a few eps of rounding_scale each: 64 eps of it (a wrong
+    # piece or a wrong slope factor is O(1) of it)
+    from scipy.interpolate import CubicSpline
+
     model = optirotor.assemble(optirotor.load_problem(ROOT / "problems" / "aero_hp_rotor.toml"))
     rng = np.random.default_rng(7)
     for _, (table, _) in model.tabulated:
         lo, hi = table.range_hz
-        for f in np.r_[lo, hi, table.frequency_hz, rng.uniform(lo, hi, 2000)].tolist():
-            value, slope = table.at(f)
-            spline = [complex(table.unchecked(np.array([f]), d)[0]) for d in (0, 1)]
-            assert value == spline[0] and slope == spline[1]
+        one = [CubicSpline(table.frequency_hz, part) for part in
+               (table.dynamic_stiffness.real, table.dynamic_stiffness.imag)]
+        frequencies = np.r_[lo, hi, table.frequency_hz, rng.uniform(lo, hi, 2000)]
+        at = np.array([table.at(f) for f in frequencies.tolist()])  # (n, 2): value, slope
+        for d in (0, 1):
+            spline = table.unchecked(frequencies, d)  # the array call
+            for got, want, part in ((at[:, d].real, spline.real, one[0]),
+                                    (at[:, d].imag, spline.imag, one[1])):
+                bound = 64 * EPS * rounding_scale(part, frequencies, d)
+                assert np.all(np.abs(got - want) <= bound)
         with pytest.raises(ProblemError, match="outside the table"):
             table.at(1.01 * hi)
-        assert table.at(1.01 * hi, checked=False) == table.at(hi)  # unchecked: clipped
+        # unchecked: clipped to the top node; the same function on the same float:
+        # identical by construction
+        assert table.at(1.01 * hi, checked=False) == table.at(hi)

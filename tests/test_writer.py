@@ -139,6 +139,9 @@ def test_bundled_problem_round_trips_with_new_values(problems: Path, name: str):
     written = path.with_name("optimized_" + name)
     written.write_text(with_values(path.read_text(), values, str(path)), encoding="utf-8")
     reloaded = load_problem(written)
+    # exact: the written numbers are repr()s that read back to the same doubles, and a
+    # realised support's chain is refitted by the same function from the same table file in
+    # this process (identical by construction); a value written lossily would differ
     assert _comparable(reloaded) == _comparable(_expected(original, values))
     assert _comparable(reloaded) != _comparable(original)
 

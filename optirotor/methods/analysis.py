@@ -93,7 +93,7 @@ def analyze(problem: Problem, progress=None, scope: str = "full") -> AnalysisRes
                   **_geometry(problem)},
         "critical_speeds": [{"speed_hz": c.speed_hz, "speed_rpm": 60.0 * c.speed_hz,
                              "log_dec": c.log_dec, "forward_fraction": c.forward_fraction,
-                             "support_resonance": _nearest_resonance(problem, c.speed_hz)}
+                             "support_resonance": nearest_resonance(problem, c.speed_hz)}
                             for c in found],
         "warnings": list(dict.fromkeys(warnings)),  # x and y of a support warn alike
         "operating_bands": [{"name": b.name, "min_hz": b.min_hz, "max_hz": b.max_hz,
@@ -182,8 +182,10 @@ RESONANCE_WINDOW = 0.05
 """A critical within this fraction of a support resonance is attributed to it."""
 
 
-def _nearest_resonance(problem: Problem, speed_hz: float) -> str | None:
-    """"S1 x 335 Hz" when the critical lies within 5 % of a tabulated support's resonance."""
+def nearest_resonance(problem: Problem, speed_hz: float) -> str | None:
+    """"S1 x 335 Hz" when the critical lies within 5 % of a tabulated support's resonance
+    (:data:`RESONANCE_WINDOW`), else None: the attribution :func:`analyze` records for each
+    critical (``extras["critical_speeds"][i]["support_resonance"]``)."""
     best = None
     for s in problem.supports:
         for axis, table in zip("xy", s.dynamic_stiffness or (), strict=False):

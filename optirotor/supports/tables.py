@@ -45,7 +45,7 @@ class DynamicStiffnessTable:
     """Support name (for messages)."""
     _spline: CubicSpline = field(init=False, repr=False, compare=False)
     """Real and imaginary parts as two columns of one spline: the same coefficients and
-    values, bit for bit, as a spline of each, in one evaluation."""
+    values as a spline of each (to rounding), in one evaluation."""
 
     _range: tuple[float, float] = field(init=False, repr=False, compare=False)
     _pieces: tuple[list, list] = field(init=False, repr=False, compare=False)
@@ -99,7 +99,8 @@ class DynamicStiffnessTable:
         costs ~30 times the arithmetic.
         The same cubic pieces evaluated the way scipy's PPoly does (the interval
         x_k <= f < x_k+1, the last one at the top end; powers of f - x_k summed from the
-        constant term), so the values are its own bit for bit."""
+        constant term), so the values are its own to rounding (a compiled loop may fuse
+        multiply-adds where Python does not)."""
         f = float(frequency_hz)
         if checked and not self.covers(f, f):
             self(np.array([f]))  # raises the call's own message

@@ -12,6 +12,7 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -28,11 +29,59 @@ def rows(store) -> list[dict]:
     return store.rows()
 
 
+STORE_RTOL = 1e-6
+"""Floats of two stores whose points were analysed in different processes (a pool worker, a
+Dask worker, a resumed CLI run against this one): such a process may run its BLAS with
+another thread count (or kernel) than this one, so its floats are the same only to the
+methods' own tolerances, not bit for bit. The loosest in a record is the critical speed's
+Newton, which stops after a step below NEWTON_ACCEPT = 1e-6 of the range (its error at most
+that step); margins follow the criticals, and the swept forces are linear solves whose
+rounding (cond x eps) lies far below it. A pool that mixed up, lost or repeated points
+differs by O(1) (the designs spread over decades) or in the ids and statuses, compared
+exactly. For stores of searches the design is Ipopt's to tol 1e-10 on a margin tightened by
+TIGHTENING_SLACK = 1e-6 (see test_a_search_from_every_sample_reaches_the_optimum_of_optimize),
+the same 1e-6."""
+
+
+def same_stores(a: list[dict], b: list[dict], rtol: float = STORE_RTOL,
+                skip: tuple[str, ...] = ()) -> None:
+    """Two stores' rows are the same designs with the same outcomes: ids, statuses, reasons,
+    pass/fail, check names and kinds exactly (integers and strings), every float to
+    ``rtol``; the JSON columns are compared value by value. The sampled points themselves
+    are made once, in this process, by the same function (design_points) for both: equal
+    to the bit by construction. Columns in ``skip`` are not compared."""
+    def same(x, y, where):
+        if isinstance(x, str) and x[:1] in "[{" and isinstance(y, str):
+            x, y = json.loads(x), json.loads(y)
+        if isinstance(x, float) or isinstance(y, float):
+            assert x == pytest.approx(y, rel=rtol, abs=0.0), where
+        elif isinstance(x, dict):
+            assert isinstance(y, dict) and x.keys() == y.keys(), where
+            for k in x:
+                same(x[k], y[k], f"{where}.{k}")
+        elif isinstance(x, list):
+            assert isinstance(y, list) and len(x) == len(y), where
+            for i, (u, v) in enumerate(zip(x, y, strict=True)):
+                same(u, v, f"{where}[{i}]")
+        else:
+            assert x == y, where
+
+    assert len(a) == len(b)
+    for ra, rb in zip(a, b, strict=True):
+        assert ra.keys() == rb.keys()
+        for k in ra:
+            if k not in skip:
+                same(ra[k], rb[k], f"row {ra['id']}: {k}")
+
+
 def test_lhs_and_sobol_cover_the_scaled_box_and_repeat_with_the_seed():
     problem = optirotor.load_problem(DESIGN)
     for method in ("lhs", "sobol"):
         a, b = (design_points(problem, method, 16, seed=3) for _ in range(2))
-        np.testing.assert_array_equal(a, b)  # the same seed, the same points, to the bit
+        # the same seed, the same points, to the bit: the same function on the same inputs
+        # in one process (scipy.stats.qmc's integer-seeded generators), identical by
+        # construction
+        np.testing.assert_array_equal(a, b)
         z = np.log(a[:, 0] / 0.1) / np.log(100.0 / 0.1)  # log-scaled mass in [0.1, 100]
         # Latin hypercube: one point in each of the 16 strata of z
         if method == "lhs":
@@ -48,7 +97,10 @@ def test_pool_and_serial_give_identical_stores(tmp_path):
                                workers=1)
     pool = optirotor.explore(problem, method="lhs", samples=6, store=tmp_path / "p.sqlite",
                              workers=2)
-    assert rows(serial) == rows(pool) and len(rows(pool)) == 6  # to the bit: same floats
+    # the pool's workers are other processes (their BLAS not pinned to this one's threads):
+    # the same designs and outcomes, floats to the methods' tolerance (STORE_RTOL)
+    assert len(rows(pool)) == 6
+    same_stores(rows(pool), rows(serial))
 
 
 def test_dask_local_cluster_gives_the_same_store(tmp_path):
@@ -59,16 +111,17 @@ def test_dask_local_cluster_gives_the_same_store(tmp_path):
                                workers=1)
     dask = optirotor.explore(problem, method="sobol", samples=4, store=tmp_path / "d.sqlite",
                              scheduler="local")
-    assert rows(serial) == rows(dask)
+    same_stores(rows(dask), rows(serial))  # other processes: see STORE_RTOL
 
 
 def test_a_point_that_cannot_be_analysed_is_stored_as_failed(tmp_path):
-    # massless supports whose bearing and support stiffness can both be 0 at a grid corner:
-    # the support dof has no stiffness at all, the analysis refuses it, the run goes on
+    # bearing B1's stiffness can be 0 at a grid edge: the rotor is then held at one
+    # position only (B2), free to tilt; such a design is refused as the loader refuses the
+    # file, stored as failed with that reason, and the run goes on
     text = (ROOT / "problems" / "jeffcott_support_massless.toml").read_text() + (
         '\n[optimize]\nobjective = "min_support_mass"\n'
         '[[optimize.variable]]\ntarget = "bearing.B1.k"\nlower = 0.0\nupper = 5.0e6\n'
-        '[[optimize.variable]]\ntarget = "support.S1.k"\nlower = 0.0\nupper = 8.0e5\n')
+        '[[optimize.variable]]\ntarget = "support.S1.k"\nlower = 1.0e5\nupper = 8.0e5\n')
     path = tmp_path / "corner.toml"
     path.write_text(text)
     store = optirotor.explore(optirotor.load_problem(path), method="grid", samples=4,
@@ -76,9 +129,21 @@ def test_a_point_that_cannot_be_analysed_is_stored_as_failed(tmp_path):
     stored = rows(store)
     assert len(stored) == 4
     failed = [r for r in stored if r["status"] == "failed"]
-    assert len(failed) == 1 and failed[0]["bearing.B1.k"] == failed[0]["support.S1.k"] == 0.0
-    assert "zero total stiffness" in failed[0]["reason"]
-    assert all(r["status"] == "done" for r in stored if r is not failed[0])
+    assert len(failed) == 2 and all(r["bearing.B1.k"] == 0.0 for r in failed)
+    assert all("at one position only" in r["reason"] for r in failed)
+    assert all(r["status"] == "done" for r in stored if r["bearing.B1.k"] > 0.0)
+
+
+def test_a_support_stiffness_bound_at_0_is_refused_before_the_run(tmp_path):
+    # a support's stiffness to ground must be > 0 (the loader's own rule for the field), so
+    # bounds that reach 0 are refused up front instead of giving failed corners
+    text = (ROOT / "problems" / "jeffcott_support_massless.toml").read_text() + (
+        '\n[optimize]\nobjective = "min_support_mass"\n'
+        '[[optimize.variable]]\ntarget = "support.S1.k"\nlower = 0.0\nupper = 8.0e5\n')
+    path = tmp_path / "zero.toml"
+    path.write_text(text)
+    with pytest.raises(optirotor.ProblemError, match="support stiffness to ground must be > 0"):
+        optirotor.load_problem(path)
 
 
 def test_killed_run_resumes_without_loss_or_duplicates(tmp_path):
@@ -108,7 +173,8 @@ def test_killed_run_resumes_without_loss_or_duplicates(tmp_path):
     whole = optirotor.explore(optirotor.load_problem(DESIGN), method="lhs", samples=12, seed=5,
                               store=tmp_path / "whole.sqlite", workers=1)
     assert [r["id"] for r in rows(resumed)] == list(range(12))
-    assert rows(resumed) == rows(whole)
+    # the first points were analysed by the killed CLI process: see STORE_RTOL
+    same_stores(rows(resumed), rows(whole))
 
 
 def test_a_store_of_another_exploration_is_refused(tmp_path):
@@ -158,7 +224,7 @@ def test_a_local_cluster_has_the_workers_asked_for(tmp_path, monkeypatch):
                                store=tmp_path / "s.sqlite", workers=1)
     # the analysis imported once, by the forkserver the workers are forked from
     assert started == [1] and on_workers == [["optirotor.methods.analysis"]]
-    assert rows(dask) == rows(serial)
+    same_stores(rows(dask), rows(serial))  # another process: see STORE_RTOL
 
 
 def test_the_cli_passes_workers_to_the_local_cluster(monkeypatch, tmp_path):
@@ -166,7 +232,7 @@ def test_the_cli_passes_workers_to_the_local_cluster(monkeypatch, tmp_path):
     from optirotor.exploration import run
 
     asked = []
-    monkeypatch.setattr(run, "_dask", lambda job, points, todo, scheduler, workers, finished:
+    monkeypatch.setattr(run, "run_dask", lambda job, points, todo, scheduler, workers, finished:
                         asked.append(workers))
     assert cli.main(["explore", str(DESIGN), "--samples", "2", "--scheduler", "local",
                      "--workers", "3", "--store", str(tmp_path / "c.sqlite"), "--quiet"]) == 0
@@ -223,8 +289,13 @@ def test_the_key_is_the_same_in_another_process_and_directory(tmp_path):
     script = ("import json, optirotor; from optirotor.exploration.key import exploration_key; "
               "print(json.dumps(exploration_key(optirotor.load_problem("
               "'aero_hp_rotor_design.toml'), 'sobol', 8, 1, 0.2)))")
+    # the other process imports the optirotor this one runs (not whatever copy is installed:
+    # the key holds the realised supports' fitted floats, which another version's fit moves)
+    package = str(Path(optirotor.__file__).resolve().parent.parent)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [package] + [p for p in [os.environ.get("PYTHONPATH")] if p])}
     there = subprocess.run([sys.executable, "-c", script], cwd=problem.parent, check=True,
-                           capture_output=True, text=True).stdout
+                           capture_output=True, text=True, env=env).stdout
     assert json.loads(there) == here
 
 
@@ -250,7 +321,7 @@ def test_a_finished_store_starts_no_backend(tmp_path, monkeypatch):
     def refuse(*args):
         raise AssertionError("a cluster was started with nothing to do")
 
-    monkeypatch.setattr(run, "_dask", refuse)
+    monkeypatch.setattr(run, "run_dask", refuse)
     again = optirotor.explore(problem, method="lhs", samples=2, store=tmp_path / "f.sqlite",
                               scheduler="local")
     assert len(rows(again)) == 2
@@ -292,9 +363,9 @@ def test_a_chunk_with_an_unexpected_error_returns_every_point(monkeypatch):
     targets = ["support.S1.mass"]
     chunk = [(4, [2.0]), (5, [3.0]), (6, [5.0])]
     _raising_for(monkeypatch, "support.S1.mass", 3.0)
-    monkeypatch.setattr(run, "_WORKER", {})
-    run._init_worker(problem, targets, False)
-    for records in (run._task(chunk), run._dask_task((problem, targets, False), chunk)):
+    monkeypatch.setattr(run, "WORKER", {})
+    run.init_worker(problem, targets, False)
+    for records in (run.pool_task(chunk), run.dask_task((problem, targets, False), chunk)):
         assert [i for i, _ in records] == [4, 5, 6]
         assert [r["status"] for _, r in records] == ["done", "failed", "done"]
         assert records[1][1]["reason"] == "unexpected RuntimeError: singular by a bug"
@@ -360,8 +431,8 @@ def test_a_design_that_kills_its_worker_is_stored_as_failed_and_the_run_goes_on(
         if stored["id"] in (2, 9):
             assert stored["status"] == "failed" and stored["reason"] == reason
             assert stored["support.S1.mass"] == alone["support.S1.mass"]
-        else:
-            assert stored == alone
+        else:  # analysed in a pool worker: see STORE_RTOL
+            same_stores([stored], [alone])
 
 
 def test_a_keyboard_interrupt_in_a_pool_worker_stops_the_run(tmp_path, monkeypatch):
@@ -404,7 +475,11 @@ def test_a_search_from_every_sample_reaches_the_optimum_of_optimize(tmp_path):
         assert all(c["passed"] for c in json.loads(r["checks"]))
     pool = rows(optirotor.explore(problem, method="lhs", samples=4, store=tmp_path / "p.sqlite",
                                   workers=2, optimize=True))
-    assert pool == serial  # to the bit
+    # the pool's searches ran in other processes (see STORE_RTOL): the same verified designs
+    # to the 1e-6 above; Ipopt's iteration count is not compared, a last-digit difference
+    # may take one more or one fewer iteration to reach tol 1e-10 (and is > 0 above)
+    same_stores(pool, serial, skip=("iterations",))
+    assert all(r["iterations"] > 0 for r in pool)
 
 
 def test_searches_on_a_dask_local_cluster_give_the_same_store(tmp_path):
@@ -415,7 +490,9 @@ def test_searches_on_a_dask_local_cluster_give_the_same_store(tmp_path):
                                workers=1, optimize=True)
     dask = optirotor.explore(problem, method="sobol", samples=2, store=tmp_path / "d.sqlite",
                              scheduler="local", optimize=True)
-    assert rows(serial) == rows(dask) and all(r["passed"] == 1 for r in rows(dask))
+    # other processes: see STORE_RTOL and the pool's searches above (iterations not compared)
+    same_stores(rows(dask), rows(serial), skip=("iterations",))
+    assert all(r["passed"] == 1 for r in rows(dask))
 
 
 def test_a_store_of_analyses_is_not_resumed_as_one_of_searches(tmp_path):
@@ -456,9 +533,15 @@ def test_the_cli_lists_the_distinct_optima_of_a_store_of_searches(tmp_path, caps
     out = capsys.readouterr().out
     assert "3 starts (3 ended in a verified design, 0 did not, 0 could not be searched); " \
            "1 distinct local optima" in out
-    mass = rows(optirotor.explore(optirotor.load_problem(DESIGN), method="lhs", samples=3,
-                                  store=store, optimize=True))[0]["optimum.support.S1.mass"]
-    assert re.search(rf"\s3\s+\d\s+{mass:.6g}\n", out), out
+    stored = rows(optirotor.explore(optirotor.load_problem(DESIGN), method="lhs", samples=3,
+                                    store=store, optimize=True))
+    line = re.search(r"\s3\s+(\d)\s+(\S+)\n", out)
+    assert line, out
+    # the optimum's line shows the variables of the start it names (the lowest objective),
+    # read back from this same store, not recomputed: the same float formatted the same way,
+    # identical by construction (another start's optimum may differ in the 7th digit)
+    mass = stored[int(line.group(1))]["optimum.support.S1.mass"]
+    assert line.group(2) == f"{mass:.6g}", out
 
 
 def test_the_nlp_is_transcribed_once_for_every_start(tmp_path, monkeypatch):
@@ -474,7 +557,7 @@ def test_the_nlp_is_transcribed_once_for_every_start(tmp_path, monkeypatch):
         return original(problem, *args, **kwargs)
 
     monkeypatch.setattr(nlp, "transcribe", counted)
-    monkeypatch.setattr(run, "_STATEMENT", threading.local())
+    monkeypatch.setattr(run, "THREAD_STATEMENT", threading.local())
     problem = optirotor.load_problem(DESIGN)
     stored = rows(optirotor.explore(problem, method="lhs", samples=3, workers=1,
                                     store=tmp_path / "t.sqlite", optimize=True))
@@ -490,7 +573,7 @@ def test_a_start_is_planned_on_undamped_criticals_whatever_ran_before(monkeypatc
     from optirotor.optimize import nlp
 
     problem = optirotor.load_problem(DESIGN)
-    monkeypatch.setattr(run, "_STATEMENT", threading.local())
+    monkeypatch.setattr(run, "THREAD_STATEMENT", threading.local())
     fresh = run.optimum(problem, ["support.S1.mass"], [5.0])
     seen = []
     original = nlp.split_candidates
@@ -500,9 +583,12 @@ def test_a_start_is_planned_on_undamped_criticals_whatever_ran_before(monkeypatc
         return original(statement, z)
 
     monkeypatch.setattr(nlp, "split_candidates", spied)
-    statement = run._statement(problem)
+    statement = run.thread_statement(problem)
     statement.damped, statement.cache = True, {"left": "over"}  # as a damped search leaves it
     again = run.optimum(problem, ["support.S1.mass"], [5.0])
+    # exact: one process, the same statement's functions on the same start; optimum and
+    # search reset every piece of state a search keeps (damped, cache, warm_start), so the
+    # two records are identical by construction; state left over would change the splits
     assert seen == [(False, {})] and again == fresh
 
 
@@ -513,7 +599,7 @@ def test_each_start_is_counted_for_one_optimum_only(capsys):
 
     rows = [{"id": i, "status": "done", "passed": 1, "objective": 1.0,
              "optimum.support.S1.mass": value} for i, value in enumerate((1.0, 1.0009, 1.0018))]
-    cli._print_optima(rows, ["support.S1.mass"], 0, 3, "s.sqlite")
+    cli.print_optima(rows, ["support.S1.mass"], 0, 3, "s.sqlite")
     out = capsys.readouterr().out
     assert "2 distinct local optima" in out
     counts = [int(line.split()[1]) for line in out.splitlines()[2:]]

@@ -34,7 +34,9 @@ from optirotor.exploration.store import Store
 from optirotor.spec.errors import OptirotorError
 from optirotor.spec.problem import Problem
 
-_WORKER: dict = {}
+WORKER: dict = {}
+"""A pool worker process's problem, targets and mode (:func:`init_worker`), what
+:func:`pool_task` evaluates each chunk with."""
 
 
 def evaluate(problem: Problem, targets: list[str], values, optimize: bool = False) -> dict:
@@ -49,12 +51,14 @@ def evaluate(problem: Problem, targets: list[str], values, optimize: bool = Fals
     the run."""
     from optirotor.methods.analysis import analyze
     from optirotor.optimize.design import with_values
+    from optirotor.spec.loader import check_rotor_is_supported
 
     try:
         if optimize:
             return optimum(problem, targets, values)
-        result = analyze(with_values(problem, targets, np.asarray(values, dtype=float)),
-                         scope="checks")
+        design = with_values(problem, targets, np.asarray(values, dtype=float))
+        check_rotor_is_supported(design.bearings, str(problem.source or "<problem>"))
+        result = analyze(design, scope="checks")
         return _record(result)
     except (OptirotorError, np.linalg.LinAlgError, ValueError, ArithmeticError) as exc:
         return {"status": "failed", "reason": f"{type(exc).__name__}: {exc}"}
@@ -72,26 +76,27 @@ def _record(result) -> dict:
             "critical_speeds_hz": result.critical_speeds_hz, "checks": result.checks}
 
 
-_STATEMENT = threading.local()
-"""This thread's NLP of the problem it optimises from (:func:`_statement`): a statement
-holds a search's state (damped or undamped criticals, its one-point cache, the warm start),
-so the threads of a multi-threaded Dask worker must not share one."""
+THREAD_STATEMENT = threading.local()
+"""This thread's NLP of the problem it optimises from (:func:`thread_statement`): a
+statement holds a search's state (damped or undamped criticals, its one-point cache, the warm
+start), so the threads of a multi-threaded Dask worker must not share one."""
 
 
-def _statement(problem: Problem):
+def thread_statement(problem: Problem):
     """The problem's NLP, transcribed (its CasADi functions built) once per worker thread,
-    not per start; a new problem object replaces it."""
-    if getattr(_STATEMENT, "problem", None) is not problem:
+    not per start (:data:`THREAD_STATEMENT`); a new problem object replaces it. Every start
+    of a run (:func:`optimum`) searches from it."""
+    if getattr(THREAD_STATEMENT, "problem", None) is not problem:
         from optirotor.optimize.nlp import transcribe
 
         _forget_statement()  # first, so that a failed transcription leaves no stale entry
-        _STATEMENT.statement = transcribe(problem)
-        _STATEMENT.problem = problem
-    return _STATEMENT.statement
+        THREAD_STATEMENT.statement = transcribe(problem)
+        THREAD_STATEMENT.problem = problem
+    return THREAD_STATEMENT.statement
 
 
 def _forget_statement() -> None:
-    _STATEMENT.__dict__.clear()
+    THREAD_STATEMENT.__dict__.clear()
 
 
 def optimum(problem: Problem, targets: list[str], values) -> dict:
@@ -105,7 +110,7 @@ def optimum(problem: Problem, targets: list[str], values) -> dict:
     from optirotor.optimize.driver import best_run, search
     from optirotor.optimize.nlp import split_candidates
 
-    statement = _statement(problem)
+    statement = thread_statement(problem)
     # the start's splits from the undamped criticals, as optimize plans them: the previous
     # start's search may have left the statement on damped ones (search resets it itself)
     statement.damped, statement.cache = False, {}
@@ -122,12 +127,16 @@ def optimum(problem: Problem, targets: list[str], values) -> dict:
     return record
 
 
-def _init_worker(problem: Problem, targets: list[str], optimize: bool) -> None:
-    _WORKER.update(problem=problem, targets=targets, optimize=optimize)
+def init_worker(problem: Problem, targets: list[str], optimize: bool) -> None:
+    """The local pool's initializer: each worker process receives the problem once
+    (:data:`WORKER`), not with every chunk."""
+    WORKER.update(problem=problem, targets=targets, optimize=optimize)
 
 
-def _task(chunk: list[tuple[int, list[float]]]) -> list[tuple[int, dict]]:
-    return [(i, evaluate(_WORKER["problem"], _WORKER["targets"], values, _WORKER["optimize"]))
+def pool_task(chunk: list[tuple[int, list[float]]]) -> list[tuple[int, dict]]:
+    """What a local pool worker runs: every point of ``chunk`` evaluated (:func:`evaluate`)
+    on the problem :func:`init_worker` gave it, as (index, record) pairs."""
+    return [(i, evaluate(WORKER["problem"], WORKER["targets"], values, WORKER["optimize"]))
             for i, values in chunk]
 
 
@@ -193,9 +202,9 @@ def explore(problem: Problem, method: str = "lhs", samples: int = 16, seed: int 
     job = (problem, targets, optimize)  # what every worker receives once
     try:
         if optimize:  # a problem that has no NLP fails here, before any backend starts
-            _statement(problem)
+            thread_statement(problem)
         if scheduler:
-            _dask(job, points, todo, scheduler, workers, finished)
+            run_dask(job, points, todo, scheduler, workers, finished)
         elif workers <= 1:
             for i in todo:
                 finished(i, evaluate(problem, targets, points[i], optimize))
@@ -238,12 +247,12 @@ def _until_broken(job: tuple, tasks: list, processes: int, limit: int,
     dies. Returns the chunks lost with the pool (none when it did not break) and how its
     worker processes ended ("exit code 1", "signal 11: Segmentation fault")."""
     running: dict = {}
-    with ProcessPoolExecutor(processes, initializer=_init_worker, initargs=job) as pool:
+    with ProcessPoolExecutor(processes, initializer=init_worker, initargs=job) as pool:
         started = getattr(pool, "_processes", {})  # filled as they start; no public API
         try:
             while tasks or running:
                 while tasks and len(running) < limit:
-                    future = pool.submit(_task, tasks[0])  # a broken pool raises here
+                    future = pool.submit(pool_task, tasks[0])  # a broken pool raises here
                     running[future] = tasks.pop(0)
                 for future in wait(running, return_when=FIRST_COMPLETED).done:
                     records = future.result()
@@ -293,7 +302,8 @@ serve a dashboard, which this cluster does not have; on 2 cores shared by 2 work
 client, they cost the client ~0.55 s of CPU over 1024 designs (measured, ~16 s runs)."""
 
 
-def _dask(job: tuple, points, todo, scheduler: str, workers: int, finished: Callable) -> None:
+def run_dask(job: tuple, points, todo, scheduler: str, workers: int,
+             finished: Callable) -> None:
     """Dask distributed: the problem scattered once, one task per chunk of points."""
     try:
         import dask
@@ -306,7 +316,7 @@ def _dask(job: tuple, points, todo, scheduler: str, workers: int, finished: Call
             Client(cluster) as client:
         shared = client.scatter(job, broadcast=True)
         size = len(client.nthreads()) or workers  # a remote cluster's own worker count
-        futures = [client.submit(_dask_task, shared, chunk, pure=False)
+        futures = [client.submit(dask_task, shared, chunk, pure=False)
                    for chunk in _chunks(points, todo, size)]
         for future in as_completed(futures):
             for record in future.result():
@@ -339,7 +349,7 @@ def start_forkserver() -> None:
     try:
         import dask
     except ImportError:
-        return  # _dask says what to install
+        return  # run_dask says what to install
     configured = dask.config.get("distributed.worker.multiprocessing-method", "spawn")
     if configured != "forkserver" and not _start_method():
         return
@@ -362,6 +372,8 @@ def local_cluster(workers: int):
                         dashboard_address=None)
 
 
-def _dask_task(shared: tuple, chunk: list[tuple[int, list[float]]]) -> list[tuple[int, dict]]:
+def dask_task(shared: tuple, chunk: list[tuple[int, list[float]]]) -> list[tuple[int, dict]]:
+    """What a Dask worker runs: every point of ``chunk`` evaluated (:func:`evaluate`) on the
+    scattered (problem, targets, optimize), as (index, record) pairs."""
     problem, targets, optimize = shared
     return [(i, evaluate(problem, targets, values, optimize)) for i, values in chunk]

@@ -85,6 +85,7 @@ def problem_from_dict(data: dict, file: str = "<problem>", source: Path | None =
     bearings = tuple(_bearing(b, i, length, file)
                      for i, b in enumerate(top.sub_tables("bearing"), 1))
     _check_names(disks, bearings, supports, file)
+    check_rotor_is_supported(bearings, file)
     unbalances = tuple(_unbalance(u, i, disks, length, file)
                        for i, u in enumerate(top.sub_tables("unbalance"), 1))
     if not top.has("analysis"):
@@ -92,9 +93,11 @@ def problem_from_dict(data: dict, file: str = "<problem>", source: Path | None =
     analysis = _analysis(top.raw("analysis"), file)
     _check_table_ranges(supports, analysis, file)
     bands = tuple(_band(b, i, file) for i, b in enumerate(top.sub_tables("operating_band"), 1))
+    for index, band in enumerate(bands, 1):
+        _check_band_in_range(band, index, analysis, file)
     limits = tuple(_force_limit(f, i, bearings, file)
                    for i, f in enumerate(top.sub_tables("force_limit"), 1))
-    optimize = _optimize(top.raw("optimize"), disks, bearings, supports, file) \
+    optimize = _optimize(top.raw("optimize"), disks, bearings, supports, length, file) \
         if top.has("optimize") else None
     min_log_dec = _stability(top.raw("stability"), file) if top.has("stability") else None
     top.finish()
@@ -190,6 +193,10 @@ def _disk(body, index: int, materials: dict[str, Material], length: float, file:
         mass = reader.number("mass", strictly_positive=True)
         Id = reader.number("Id", minimum=0.0)
         Ip = reader.number("Ip", minimum=0.0)
+        if Ip > 2.0 * Id * (1.0 + 1e-9):
+            raise reader.error("Ip", f"{Ip:g} kg m^2 is more than 2 Id = {2 * Id:g}: no rigid "
+                                     "body has a polar inertia above the sum of its two "
+                                     "diametral ones (a thin disk has Ip = 2 Id)")
     else:
         width = reader.number("width", strictly_positive=True)
         outer, inner = _diameters(reader)
@@ -402,6 +409,23 @@ def _check_names(disks, bearings, supports, file: str) -> None:
                                "[[bearing]] with support = ...", file, f"support[{i}]", "name")
 
 
+def check_rotor_is_supported(bearings, file: str) -> None:
+    """Refuse a rotor that its bearings do not hold in both planes: without stiff bearings
+    at two distinct positions it has a rigid-body mode at 0 Hz (translation or tilt), and
+    its 'critical speeds' and margins are those of a free body. Public: a design point
+    (bearing stiffness as a design variable) is checked by the same rule."""
+    for axis, name in ((0, "kxx"), (1, "kyy")):
+        held = {b.position for b in bearings if b.stiffness[axis][axis] > 0.0}
+        if len(held) < 2:
+            where = (f"at one position only ({next(iter(held)):g} m)" if held
+                     else "at no position")
+            raise ProblemError(f"the rotor is held by bearings with {name} > 0 {where}: it "
+                               "is free to translate or tilt (a rigid-body mode at 0 Hz); "
+                               "give bearings with stiffness at two or more positions",
+                               file, f"bearing[{len(bearings)}]" if bearings else "bearing",
+                               "position" if held else "k")
+
+
 def _unbalance(body, index: int, disks, length: float, file: str) -> Unbalance:
     reader = TableReader(body, f"unbalance[{index}]", file, {"disk", "position", "magnitude",
                                                             "phase_deg"})
@@ -469,6 +493,37 @@ def _band(body, index: int, file: str) -> OperatingBand:
     return OperatingBand(name, edges[0], edges[1], margin)
 
 
+API684_WIDEST = (0.16, 0.26)
+"""The largest separation margins API 684 can require below and above a band."""
+
+
+def _check_band_in_range(band: OperatingBand, index: int, analysis: Analysis,
+                         file: str) -> None:
+    """Refuse a band whose keep-out zone (band +- its margin) leaves the analysed speeds.
+
+    A critical speed outside the speed range is never computed, so a band, or the part of
+    its margin zone, outside it would pass its check with nothing checked.
+    """
+    below, above = API684_WIDEST if band.margin == "api684" else (band.margin, band.margin)
+    low, high = band.min_hz * (1.0 - below), band.max_hz * (1.0 + above)
+    lo, hi = analysis.speed_range_hz
+    rule = "api684's widest margins, 16 % below and 26 % above" \
+        if band.margin == "api684" else f"margin {band.margin:g}"
+    table = f"operating_band[{index}]"
+    if high > hi * (1.0 + 1e-12):
+        raise ProblemError(f"band {band.name!r} {band.min_hz:g}-{band.max_hz:g} Hz with its "
+                           f"{rule} reaches {high:g} Hz, above the top of [analysis] "
+                           f"speed_range ({hi:g} Hz): criticals there would not be computed; "
+                           f"extend the speed range to at least {high:g} Hz",
+                           file, table, "max_hz")
+    if low < lo * (1.0 - 1e-12):
+        raise ProblemError(f"band {band.name!r} {band.min_hz:g}-{band.max_hz:g} Hz with its "
+                           f"{rule} reaches down to {low:g} Hz, below the bottom of "
+                           f"[analysis] speed_range ({lo:g} Hz): criticals there would not "
+                           f"be computed; start the speed range at or below {low:g} Hz",
+                           file, table, "min_hz")
+
+
 def _force_limit(body, index: int, bearings, file: str) -> ForceLimit:
     reader = TableReader(body, f"force_limit[{index}]", file, {"bearing", "max_n", "over"})
     bearing = reader.string("bearing")
@@ -482,26 +537,61 @@ def _force_limit(body, index: int, bearings, file: str) -> ForceLimit:
     return limit
 
 
-def _optimize(body, disks, bearings, supports, file: str) -> Optimize:
+BOUND_DECADES = 12
+"""A log-scaled design variable may span at most this many decades (upper / lower)."""
+
+
+def _optimize(body, disks, bearings, supports, length: float, file: str) -> Optimize:
     reader = TableReader(body, "optimize", file, {"objective", "variable"})
     objective = reader.string("objective", choices=OBJECTIVES)
     valid = {f"support.{s.name}.{q}" for s in supports for q in ("k", "mass", "c")}
     valid |= {f"bearing.{b.name}.{q}" for b in bearings for q in ("k", "c")}
     valid |= {f"disk.{d.name}.position" for d in disks}
-    variables = []
+    tabulated = {s.name for s in supports if s.tabulated}
+    variables: list[DesignVariable] = []
     for i, var in enumerate(reader.sub_tables("variable"), 1):
         item = TableReader(var, f"optimize.variable[{i}]", file, {"target", "lower", "upper"})
         target = item.string("target")
         if target not in valid:
             raise item.error("target", f"{target!r} is not a design variable of this problem; "
                                        f"valid: {', '.join(sorted(valid))}")
+        if any(v.target == target for v in variables):
+            raise item.error("target", f"{target!r} is already a design variable; give each "
+                                       "target once")
         lower, upper = item.number("lower"), item.number("upper")
         if upper <= lower:
             raise item.error("upper", f"{upper:g} must be above lower {lower:g}")
+        _check_bounds(item, target, lower, upper, length, tabulated)
         item.finish()
         variables.append(DesignVariable(target, lower, upper))
+    if not variables:
+        raise reader.error("variable", "is required: at least one [[optimize.variable]] "
+                                       "(target, lower, upper) for the search to move")
     reader.finish()
     return Optimize(objective, tuple(variables))
+
+
+def _check_bounds(item: TableReader, target: str, lower: float, upper: float, length: float,
+                  tabulated: set[str]) -> None:
+    """Refuse bounds that admit a value the target's own field refuses (so no design the
+    search returns can be one the loader would not accept), or too many decades."""
+    kind, name, quantity = target.split(".")
+    if kind == "disk":
+        if lower < 0.0 or upper > length:
+            raise item.error("lower" if lower < 0.0 else "upper",
+                             f"disk positions lie on the shaft, 0 to {length:g} m; got "
+                             f"[{lower:g}, {upper:g}]")
+        return
+    plain_support_k = kind == "support" and quantity == "k" and name not in tabulated
+    if plain_support_k and lower <= 0.0:
+        raise item.error("lower", f"support stiffness to ground must be > 0 N/m, got {lower:g}")
+    if lower < 0.0:
+        unit = {"k": "N/m", "c": "N s/m", "mass": "kg"}[quantity]
+        raise item.error("lower", f"{quantity} must be >= 0 {unit}, got {lower:g}")
+    if lower > 0.0 and upper / lower > 10.0 ** BOUND_DECADES:
+        raise item.error("upper", f"[{lower:g}, {upper:g}] spans more than {BOUND_DECADES} "
+                                  "decades; narrow the bounds to the values a design can "
+                                  "have")
 
 
 def _stability(body, file: str) -> float:

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from optirotor.methods.amplification import critical_amplifications
 from optirotor.methods.checks import log_decrement_check, margin_checks
 from optirotor.methods.critical import critical_speeds, speed_grid
 from optirotor.methods.csmap import critical_speed_map, dynamic_stiffness_curves, static_supports
@@ -80,7 +81,8 @@ def analyze(problem: Problem, progress=None, scope: str = "full") -> AnalysisRes
     grid = speed_grid(settings.speed_range_hz, settings.speed_step_hz)
     step(f"unbalance response, {len(grid)} speeds")
     amplitude, phase, forces = _response(problem, model, grid)
-    checks = margin_checks(problem, criticals, grid, amplitude, forces)
+    factors = critical_amplifications(model, found, grid, amplitude, _response_points(problem))
+    checks = margin_checks(problem, criticals, grid, forces, factors)
     stability = log_decrement_check(problem, model)
     if stability is not None:
         checks.append(stability)
@@ -93,8 +95,9 @@ def analyze(problem: Problem, progress=None, scope: str = "full") -> AnalysisRes
                   **_geometry(problem)},
         "critical_speeds": [{"speed_hz": c.speed_hz, "speed_rpm": 60.0 * c.speed_hz,
                              "log_dec": c.log_dec, "forward_fraction": c.forward_fraction,
-                             "support_resonance": nearest_resonance(problem, c.speed_hz)}
-                            for c in found],
+                             "support_resonance": nearest_resonance(problem, c.speed_hz),
+                             **af.to_dict()}
+                            for c, af in zip(found, factors, strict=True)],
         "warnings": list(dict.fromkeys(warnings)),  # x and y of a support warn alike
         "operating_bands": [{"name": b.name, "min_hz": b.min_hz, "max_hz": b.max_hz,
                              "margin": b.margin} for b in problem.operating_bands],
@@ -143,14 +146,18 @@ def _response(problem: Problem, model, grid: np.ndarray) -> tuple[dict, dict, di
     and the bearing force amplitudes (N), on ``grid``."""
     sweep = unbalance_sweep(model, grid)
     amplitude, phase = {}, {}
-    points = [(d.name, d.position) for d in problem.disks]
-    points += [(b.name, b.position) for b in problem.bearings]
-    for name, z in points:
+    for name, z in _response_points(problem):
         x, y = sweep.displacement[:, model.dofs.translation(model.mesh.node_at(z))].T
         amplitude[name] = major_semi_axis(x, y)
         phase[name] = np.degrees(np.angle(x))
     forces = {name: major_semi_axis(f[:, 0], f[:, 1]) for name, f in sweep.bearing_force.items()}
     return amplitude, phase, forces
+
+
+def _response_points(problem: Problem) -> list[tuple[str, float]]:
+    """(name, axial position) of every response curve: each disk, then each journal."""
+    return [(d.name, d.position) for d in problem.disks] + \
+        [(b.name, b.position) for b in problem.bearings]
 
 
 def _has_support_map(problem: Problem) -> bool:

@@ -1,10 +1,10 @@
 """Margin rules: separation of critical speeds from operating bands, bearing force caps.
 
-API 684 style rule (see DESIGN.md): amplification factor by the half-power method,
-AF = N_c / (N_2 - N_1); AF < 2.5 needs no margin; a critical below the band needs
-SM = min(16, 17 (1 - 1/(AF - 1.5))) %, above it min(26, 10 + 17 (1 - 1/(AF - 1.5))) %.
-When the half-power points are not inside the sweep, AF is unknown and the largest
-margin of the rule (16 % / 26 %) is required.
+API 684 style rule: each critical's own amplification factor (its mode's half-power peak,
+else pi / log dec: :mod:`optirotor.methods.amplification`); AF < 2.5 is critically damped
+and needs no margin; a critical below the band needs SM = min(16, 17 (1 - 1/(AF - 1.5))) %,
+above it min(26, 10 + 17 (1 - 1/(AF - 1.5))) %. A critical whose AF is unknown (an
+undamped or unstable mode) needs the rule's largest margin (16 % / 26 %).
 """
 
 from __future__ import annotations
@@ -19,34 +19,6 @@ def separation(critical_hz: float, band: OperatingBand) -> float:
     negative inside it (the larger of the two)."""
     return max((band.min_hz - critical_hz) / band.min_hz if band.min_hz > 0 else -np.inf,
                (critical_hz - band.max_hz) / band.max_hz)
-
-
-def amplification_factor(frequency_hz: np.ndarray, amplitude: np.ndarray,
-                         critical_hz: float) -> float | None:
-    """Half-power amplification factor of the response peak nearest ``critical_hz``.
-
-    Examples
-    --------
-    >>> f = np.linspace(50, 150, 2001)
-    >>> zeta = 0.05
-    >>> r = f / 100.0
-    >>> amp = r**2 / np.sqrt((1 - r**2)**2 + (2 * zeta * r)**2)
-    >>> round(amplification_factor(f, amp, 100.0), 1)  # about 1 / (2 zeta)
-    9.9
-    """
-    i = int(np.argmin(np.abs(frequency_hz - critical_hz)))
-    while 0 < i < len(amplitude) - 1 and amplitude[i] < max(amplitude[i - 1], amplitude[i + 1]):
-        i += 1 if amplitude[i + 1] > amplitude[i - 1] else -1
-    peak, half = amplitude[i], amplitude[i] / np.sqrt(2.0)
-    left = np.flatnonzero(amplitude[:i] < half)
-    right = np.flatnonzero(amplitude[i:] < half)
-    if not len(left) or not len(right):
-        return None
-    l0, r0 = left[-1], i + right[0]
-    n1 = np.interp(half, [amplitude[l0], amplitude[l0 + 1]], frequency_hz[l0:l0 + 2])
-    n2 = np.interp(half, [amplitude[r0], amplitude[r0 - 1]],
-                   [frequency_hz[r0], frequency_hz[r0 - 1]])
-    return float(frequency_hz[i] / (n2 - n1)) if n2 > n1 and peak > 0 else None
 
 
 def api684_required(af: float | None, below: bool) -> float:
@@ -79,21 +51,32 @@ def log_decrement_check(problem: Problem, model) -> dict | None:
 
 
 def margin_checks(problem: Problem, criticals_hz: list[float], frequency_hz: np.ndarray,
-                  responses: dict[str, np.ndarray], forces: dict[str, np.ndarray]) -> list[dict]:
-    """CONTRACT checks: one per (band, critical) and one per force limit."""
+                  forces: dict[str, np.ndarray],
+                  amplifications: list | None = None) -> list[dict]:
+    """CONTRACT checks: one per (band, critical) and one per force limit.
+
+    ``amplifications``: each critical's :class:`~optirotor.methods.amplification.Amplification`
+    (needed by api684 bands). Each separation check carries the critical it judges
+    (``critical_hz``, ``order`` from 1 in the range), its stable ``id`` "BAND/critical-N",
+    and under api684 the AF it used and why its margin is what it is (``note``)."""
     checks = []
     for band in problem.operating_bands:
-        for critical in criticals_hz:
+        for order, critical in enumerate(criticals_hz, 1):
             value = separation(critical, band)
+            check = {"id": f"{band.name}/critical-{order}",
+                     "name": f"{band.name}: critical {critical:.2f} Hz",
+                     "kind": "separation_margin", "critical_hz": float(critical),
+                     "order": order}
             if band.margin == "api684":
-                af = max((amplification_factor(frequency_hz, amp, critical) or 0.0)
-                         for amp in responses.values()) if responses else None
-                required = api684_required(af or None, critical < band.min_hz)
+                af = amplifications[order - 1]
+                required = api684_required(af.amplification_factor, critical < band.min_hz)
+                check.update(af.to_dict())
+                check["note"] = _api684_note(af)
             else:
                 required = float(band.margin)
-            checks.append({"name": f"{band.name}: critical {critical:.2f} Hz",
-                           "kind": "separation_margin", "passed": bool(value >= required),
-                           "value": float(value), "required": float(required)})
+            check.update({"passed": bool(value >= required), "value": float(value),
+                          "required": float(required)})
+            checks.append(check)
     in_bands = np.zeros(len(frequency_hz), dtype=bool)
     for band in problem.operating_bands:
         in_bands |= (frequency_hz >= band.min_hz) & (frequency_hz <= band.max_hz)
@@ -101,7 +84,20 @@ def margin_checks(problem: Problem, criticals_hz: list[float], frequency_hz: np.
         mask = in_bands if limit.over == "operating" else np.ones_like(in_bands)
         values = forces[limit.bearing][mask]
         peak = float(values.max()) if len(values) else 0.0
-        checks.append({"name": f"{limit.bearing}: force over {limit.over}",
+        checks.append({"id": f"{limit.bearing}/force",
+                       "name": f"{limit.bearing}: force over {limit.over}",
                        "kind": "bearing_force", "passed": bool(peak <= limit.max_n),
                        "value": peak, "required": float(limit.max_n)})
     return checks
+
+
+def _api684_note(af) -> str:
+    """Why an api684 check requires what it does: its AF, how it was found, and the rule."""
+    if af.amplification_factor is None:
+        return "AF unknown (log dec <= 0): the rule's largest margin"
+    how = ("half power" if af.af_method == "half_power" else "pi / log dec") + \
+        (f" on {af.response}" if af.af_method == "half_power" else "")
+    text = f"AF {af.amplification_factor:.3g} ({how})"
+    if af.critically_damped:
+        return text + " < 2.5: critically damped, no margin required (API 684)"
+    return text

@@ -69,7 +69,7 @@ def _row_checks(statement: Statement, z: np.ndarray, splits: list[int], result
         checks = {}
         for c in result.checks:
             if c["kind"] == "separation_margin" and c["name"].startswith(f"{name}: "):
-                checks.setdefault(float(c["name"].split()[-2]), c)
+                checks.setdefault(c["critical_hz"], c)
         pair = []
         for k in (n - 1, n):
             if not 0 <= k < len(speeds) or not len(criticals):

@@ -11,7 +11,23 @@ Examples
 
 from __future__ import annotations
 
+import re
 import xml.etree.ElementTree as ET
+
+XML_INVALID = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ud800-\udfff\ufffe\uffff]")
+"""Characters XML 1.0 cannot carry at all, not even escaped."""
+
+
+def xml_text(text: str) -> str:
+    """``text`` with every character XML 1.0 cannot carry shown as \\uXXXX (names come from
+    problem files: a control character would make the whole report unparseable).
+
+    Examples
+    --------
+    >>> xml_text("band\x01")
+    'band\\\\u0001'
+    """
+    return XML_INVALID.sub(lambda m: f"\\u{ord(m.group()):04x}", str(text))
 
 
 def _cells(check: dict) -> tuple[str, str, str]:
@@ -32,6 +48,8 @@ def check_table(checks: list[dict]) -> str:
         value, required, left = _cells(check)
         lines.append(f"  {check['name']:<42}{value:>11}{required:>12}{left:>12}  "
                      f"{'PASS' if check['passed'] else 'FAIL'}")
+        if check.get("note"):
+            lines.append(f"      {check['note']}")
     if not checks:
         lines.append("  (no checks declared)")
     return "\n".join(lines)
@@ -45,21 +63,26 @@ def junit_xml(outcomes: list[dict]) -> str:
     root = ET.Element("testsuites", name="optirotor check")
     totals = {"tests": 0, "failures": 0, "errors": 0}
     for outcome in outcomes:
-        suite = ET.SubElement(root, "testsuite", name=outcome["name"] or outcome["file"],
-                              file=outcome["file"])
+        suite = ET.SubElement(root, "testsuite", name=xml_text(outcome["name"] or outcome["file"]),
+                              file=xml_text(outcome["file"]))
         counts = {"tests": 0, "failures": 0, "errors": 0}
         if outcome.get("error"):
-            case = ET.SubElement(suite, "testcase", classname=f"optirotor.{outcome['file']}",
+            case = ET.SubElement(suite, "testcase",
+                                 classname=xml_text(f"optirotor.{outcome['file']}"),
                                  name="analysis", time="0")
-            ET.SubElement(case, "error", message=outcome["error"]).text = outcome["error"]
+            error = xml_text(outcome["error"])
+            ET.SubElement(case, "error", message=error).text = error
             counts["tests"] += 1
             counts["errors"] += 1
         for check in outcome.get("checks") or []:
-            case = ET.SubElement(suite, "testcase", classname=f"optirotor.{outcome['name']}",
-                                 name=check["name"], time="0")
+            case = ET.SubElement(suite, "testcase",
+                                 classname=xml_text(f"optirotor.{outcome['name']}"),
+                                 name=xml_text(check.get("id", check["name"])), time="0")
             value, required, left = _cells(check)
             if not check["passed"]:
-                text = f"{check['kind']}: value {value}, required {required}, margin {left}"
+                text = xml_text(f"{check['name']}: {check['kind']}: value {value}, "
+                                f"required {required}, margin {left}"
+                                + (f"; {check['note']}" if check.get("note") else ""))
                 ET.SubElement(case, "failure", message=text, type=check["kind"]).text = text
                 counts["failures"] += 1
             counts["tests"] += 1

@@ -34,7 +34,8 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         print(f"  {name} ...", file=sys.stderr, flush=True)
 
     live = sys.stderr.isatty() and not args.quiet
-    result = optirotor.analyze(optirotor.load_problem(args.problem),
+    result = optirotor.analyze(optirotor.load_problem(
+        args.problem, allow_outside_tables=args.allow_outside_tables),
                                progress=stage if live else None)
     if args.json:
         result.save(args.json)
@@ -45,14 +46,15 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _check_one(path: str, json_file: str | None) -> tuple[int, dict]:
+def _check_one(path: str, json_file: str | None,
+               allow_outside_tables: bool = False) -> tuple[int, dict]:
     """Analyse one problem file: (exit code, JUnit outcome); the error is printed. Only the
     checks are computed unless ``json_file`` asks for the full result file."""
     import optirotor
     from optirotor.reporting.checks import check_table
 
     try:
-        problem = optirotor.load_problem(path)
+        problem = optirotor.load_problem(path, allow_outside_tables=allow_outside_tables)
         result = optirotor.analyze(problem, scope="full" if json_file else "checks")
     except ProblemError as exc:
         print(f"{path}: INVALID\n  error: {exc}")
@@ -80,7 +82,7 @@ def cmd_check(args: argparse.Namespace) -> int:
                            args.json)
     worst, outcomes = EXIT_OK, []
     for path in args.problems:
-        code, outcome = _check_one(path, args.json)
+        code, outcome = _check_one(path, args.json, args.allow_outside_tables)
         worst = max(worst, code)
         outcomes.append(outcome)
     if args.junit:
@@ -122,7 +124,8 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     from optirotor.optimize.driver import optimize
     from optirotor.results.optimization import save, to_dict
 
-    problem = optirotor.load_problem(args.problem)
+    problem = optirotor.load_problem(args.problem,
+                                     allow_outside_tables=args.allow_outside_tables)
     # progress lines on a terminal only (a CI log or a pipe gets the final table)
     out = optimize(problem, starts=args.starts, seed=args.seed, workers=args.workers,
                    report=_progress if sys.stdout.isatty() and not args.quiet else None)
@@ -154,7 +157,8 @@ def cmd_explore(args: argparse.Namespace) -> int:
         print(f"\r  {done}/{total} {unit}, {rate:.2f}/s, about {left:.0f} s left  ",
               end="" if done < total else "\n", file=sys.stderr, flush=True)
 
-    problem = optirotor.load_problem(args.problem)
+    problem = optirotor.load_problem(args.problem,
+                                     allow_outside_tables=args.allow_outside_tables)
     store = optirotor.explore(problem, method=args.method,
                               samples=args.samples, seed=args.seed, store=args.store,
                               workers=args.workers, scheduler=args.scheduler,
@@ -183,13 +187,15 @@ def _exploration_figures(rows: list[dict], problem, args: argparse.Namespace) ->
 
     figures, skipped = plotting.exploration_figures(rows, problem, args.method, args.spread,
                                                     args.optimize)
+    from optirotor.results.naming import file_stem
+
     folder = Path(args.figures)
     folder.mkdir(parents=True, exist_ok=True)
+    names = {kind: f"{file_stem(problem.name)}_{kind}.png" for kind in figures}
     for kind, figure in figures.items():
-        figure.savefig(folder / f"{problem.name}_{kind}.png", dpi=110)
+        figure.savefig(folder / names[kind], dpi=110)
     if figures:
-        print(f"figures written to {folder}: " + ", ".join(
-            f"{problem.name}_{kind}.png" for kind in figures))
+        print(f"figures written to {folder}: " + ", ".join(names.values()))
     for kind, reason in skipped.items():
         print(f"  {kind} not drawn: {reason}")
 
@@ -238,8 +244,14 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="example: optirotor analyze problems/jeffcott.toml --json result.json")
     parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
     sub = parser.add_subparsers(dest="command", required=True)
+    tables = argparse.ArgumentParser(add_help=False)
+    tables.add_argument("--allow-outside-tables", action="store_true",
+                        help="read support tables outside the problem file's folder and the "
+                        "working directory (refused by default: a problem file from someone "
+                        "else may name any path)")
     analyze = sub.add_parser(
-        "analyze", help="natural frequencies, Campbell, critical speeds, unbalance response",
+        "analyze", parents=[tables],
+        help="natural frequencies, Campbell, critical speeds, unbalance response",
         description="Analyse a problem file and print a summary.",
         epilog="example: optirotor analyze problems/jeffcott.toml --json result.json")
     analyze.add_argument("problem", help="TOML problem file")
@@ -247,7 +259,8 @@ def build_parser() -> argparse.ArgumentParser:
     analyze.add_argument("--quiet", action="store_true", help="print nothing")
     analyze.set_defaults(run=cmd_analyze)
     check = sub.add_parser(
-        "check", help="margin checks; exit 0 pass, 1 fail, 2 invalid input, 3 numerical",
+        "check", parents=[tables],
+        help="margin checks; exit 0 pass, 1 fail, 2 invalid input, 3 numerical",
         description="Run every check the problem files declare (separation margins, bearing "
                     "force caps, the [stability] log-decrement floor) and print a margin "
                     "table per file. Exit 0 all pass, 1 a check failed, 2 invalid input, "
@@ -259,7 +272,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="write a JUnit XML file: one test case per check, for CI systems")
     check.set_defaults(run=cmd_check)
     opt = sub.add_parser(
-        "optimize", help="Ipopt design search; exit 0 verified feasible, 1 infeasible",
+        "optimize", parents=[tables],
+        help="Ipopt design search; exit 0 verified feasible, 1 infeasible",
         description="Search the [optimize] design variables; verify every design found.",
         epilog="example: optirotor optimize problems/jeffcott_design.toml --out design")
     opt.add_argument("problem", help="TOML problem file with an [optimize] table")
@@ -275,7 +289,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="no progress lines (they appear only on a terminal anyway)")
     opt.set_defaults(run=cmd_optimize)
     explore = sub.add_parser(
-        "explore", help="evaluate a sample of designs into a resumable SQLite store",
+        "explore", parents=[tables],
+        help="evaluate a sample of designs into a resumable SQLite store",
         description="Analyse and check every design point of a grid, Latin hypercube, Sobol "
                     "or Monte Carlo sample over the [optimize] variables; each finished point "
                     "is committed to the store, and the same command resumes a stopped run.",
@@ -322,23 +337,24 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `optirotor` console script."""
     args = build_parser().parse_args(argv)
+    failure: BaseException | None = None
     try:
         return args.run(args)
     except ProblemError as exc:
         print(f"error: {exc}", file=sys.stderr)
-        code = EXIT_INVALID
+        code, failure = EXIT_INVALID, exc
     except NumericalError as exc:
         print(f"numerical failure: {exc}", file=sys.stderr)
-        code = EXIT_NUMERICAL
+        code, failure = EXIT_NUMERICAL, exc
     except Exception as exc:  # noqa: BLE001 - the user gets one line, --debug the traceback
         print(f"internal error: {type(exc).__name__}: {exc} (run with --debug for details)",
               file=sys.stderr)
-        code = EXIT_NUMERICAL
-    except KeyboardInterrupt:  # Ctrl-C, also from inside Ipopt (raised once it returns)
+        code, failure = EXIT_NUMERICAL, exc
+    except KeyboardInterrupt as exc:  # Ctrl-C, also from inside Ipopt (raised once it returns)
         print("interrupted", file=sys.stderr)
-        code = EXIT_INTERRUPTED
+        code, failure = EXIT_INTERRUPTED, exc
     if args.debug:
-        traceback.print_exc()
+        traceback.print_exception(failure)
     return code
 
 

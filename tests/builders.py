@@ -12,13 +12,14 @@ STEEL = {"E": 2.11e11, "rho": 7810.0, "G": 8.12e10}
 def rotor_problem(shaft, disks=(), bearings=(), supports=(), unbalances=(), element="timoshenko",
                   materials=None, speed_range_hz=(0.0, 100.0), step_hz=1.0,
                   campbell_hz=(0.0,), modes=12):
-    """A problem dictionary in CONTRACT form, validated by the loader."""
+    """A problem dictionary in the problem-file form, validated by the loader (support
+    tables that tests write to their temporary folders are allowed wherever they are)."""
     data = {"name": "test", "materials": materials or {"steel": STEEL},
             "rotor": {"element": element, "shaft": list(shaft), "disk": list(disks)},
             "bearing": list(bearings), "support": list(supports), "unbalance": list(unbalances),
             "analysis": {"speed_range_hz": list(speed_range_hz), "speed_step_hz": step_hz,
                          "campbell_speeds_hz": list(campbell_hz), "modes": modes}}
-    return problem_from_dict(data, "<test>")
+    return problem_from_dict(data, "<test>", allow_outside_tables=True)
 
 
 def segment(length, diameter, elements, material="steel", inner=0.0):

@@ -95,3 +95,138 @@ def test_a_band_whose_margin_zone_reaches_past_the_range_is_refused(margin, top,
     else:
         with pytest.raises(ProblemError, match=f"reaches {top:g} Hz"):
             load_problem(path)
+
+
+def test_a_control_character_in_a_name_leaves_the_junit_xml_parseable(tmp_path):
+    # a band named "run\u0001ning": XML 1.0 cannot carry U+0001 even escaped, and the
+    # report did not parse; the character is written as the text \u0001 instead
+    import xml.etree.ElementTree as ET
+
+    target = tmp_path / "checks.xml"
+    run = run_cli("check", BAD / "junit_control_char_invalid_xml.toml", "--junit", target)
+    assert run.returncode in (0, 1) and "Traceback" not in run.stderr
+    root = ET.parse(target).getroot()
+    names = [case.get("name") for case in root.iter("testcase")]
+    assert "run\\u0001ning/critical-1" in names  # the stable id: band and mode order
+
+
+def tabulated_problem(folder, s1_file, allow=False):
+    """The literature rotor with S1's table at ``s1_file`` (as written in the file) and S2's
+    by its absolute path in the repository (inside the working directory)."""
+    text = (ROOT / "problems" / "aero_hp_rotor.toml").read_text()
+    s1 = 'file = "data/aero_S1_dynamic_stiffness.csv"'
+    assert s1 in text
+    text = text.replace(s1, f'file = "{s1_file}"')
+    text = text.replace('file = "data/', f'file = "{(ROOT / "problems").as_posix()}/data/')
+    path = folder / "p.toml"
+    path.write_text(text)
+    return load_problem(path, allow_outside_tables=allow)
+
+
+@pytest.mark.parametrize("target", ["/etc/passwd", "../../../../../../etc/passwd",
+                                    "/proc/self/environ"])
+def test_a_table_path_outside_the_problem_folder_is_refused_without_reading_it(target,
+                                                                             tmp_path):
+    with pytest.raises(ProblemError) as caught:
+        tabulated_problem(tmp_path, target)
+    error = caught.value
+    assert error.field == "file" and "--allow-outside-tables" in error.reason
+    assert "root:" not in str(error) and "PATH=" not in str(error)
+
+
+def test_an_allowed_outside_file_that_is_no_table_is_refused_without_echoing_it(tmp_path):
+    with pytest.raises(ProblemError, match="the header must be") as caught:
+        tabulated_problem(tmp_path, "/etc/passwd", allow=True)
+    assert "root" not in str(caught.value)
+
+
+@pytest.mark.parametrize("kind", ["device", "fifo", "folder"])
+def test_a_table_that_is_not_a_regular_file_is_refused_at_once(kind, tmp_path):
+    import os
+
+    if kind == "device":
+        target = "/dev/zero"  # was read to 2.7 GB before failing
+    elif kind == "fifo":  # a reader would wait forever for a writer
+        os.mkfifo(tmp_path / "pipe.csv")
+        target = "pipe.csv"
+    else:
+        (tmp_path / "dir.csv").mkdir()
+        target = "dir.csv"
+    with pytest.raises(ProblemError, match="is not a regular file"):
+        tabulated_problem(tmp_path, target, allow=True)
+
+
+def test_a_table_with_a_megabyte_cell_is_refused_naming_the_file(tmp_path):
+    # csv's field limit (128 kB) raised csv.Error: an internal error
+    (tmp_path / "big.csv").write_text("frequency_hz,real,imag\n" + "1" * 2**20 + ",1,0\n")
+    with pytest.raises(ProblemError, match="is not a CSV table") as caught:
+        tabulated_problem(tmp_path, "big.csv")
+    assert caught.value.file.endswith("big.csv")
+
+
+def test_a_byte_order_mark_before_the_header_is_accepted(tmp_path):
+    table = (ROOT / "problems" / "data" / "aero_S1_dynamic_stiffness.csv").read_text()
+    (tmp_path / "bom.csv").write_text("\ufeff" + table, encoding="utf-8")
+    problem = tabulated_problem(tmp_path, "bom.csv")
+    assert problem.supports[0].tabulated
+
+
+def test_a_malformed_uff_record_is_refused_naming_the_file(tmp_path):
+    # 121 frequencies, 120 values: zip(..., strict=True) raised ValueError, exit 3
+    pytest.importorskip("pyuff")
+    import shutil
+
+    shutil.copy(BAD / "mdata" / "2844_S1.uff", tmp_path / "s1.uff")
+    with pytest.raises(ProblemError, match="121 abscissa values but 120 ordinate values") as \
+            caught:
+        tabulated_problem(tmp_path, "s1.uff")
+    assert caught.value.file.endswith("s1.uff")
+
+
+def test_debug_prints_the_traceback_of_the_error(tmp_path):
+    run = run_cli("--debug", "analyze", tmp_path / "missing.toml")
+    assert run.returncode == 2
+    assert "Traceback (most recent call last)" in run.stderr and "NoneType: None" not in \
+        run.stderr
+
+
+MARKUP = ("<script", "<img src=x", "<b onmouseover", "\"><img")
+
+
+@pytest.mark.parametrize("source", ["xss_support_name.toml", "report_crafted_result_xss.json"])
+def test_the_report_shows_markup_from_its_input_as_text(source, tmp_path):
+    # names with <script> and onerror= in a problem file; a result file with markup in
+    # dof, model.element and a support's kind: every value is escaped
+    out = tmp_path / "r.html"
+    run = run_cli("report", BAD / source, "--out", out)
+    assert run.returncode == 0, run.stderr
+    page = out.read_text()
+    assert not any(bad in page for bad in MARKUP)
+    assert "&lt;img src=x onerror=alert" in page
+
+
+def test_a_dollar_in_a_name_is_text_in_the_figures(tmp_path):
+    # "d$^$" and "$\frac{1}{$" were parsed as mathtext: the report failed with exit 3
+    out = tmp_path / "r.html"
+    run = run_cli("report", BAD / "report_dollar_name_crash.toml", "--out", out)
+    assert run.returncode == 0, run.stderr
+    assert out.read_text().count("src='data:image/png;base64,") >= 3
+
+
+def test_a_problem_name_never_leads_written_figures_out_of_their_folder(tmp_path):
+    # name = "../../escaped/pwn": explore --figures wrote PNGs two folders up
+    figures = tmp_path / "a" / "b" / "figs"
+    run = run_cli("explore", BAD / "explore_figures_name_path_traversal.toml", "--samples",
+                  "4", "--method", "grid", "--workers", "1", "--store", tmp_path / "s.sqlite",
+                  "--figures", figures, "--quiet")
+    assert run.returncode == 0, run.stderr
+    written = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*.png"))
+    assert written and all(p.parent == figures.relative_to(tmp_path) for p in written)
+    assert all(p.name.startswith("escaped_pwn_") for p in written)
+
+
+def test_a_symbolic_link_out_of_the_problem_folder_is_followed_and_refused(tmp_path):
+    # a pull request can commit a link data -> /etc: the target decides, not the name
+    (tmp_path / "data").symlink_to("/etc", target_is_directory=True)
+    with pytest.raises(ProblemError, match="points outside the problem file's folder"):
+        tabulated_problem(tmp_path, "./data/passwd")

@@ -202,7 +202,8 @@ def test_result_files_name_data_tables_relative_to_the_problem_file(tmp_path):
     # a result file must not carry the absolute paths of the machine that wrote it: the
     # support tables (and their realisations) are named as the problem file names them,
     # relative to its folder, wherever the problem and the analysis run from (its data
-    # folder a symbolic link here: not followed)
+    # folder a symbolic link here: not followed). The link leads out of the problem's
+    # folder, which the loader refuses unless allowed: a trusted set-up, so allowed here
     import shutil
 
     folder = tmp_path / "case"
@@ -211,10 +212,10 @@ def test_result_files_name_data_tables_relative_to_the_problem_file(tmp_path):
     (folder / "data").symlink_to(tmp_path / "elsewhere", target_is_directory=True)
     for name in ("aero_hp_rotor_design.toml", "aero_hp_rotor.toml"):
         shutil.copy(ROOT / "problems" / name, folder / name)
-    realised = optirotor.analyze(optirotor.load_problem(folder / "aero_hp_rotor_design.toml"),
-                                 scope="checks").to_dict()
-    tabulated = optirotor.analyze(optirotor.load_problem(folder / "aero_hp_rotor.toml")
-                                  ).to_dict()
+    load = lambda name: optirotor.load_problem(folder / name,  # noqa: E731
+                                               allow_outside_tables=True)
+    realised = optirotor.analyze(load("aero_hp_rotor_design.toml"), scope="checks").to_dict()
+    tabulated = optirotor.analyze(load("aero_hp_rotor.toml")).to_dict()
     files = [fit["file"] for fits in realised["realisations"].values()
              for fit in fits.values() if isinstance(fit, dict)] + \
         [table["file"] for tables in tabulated["support_tables"].values()

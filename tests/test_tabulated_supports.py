@@ -130,7 +130,7 @@ BAD_TABLES = [
      "duplicated frequency"),
     ("nan", ["0.0,1.0,0.0", "10.0,nan,0.0", "15.0,1.0,0.0", "20.0,1.0,0.0"], "line 3", "NaN"),
     ("text", ["0.0,1.0,0.0", "10.0,abc,0.0", "15.0,1.0,0.0", "20.0,1.0,0.0"], "line 3",
-     "non-numeric"),
+     "the real cell is not a number"),
     ("columns", ["0.0,1.0", "10.0,1.0,0.0"], "line 2", "expected 3 columns"),
     ("empty", [], "", "at least 4"),
 ]

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from optirotor.plotting.common import _figure, _finish_two_panels, _shade, _two_panels
+from optirotor.plotting.common import _figure, _finish_two_panels, _shade, _two_panels, plain_text
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
@@ -18,6 +18,7 @@ WHIRL_STYLE = {"forward": ("tab:blue", "-"), "backward": ("tab:red", "--"),
                "mixed": ("tab:gray", ":")}
 
 
+@plain_text
 def campbell_figure(result: AnalysisResult, title: str | None = None) -> Figure:
     """Damped natural frequencies against speed by mode track, the 1X line, the critical
     speeds and the operating bands (if the result's checks name any)."""
@@ -57,6 +58,7 @@ def campbell_figure(result: AnalysisResult, title: str | None = None) -> Figure:
     return figure
 
 
+@plain_text
 def unbalance_figure(result: AnalysisResult) -> Figure:
     """Unbalance response (orbit major semi-axis) at disks and journals, log scale, with the
     bearing forces on a second panel."""
@@ -79,6 +81,7 @@ SUPPORT_CURVE_COLORS = ("tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab
 """Colours of the supports' Re K_D(f) curves (the map's modes take the first four)."""
 
 
+@plain_text
 def critical_speed_map_figure(result: AnalysisResult, key: str = "critical_speed_map") -> Figure:
     """Undamped forward critical speeds against bearing (or, with
     ``key="support_critical_speed_map"``, support) stiffness, log-log, with the problem's
@@ -140,6 +143,7 @@ def _dynamic_stiffness_curves(ax, curves: dict, map_stiffness: np.ndarray) -> No
     ax.set_ylim(ylim)
 
 
+@plain_text
 def mode_shapes_figure(result: AnalysisResult, count: int = 6,
                        max_hz: float | None = None) -> Figure:
     """Zero-speed undamped mode shapes (x and y displacement, real parts) along the shaft:
@@ -167,6 +171,7 @@ def mode_shapes_figure(result: AnalysisResult, count: int = 6,
     return figure
 
 
+@plain_text
 def dynamic_stiffness_figure(result: AnalysisResult) -> Figure:
     """|K_D| (log) and phase of every tabulated support (x direction), with the static value."""
     figure, top, bottom = _two_panels()
@@ -182,6 +187,7 @@ def dynamic_stiffness_figure(result: AnalysisResult) -> Figure:
                               "frequency (Hz)", f"Support dynamic stiffness: {result.name}")
 
 
+@plain_text
 def campbell_comparison_figure(static: AnalysisResult, dynamic: AnalysisResult) -> Figure:
     """Forward damped frequencies with static support stiffness and with K_D at the running
     speed (the literature's figure), the 1X line and both sets of critical speeds."""
@@ -217,6 +223,7 @@ def campbell_comparison_figure(static: AnalysisResult, dynamic: AnalysisResult) 
     return figure
 
 
+@plain_text
 def response_comparison_figure(static: AnalysisResult, dynamic: AnalysisResult,
                                labels: tuple[str, str] = ("static", "K_D"),
                                title: str | None = None) -> Figure:
@@ -259,6 +266,7 @@ def _force_caps(ax, result: AnalysisResult) -> None:
             ax.axhline(check["required"], color="tab:red", ls="--", lw=1, label=label)
 
 
+@plain_text
 def design_campbell_figure(before: AnalysisResult, after: AnalysisResult) -> Figure:
     """Forward damped frequencies before and after an optimisation, with the 1X line, the
     operating bands (and margins) and both sets of critical speeds."""
@@ -291,6 +299,7 @@ def design_campbell_figure(before: AnalysisResult, after: AnalysisResult) -> Fig
     return figure
 
 
+@plain_text
 def design_response_figure(before: AnalysisResult, after: AnalysisResult) -> Figure:
     """Unbalance response of the disks and bearing forces before (dotted) and after (solid)
     an optimisation, with the operating bands and each bearing's force cap."""
@@ -305,6 +314,7 @@ def design_response_figure(before: AnalysisResult, after: AnalysisResult) -> Fig
     return figure
 
 
+@plain_text
 def geometry_figure(result: AnalysisResult) -> Figure:
     """The rotor as built: shaft segments (outer and bore), disks (equivalent diameter from
     Ip), bearings (triangles) and their supports (springs to ground), to scale in z."""
@@ -351,6 +361,7 @@ def geometry_figure(result: AnalysisResult) -> Figure:
     return figure
 
 
+@plain_text
 def response_phase_figure(result: AnalysisResult) -> Figure:
     """Unbalance response amplitude (log) and phase (x direction) at every disk and
     journal, with the critical speeds and the operating bands."""
@@ -369,6 +380,7 @@ def response_phase_figure(result: AnalysisResult) -> Figure:
                               f"Unbalance response: {result.name}")
 
 
+@plain_text
 def bearing_forces_figure(result: AnalysisResult) -> Figure:
     """Bearing force amplitudes over the sweep against their caps (over the operating bands
     or the whole range), with the bands."""
@@ -386,6 +398,7 @@ def bearing_forces_figure(result: AnalysisResult) -> Figure:
     return figure
 
 
+@plain_text
 def history_figure(optimization: dict) -> Figure:
     """Ipopt's iteration history of the best design: objective and constraint violation."""
     figure, top, bottom = _two_panels((7.0, 5.0))

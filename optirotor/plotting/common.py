@@ -3,6 +3,25 @@ factories (matplotlib imported when a figure is made) and the operating-band sha
 
 from __future__ import annotations
 
+import functools
+
+
+def plain_text(figure_function):
+    """Decorate a figure function so that every text of its figure is shown as written:
+    names come from problem files, and matplotlib would parse "$...$" in them as mathtext
+    (a name such as "d$^$" made the figure, and the report, fail)."""
+
+    @functools.wraps(figure_function)
+    def draw(*args, **kwargs):
+        from matplotlib.text import Text
+
+        figure = figure_function(*args, **kwargs)
+        for text in figure.findobj(Text):
+            text.set_parse_math(False)
+        return figure
+
+    return draw
+
 
 def _figure(size=(7.0, 4.5)):
     from matplotlib.figure import Figure

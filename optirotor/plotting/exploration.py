@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from optirotor.plotting.common import _figure, _shade
+from optirotor.plotting.common import _figure, _shade, plain_text
 
 if TYPE_CHECKING:  # pragma: no cover
     from pathlib import Path
@@ -169,6 +169,7 @@ def _variable_axis(ax, problem: Problem, target: str, axis: str = "x",
     getattr(ax, f"set_{axis}label")(_variable_label(target))
 
 
+@plain_text
 def feasibility_figure(rows: list[dict], problem: Problem, x: str | None = None,
                        y: str | None = None) -> Figure:
     """Design points over a pair of design variables (by default the first two), marked as
@@ -194,6 +195,7 @@ def feasibility_figure(rows: list[dict], problem: Problem, x: str | None = None,
     return figure
 
 
+@plain_text
 def exploration_critical_speeds_figure(rows: list[dict], problem: Problem) -> Figure:
     """Critical speeds of every analysed design against each design variable (one panel per
     variable; colour: first, second, ... critical; filled: the design passes every check,
@@ -251,6 +253,7 @@ def _margin_norm(rows: list[dict], margins: np.ndarray):
     return Normalize(lo, hi)
 
 
+@plain_text
 def scatter_matrix_figure(rows: list[dict], problem: Problem) -> Figure:
     """Scatter matrix of the design variables and the peak bearing force, coloured by the
     smallest separation margin (diverging at the required margin); histograms on the
@@ -345,6 +348,7 @@ def pareto_designs(rows: list[dict], problem: Problem) -> list[int]:
     return [r["id"] for r, front in zip(passing, pareto_front(objectives), strict=True) if front]
 
 
+@plain_text
 def pareto_figure(rows: list[dict], problem: Problem) -> Figure:
     """Peak bearing force against total support mass of every analysed design, passing
     designs filled, the non-dominated passing designs marked and joined."""
@@ -398,6 +402,7 @@ def violation_probability(rows: list[dict]) -> tuple[float, float, int]:
     return p, float(np.sqrt(p * (1.0 - p) / len(done))), len(done)
 
 
+@plain_text
 def margin_distribution_figure(rows: list[dict], problem: Problem,
                                scatter: str | None = None) -> Figure:
     """Monte Carlo: histogram of the smallest separation margin (stacked: designs that pass

@@ -19,6 +19,7 @@ from pathlib import Path
 
 from optirotor.reporting.checks import _cells
 from optirotor.results.analysis import AnalysisResult
+from optirotor.results.naming import file_stem
 from optirotor.spec.errors import ProblemError
 
 FIGURE_FORMATS = ("png", "svg", "pdf")
@@ -138,13 +139,20 @@ def _png(figure) -> str:
     return base64.b64encode(buffer.getvalue()).decode("ascii")
 
 
+def _text(value) -> str:
+    """Any value from a problem or result file as HTML text: escaped, whatever its type
+    (a crafted result file can put markup in any field)."""
+    return html.escape(str(value), quote=True)
+
+
 def _check_rows(checks: list[dict]) -> str:
     rows = ["<tr><th>check</th><th>value</th><th>required</th><th>margin left</th>"
             "<th>result</th></tr>"]
     for c in checks:
-        value, required, left = _cells(c)
+        value, required, left = (_text(cell) for cell in _cells(c))
         verdict = "PASS" if c["passed"] else "FAIL"
-        rows.append(f"<tr><td>{html.escape(c['name'])}</td><td>{value}</td><td>{required}"
+        note = f"<br><span class='note'>{_text(c['note'])}</span>" if c.get("note") else ""
+        rows.append(f"<tr><td>{_text(c['name'])}{note}</td><td>{value}</td><td>{required}"
                     f"</td><td>{left}</td><td class='{verdict}'>{verdict}</td></tr>")
     return "<table>" + "".join(rows) + "</table>"
 
@@ -153,30 +161,32 @@ def _summary(source: Source) -> str:
     r = source.result
     model = r.extras.get("model", {})
     crit = ", ".join(f"{c:.2f} Hz" for c in r.critical_speeds_hz) or "none"
-    parts = [f"<table><tr><td>lateral dofs</td><td>{r.dof}</td></tr>"
-             f"<tr><td>element</td><td>{model.get('element', '?')}</td></tr>"
-             f"<tr><td>shaft elements / nodes</td><td>{model.get('elements', '?')} / "
+    supports = ", ".join(f"{_text(s['name'])} ({_text(s['kind'])})"
+                         for s in model.get("supports", []))
+    parts = [f"<table><tr><td>lateral dofs</td><td>{_text(r.dof)}</td></tr>"
+             f"<tr><td>element</td><td>{_text(model.get('element', '?'))}</td></tr>"
+             f"<tr><td>shaft elements / nodes</td><td>{_text(model.get('elements', '?'))} / "
              f"{len(model.get('nodes_z_m', []))}</td></tr>"
-             f"<tr><td>supports</td><td>" + ", ".join(
-                 f"{s['name']} ({s['kind']})" for s in model.get("supports", [])) +
-             f"</td></tr><tr><td>forward critical speeds</td><td>{crit}</td></tr>"
+             f"<tr><td>supports</td><td>{supports}</td></tr>"
+             f"<tr><td>forward critical speeds</td><td>{_text(crit)}</td></tr>"
              f"<tr><td>all checks</td><td class='{'PASS' if r.passed else 'FAIL'}'>"
              f"{'PASS' if r.passed else 'FAIL'}</td></tr></table>"]
     for warning in r.extras.get("warnings", []):
-        parts.append(f"<p class='note'>warning: {html.escape(warning)}</p>")
+        parts.append(f"<p class='note'>warning: {_text(warning)}</p>")
     return "".join(parts)
 
 
 def _optimisation(source: Source) -> str:
     o = source.optimization
     rows = ["<tr><th>variable</th><th>lower</th><th>upper</th><th>before</th><th>after</th>"
-            "</tr>"] + [f"<tr><td>{html.escape(v['target'])}</td><td>{v['lower']:.4g}</td>"
+            "</tr>"] + [f"<tr><td>{_text(v['target'])}</td><td>{v['lower']:.4g}</td>"
                         f"<td>{v['upper']:.4g}</td><td>{v['before']:.6g}</td>"
                         f"<td>{v['after']:.6g}</td></tr>" for v in o["variables"]]
     return (f"<p>Status <b class='{'PASS' if o['status'] == 'feasible' else 'FAIL'}'>"
-            f"{o['status']}</b>; Ipopt: {html.escape(o['ipopt_status'])}, {o['iterations']} "
-            f"iterations, {o['model_evaluations']} model evaluations; objective "
-            f"{html.escape(o['objective']['name'])} = {o['objective']['after']:.6g}.</p>"
+            f"{_text(o['status'])}</b>; Ipopt: {_text(o['ipopt_status'])}, "
+            f"{_text(o['iterations'])} iterations, {_text(o['model_evaluations'])} model "
+            f"evaluations; objective {_text(o['objective']['name'])} = "
+            f"{o['objective']['after']:.6g}.</p>"
             "<table>" + "".join(rows) + "</table><h3>Checks before</h3>"
             + _check_rows(o["checks_before"]))
 
@@ -219,6 +229,6 @@ def write_report(path_in: str | Path, out: str | Path, figures: str | None = Non
     _write(out, text)
     if figures:
         for i, (_, caption, figure) in enumerate(source.figures, 1):
-            slug = "".join(ch if ch.isalnum() else "_" for ch in caption.lower())[:40]
-            figure.savefig(out.with_name(f"{out.stem}_{i:02d}_{slug}.{figures}"), dpi=110)
+            stem = file_stem(caption.lower(), 40)
+            figure.savefig(out.with_name(f"{out.stem}_{i:02d}_{stem}.{figures}"), dpi=110)
     return out

@@ -34,13 +34,17 @@ TOP_LEVEL = {"name", "materials", "rotor", "bearing", "support", "unbalance", "a
              "operating_band", "force_limit", "optimize", "stability"}
 
 
-def load_problem(path: str | Path) -> Problem:
+def load_problem(path: str | Path, *, allow_outside_tables: bool = False) -> Problem:
     """Read and validate a problem file.
 
     Parameters
     ----------
     path : str or Path
-        TOML problem file (names as in the project's CONTRACT).
+        TOML problem file (the fields of docs/problem-file.md).
+    allow_outside_tables : bool
+        Read support tables wherever their paths point. By default a table must lie in the
+        problem file's folder (or below it) or in the working directory (or below it): a
+        problem file from someone else cannot make the tool read other files.
 
     Returns
     -------
@@ -63,11 +67,14 @@ def load_problem(path: str | Path) -> Problem:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ProblemError(f"is not valid TOML: {exc}", str(path)) from None
-    return problem_from_dict(data, str(path), source=path)
+    return problem_from_dict(data, str(path), source=path,
+                             allow_outside_tables=allow_outside_tables)
 
 
-def problem_from_dict(data: dict, file: str = "<problem>", source: Path | None = None) -> Problem:
-    """Validate an already parsed problem (as ``tomllib`` returns it)."""
+def problem_from_dict(data: dict, file: str = "<problem>", source: Path | None = None, *,
+                      allow_outside_tables: bool = False) -> Problem:
+    """Validate an already parsed problem (as ``tomllib`` returns it); table paths as in
+    :func:`load_problem`."""
     top = TableReader(data, "top level", file, TOP_LEVEL)
     name = top.string("name")
     materials = _materials(top, file)
@@ -81,7 +88,8 @@ def problem_from_dict(data: dict, file: str = "<problem>", source: Path | None =
     disks = tuple(_disk(d, i, materials, length, file)
                   for i, d in enumerate(rotor.sub_tables("disk"), 1))
     rotor.finish()
-    supports = tuple(_support(s, i, file) for i, s in enumerate(top.sub_tables("support"), 1))
+    supports = tuple(_support(s, i, file, allow_outside_tables)
+                     for i, s in enumerate(top.sub_tables("support"), 1))
     bearings = tuple(_bearing(b, i, length, file)
                      for i, b in enumerate(top.sub_tables("bearing"), 1))
     _check_names(disks, bearings, supports, file)
@@ -265,13 +273,13 @@ TABLE_KEYS = {"dynamic_stiffness", "dynamic_stiffness_y", "static_stiffness", "s
               "realisation_modes"}
 
 
-def _support(body, index: int, file: str) -> Support:
+def _support(body, index: int, file: str, allow_outside_tables: bool) -> Support:
     reader = TableReader(body, f"support[{index}]", file, {"name", "mass"} | TABLE_KEYS)
     name = reader.string("name")
     if reader.has("dynamic_stiffness_y") and not reader.has("dynamic_stiffness"):
         raise reader.error("dynamic_stiffness_y", "needs 'dynamic_stiffness' (the x table)")
     if reader.has("dynamic_stiffness"):
-        return _tabulated_support(reader, name, file)
+        return _tabulated_support(reader, name, file, allow_outside_tables)
     for key in ("static_stiffness", "static_below_hz"):
         if reader.has(key):
             raise reader.error(key, "goes with 'dynamic_stiffness' (a table)")
@@ -286,7 +294,8 @@ def _support(body, index: int, file: str) -> Support:
     return Support(name, mass, (kxx, kyy), (cxx, cyy))
 
 
-def _tabulated_support(reader: TableReader, name: str, file: str) -> Support:
+def _tabulated_support(reader: TableReader, name: str, file: str,
+                       allow_outside_tables: bool) -> Support:
     """A support given by K_D tables (x, and y if different), replacing mass/k/c."""
     from optirotor.supports.tables import QUANTITIES, read_table
 
@@ -309,6 +318,8 @@ def _tabulated_support(reader: TableReader, name: str, file: str) -> Support:
             continue
         spec = TableReader(reader.raw(key), f"{reader.table}.{key}", file, {"file", "quantity"})
         path = Path(file).parent / spec.string("file")
+        if not allow_outside_tables:
+            _check_table_location(spec, path, file)
         uff = path.suffix.lower() in (".uff", ".unv")  # the UFF header names the quantity
         quantity = spec.string("quantity", None if uff else "dynamic_stiffness", QUANTITIES) \
             if spec.has("quantity") or not uff else None
@@ -321,6 +332,18 @@ def _tabulated_support(reader: TableReader, name: str, file: str) -> Support:
         return Support(name, *added, dynamic_stiffness=pair)
     return dataclasses.replace(_realised_support(reader, name, pair, modes), mass=added[0],
                                stiffness=added[1], damping=added[2])
+
+
+def _check_table_location(spec: TableReader, path: Path, file: str) -> None:
+    """Refuse a table path that resolves (symbolic links followed) outside both the problem
+    file's folder and the working directory."""
+    target = path.resolve()
+    roots = (Path(file).parent.resolve(), Path.cwd().resolve())
+    if not any(target.is_relative_to(root) for root in roots):
+        raise spec.error("file", "points outside the problem file's folder and the working "
+                                 "directory; tables are read only from there unless "
+                                 "--allow-outside-tables is given (load_problem(..., "
+                                 "allow_outside_tables=True))")
 
 
 def _realised_support(reader: TableReader, name: str, pair, modes: int) -> Support:

@@ -25,6 +25,8 @@ from optirotor.supports.measurement import QUANTITIES, dynamic_stiffness_from
 HEADER = ("frequency_hz", "real", "imag")
 UFF_SUFFIXES = (".uff", ".unv")
 """Files read as Universal File Format dataset 58 (optional extra pyuff)."""
+MAX_TABLE_BYTES = 32 * 2**20
+"""Largest table file read, bytes (a 20,000-line CSV is ~1 MB)."""
 MINIMUM_ROWS = 4
 """A cubic spline needs at least four points."""
 RANGE_TOLERANCE = 1e-9
@@ -172,6 +174,7 @@ def _uff_rows(path: Path, quantity: str | None) -> tuple[list, str]:
     """Rows of a UFF dataset-58 record and the quantity its header names."""
     from optirotor.supports.uff import read_uff58
 
+    check_table_file(path)
     frequency, values, found = read_uff58(path)
     if quantity not in (None, found):
         raise ProblemError(f"the UFF header says {found}, the problem file says {quantity}; "
@@ -181,18 +184,47 @@ def _uff_rows(path: Path, quantity: str | None) -> tuple[list, str]:
     return _check_rows(rows, str(path)), found
 
 
-def _csv_rows(path: Path) -> list[tuple[float, float, float, str]]:
-    """(frequency, real, imag, "line N") of every data row of a CSV table."""
-    file = str(path)
+def check_table_file(path: Path) -> None:
+    """Refuse anything but a regular file of at most MAX_TABLE_BYTES: a device (/dev/zero,
+    /dev/urandom), a FIFO or a folder would hang the reader or exhaust memory."""
+    import stat
+
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ProblemError(f"cannot read the table ({exc})", file) from None
-    lines = list(csv.reader(text.splitlines()))
+        status = path.stat()
+    except OSError as exc:
+        raise ProblemError(f"cannot read the table ({exc.strerror})", str(path)) from None
+    if not stat.S_ISREG(status.st_mode):
+        raise ProblemError("is not a regular file (a folder, device or pipe); a table must be "
+                           "a CSV or UFF file", str(path))
+    if status.st_size > MAX_TABLE_BYTES:
+        raise ProblemError(f"is {status.st_size} bytes; tables of at most {MAX_TABLE_BYTES} "
+                           "bytes are read", str(path))
+
+
+def _csv_rows(path: Path) -> list[tuple[float, float, float, str]]:
+    """(frequency, real, imag, "line N") of every data row of a CSV table.
+
+    Messages name lines and columns, never what a line holds: a table path can point at a
+    file that is not a table, whose contents are nobody's business."""
+    file = str(path)
+    check_table_file(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except OSError as exc:
+        raise ProblemError(f"cannot read the table ({exc.strerror})", file) from None
+    except UnicodeDecodeError as exc:
+        raise ProblemError(f"is not UTF-8 text (byte {exc.start}); tables are UTF-8 CSV",
+                           file) from None
+    text = text.removeprefix("\ufeff")  # a byte-order mark some spreadsheets write
+    try:
+        lines = list(csv.reader(text.splitlines()))
+    except csv.Error:
+        raise ProblemError("is not a CSV table (a cell too long or a broken quote)",
+                           file) from None
     if not lines or tuple(c.strip() for c in lines[0]) != HEADER:
-        found = ",".join(lines[0]) if lines else "an empty file"
-        raise ProblemError(f"line 1: the header must be '{','.join(HEADER)}', found '{found}'",
-                           file)
+        found = "an empty file" if not lines else f"a first line of {len(lines[0])} cell(s)"
+        raise ProblemError(f"line 1: the header must be '{','.join(HEADER)}', found {found} "
+                           "that is not it", file)
     rows = []
     for number, cells in enumerate(lines[1:], 2):
         if not cells or all(not c.strip() for c in cells):
@@ -203,10 +235,19 @@ def _csv_rows(path: Path) -> list[tuple[float, float, float, str]]:
         try:
             f, re, im = (float(c) for c in cells)
         except ValueError:
-            raise ProblemError(f"line {number}: non-numeric cell in {','.join(cells)!r}",
+            column = next(h for h, c in zip(HEADER, cells, strict=True) if not _is_number(c))
+            raise ProblemError(f"line {number}: the {column} cell is not a number",
                                file) from None
         rows.append((f, re, im, f"line {number}"))
     return rows
+
+
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
 
 
 def _check_rows(rows: list, file: str) -> list:

@@ -38,7 +38,9 @@ def read_uff58(path: Path, record: int = 1) -> tuple[np.ndarray, np.ndarray, str
     try:
         sets = pyuff.UFF(file).read_sets()
     except Exception as exc:  # noqa: BLE001 - pyuff raises many kinds on a broken file
-        raise ProblemError(f"cannot read it as a UFF file ({exc})", file) from None
+        # the kind only: pyuff's messages can quote the file's lines
+        raise ProblemError(f"cannot read it as a UFF file ({type(exc).__name__})",
+                           file) from None
     records = [s for s in (sets if isinstance(sets, list) else [sets]) if s.get("type") == 58]
     if not 1 <= record <= len(records):
         raise ProblemError(f"has {len(records)} dataset-58 records; record {record} asked", file)
@@ -59,4 +61,8 @@ def read_uff58(path: Path, record: int = 1) -> tuple[np.ndarray, np.ndarray, str
     if not np.iscomplexobj(values):
         raise ProblemError(f"{where}: the data are real; a frequency response needs complex "
                            "values (ordinate data type 5 or 6)", file)
-    return np.asarray(data["x"], dtype=float), values.astype(complex), QUANTITY_OF_TYPES[types]
+    frequency = np.asarray(data.get("x", ()), dtype=float)
+    if frequency.shape != values.shape or values.ndim != 1:
+        raise ProblemError(f"{where}: {frequency.size} abscissa values but {values.size} "
+                           "ordinate values; the record is truncated or malformed", file)
+    return frequency, values.astype(complex), QUANTITY_OF_TYPES[types]

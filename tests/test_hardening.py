@@ -30,9 +30,9 @@ REFUSED = [
     # the same with a negative bearing damping
     ("optimize_negative_damping_bound_FEASIBLE", "optimize.variable[2]", "lower",
      "c must be >= 0 N s/m, got -10000"),
-    # 1e-300 .. 1e300: 600 decades, the log scaling overflowed (internal error)
+    # 1e-300 .. 1e300: the log scaling overflowed (internal error)
     ("optimize_bounds_1e-300_1e300_internal", "optimize.variable[1]", "upper",
-     "spans more than 12 decades"),
+     "1e+300 is beyond 1e+20 in magnitude"),
     # an [optimize] table without variables: internal error in the transcription
     ("optimize_no_variables_internal_error", "optimize", "variable",
      "at least one [[optimize.variable]]"),
@@ -47,6 +47,21 @@ REFUSED = [
     ("free_rotor_all_bearings_k0_passes", "bearing[2]", "k", "with kxx > 0 at no position"),
     # Ip = 100 Id: no rigid body has Ip > Id_x + Id_y = 2 Id
     ("disk_Ip_100x_Id_accepted", "rotor.disk[1]", "Ip", "is more than 2 Id = 0.02"),
+]
+
+
+# one change each of more/base.toml (a small rotor whose 29.5 Hz critical lies in its band)
+REFUSED += [
+    ("more/k_1e300", "bearing[1]", "k", "1e+300 is beyond 1e+20"),  # LAPACK geev error
+    ("more/k_1e50", "bearing[1]", "k", "1e+50 is beyond 1e+20"),  # ran, on nonsense
+    ("more/unb_1e300", "unbalance[1]", "magnitude", "1e+300 is beyond 1e+20"),  # NaN in JSON
+    # 1e8 sweep points tried to allocate 65.6 GiB
+    ("more/step_1e-6", "analysis", "speed_step_hz", "gives 1e+08 sweep points"),
+    ("more/elements_1e5", "rotor.shaft[1]", "elements", "at most 1000 in all"),  # 1.16 TiB
+    ("more/elements_2p63", "rotor.shaft[1]", "elements", "at most 1000 in all"),  # IndexError
+    ("more/free_rotor", "bearing[2]", "k", "at no position"),
+    ("more/ip_gt_2id", "rotor.disk[1]", "Ip", "is more than 2 Id"),
+    ("more/band_outside_range", "operating_band[1]", "max_hz", "above the top of"),
 ]
 
 
@@ -230,3 +245,65 @@ def test_a_symbolic_link_out_of_the_problem_folder_is_followed_and_refused(tmp_p
     (tmp_path / "data").symlink_to("/etc", target_is_directory=True)
     with pytest.raises(ProblemError, match="points outside the problem file's folder"):
         tabulated_problem(tmp_path, "./data/passwd")
+
+
+def test_a_deeply_nested_array_is_refused_naming_the_file():
+    # tomllib recursed until RecursionError: a traceback
+    path = BAD / "more" / "deep.toml"
+    with pytest.raises(ProblemError, match="nested too deeply") as caught:
+        load_problem(path)
+    assert caught.value.file == str(path)
+
+
+def test_bounds_within_the_magnitude_cap_may_still_span_too_many_decades(tmp_path):
+    text = (BAD / "optimize_bounds_1e-300_1e300_internal.toml").read_text()
+    text = text.replace("lower = 1e-300", "lower = 1e-6").replace("upper = 1e+300",
+                                                                   "upper = 1e+10")
+    path = tmp_path / "p.toml"
+    path.write_text(text)
+    with pytest.raises(ProblemError, match="spans more than 12 decades"):
+        load_problem(path)
+
+
+def test_a_result_with_a_nan_is_not_written(tmp_path):
+    from optirotor.results.files import write_json_atomic
+    from optirotor.spec.errors import NumericalError
+
+    target = tmp_path / "r.json"
+    with pytest.raises(NumericalError, match=r"field campbell.log_dec\[0\]\[1\] is NaN"):
+        write_json_atomic(target, {"campbell": {"log_dec": [[0.1, float("nan")]]}})
+    assert list(tmp_path.iterdir()) == []  # nothing, not even the temporary
+
+
+def test_result_files_get_the_users_umask(tmp_path):
+    import os
+
+    from optirotor.results.files import write_json_atomic
+
+    old = os.umask(0o027)
+    try:
+        write_json_atomic(tmp_path / "r.json", {"a": 1.0})
+    finally:
+        os.umask(old)
+    assert (tmp_path / "r.json").stat().st_mode & 0o777 == 0o640
+
+
+@pytest.mark.parametrize("where", ["file", "under_file"])
+def test_an_output_folder_that_cannot_be_is_refused_before_the_search(where, tmp_path):
+    # the whole search ran, then FileExistsError / NotADirectoryError and nothing was saved
+    (tmp_path / "taken").write_text("")
+    out = tmp_path / "taken" if where == "file" else tmp_path / "taken" / "design"
+    run = run_cli("optimize", ROOT / "problems" / "jeffcott_design.toml", "--out", out)
+    assert run.returncode == 2 and run.stdout == ""  # no search: nothing printed
+    assert run.stderr.startswith(f"error: {out}: cannot be the output folder")
+
+
+def test_a_design_the_writer_cannot_write_is_refused_before_the_search(tmp_path):
+    # support = [{ ... }] (an inline array of tables) loaded, was searched, and then the
+    # writer failed: the result was lost
+    out = tmp_path / "design"
+    run = run_cli("optimize", BAD / "optimize_inline_support_lost_result.toml", "--out", out)
+    assert run.returncode == 2 and run.stdout == ""
+    assert "the optimised design could not be written into this file" in run.stderr
+    assert "write each as its own [[...]] table" in run.stderr
+    assert not out.exists()

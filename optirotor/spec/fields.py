@@ -9,6 +9,11 @@ from typing import Any
 from optirotor.spec.errors import ProblemError
 
 RPM_PER_HZ = 60.0
+LARGEST_NUMBER = 1e20
+"""Numbers in a problem file are refused beyond this magnitude (SI units): no rotor,
+bearing or support quantity is larger (a bearing standing in for a pin on a thick shaft
+is ~1e17 N/m), and far beyond it the matrices lose every digit of the rest of the model
+or overflow."""
 
 
 class TableReader:
@@ -124,6 +129,10 @@ class TableReader:
             raise self.error(key, f"must be a number, got {_kind(value)} {value!r}")
         if not math.isfinite(value):
             raise self.error(key, f"must be finite, got {value}")
+        if abs(value) > LARGEST_NUMBER:
+            raise self.error(key, f"{value:g} is beyond {LARGEST_NUMBER:g} in magnitude (SI "
+                                  "units): no rotor, bearing or support quantity is that "
+                                  "large")
         return float(value)
 
     def _check_bounds(self, key: str, number: float, minimum: float | None,

@@ -29,6 +29,13 @@ from optirotor.spec.problem import (
 )
 
 ELEMENTS = ("timoshenko", "euler_bernoulli")
+MAX_SWEEP_POINTS = 10**6
+"""Speeds of the unbalance sweep, at most (each is a solve of the whole model)."""
+MAX_SPEED_HZ = 1e5
+"""Top of the speed range, at most (6e6 rpm)."""
+MAX_ELEMENTS = 1000
+"""Shaft elements, at most: every analysis solves the dense eigenproblem of the whole
+model (8 x 4 x elements state variables); 1000 elements take minutes and ~1 GB."""
 OBJECTIVES = ("min_support_mass", "max_margin", "min_peak_force")
 TOP_LEVEL = {"name", "materials", "rotor", "bearing", "support", "unbalance", "analysis",
              "operating_band", "force_limit", "optimize", "stability"}
@@ -63,10 +70,14 @@ def load_problem(path: str | Path, *, allow_outside_tables: bool = False) -> Pro
     except UnicodeDecodeError as exc:
         raise ProblemError(f"is not UTF-8 text (byte {exc.start}); TOML files are UTF-8",
                            str(path)) from None
+    text = text.removeprefix("\ufeff")  # a byte-order mark some editors write
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ProblemError(f"is not valid TOML: {exc}", str(path)) from None
+    except RecursionError:
+        raise ProblemError("is nested too deeply (arrays or tables inside one another "
+                           "hundreds of times); no problem file needs that", str(path)) from None
     return problem_from_dict(data, str(path), source=path,
                              allow_outside_tables=allow_outside_tables)
 
@@ -170,8 +181,15 @@ def _shaft(rotor: TableReader, materials: dict[str, Material],
         outer, inner = _diameters(reader)
         material = _material(reader, materials)
         elements = reader.integer("elements", 1)
+        if elements > MAX_ELEMENTS:
+            raise reader.error("elements", f"{elements} elements; at most {MAX_ELEMENTS} "
+                                           "in all (the dense eigen-solver's reach)")
         reader.finish()
         segments.append(ShaftSegment(length, outer, inner, material, elements))
+    total = sum(s.elements for s in segments)
+    if total > MAX_ELEMENTS:
+        raise rotor.error("shaft", f"{total} elements in all; at most {MAX_ELEMENTS} (the "
+                                   "dense eigen-solver's reach)")
     return tuple(segments)
 
 
@@ -478,9 +496,16 @@ def _analysis(body, file: str) -> Analysis:
         raise reader.error(key, f"lower speed must be >= 0, got {lo:g}")
     if hi <= lo:
         raise reader.error(key, f"must be [low, high] with high > low, got {value}")
+    if hi > MAX_SPEED_HZ:
+        raise reader.error(key, f"top speed {hi:g} Hz is above {MAX_SPEED_HZ:g} Hz "
+                                f"({MAX_SPEED_HZ * 60:g} rpm), beyond any rotor")
     step = reader.hz_or_rpm("speed_step", required=False)
     step_hz = (hi - lo) / 500.0 if step is None else reader.to_hz(step[0], reader.number(
         step[0], strictly_positive=True))
+    if (hi - lo) / step_hz + 1 > MAX_SWEEP_POINTS:
+        raise reader.error(step[0], f"gives {(hi - lo) / step_hz + 1:.3g} sweep points over "
+                                    f"{lo:g}-{hi:g} Hz; at most {MAX_SWEEP_POINTS:g} are "
+                                    "computed: take a larger step")
     campbell = reader.hz_or_rpm("campbell_speeds", required=False)
     if campbell is None:
         speeds = tuple(hi * i / 10.0 for i in range(11))

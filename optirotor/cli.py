@@ -86,11 +86,11 @@ def cmd_check(args: argparse.Namespace) -> int:
         worst = max(worst, code)
         outcomes.append(outcome)
     if args.junit:
-        from optirotor.results.optimization import _write
+        from optirotor.results.files import write_text_atomic
 
         target = Path(args.junit)
         target.parent.mkdir(parents=True, exist_ok=True)
-        _write(target, junit_xml(outcomes))
+        write_text_atomic(target, junit_xml(outcomes))
         print(f"JUnit XML written to {args.junit}")
     return worst
 
@@ -122,10 +122,11 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     """Ipopt search of the [optimize] statement; exit 1 when no verified feasible design."""
     import optirotor
     from optirotor.optimize.driver import optimize
-    from optirotor.results.optimization import save, to_dict
+    from optirotor.results.optimization import check_can_save, save, to_dict
 
     problem = optirotor.load_problem(args.problem,
                                      allow_outside_tables=args.allow_outside_tables)
+    check_can_save(problem, args.out)  # before the search, not after it
     # progress lines on a terminal only (a CI log or a pipe gets the final table)
     out = optimize(problem, starts=args.starts, seed=args.seed, workers=args.workers,
                    report=_progress if sys.stdout.isatty() and not args.quiet else None)

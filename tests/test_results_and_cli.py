@@ -16,6 +16,7 @@ from conftest import ROOT
 import optirotor
 from optirotor.methods.csmap import critical_speed_map
 from optirotor.results.analysis import SCHEMA, AnalysisResult
+from optirotor.spec.errors import NumericalError
 
 JEFFCOTT = ROOT / "problems" / "jeffcott.toml"
 CONTRACT_FIELDS = {"schema", "name", "dof", "natural_frequencies_hz", "campbell",
@@ -68,7 +69,7 @@ def test_saving_never_leaves_a_half_written_file(jeffcott_result, tmp_path):
     jeffcott_result.save(path)
     before = path.read_text()
     broken = AnalysisResult(**{**jeffcott_result.__dict__, "extras": {"bad": math.nan}})
-    with pytest.raises(ValueError):
+    with pytest.raises(NumericalError, match="field bad is NaN"):
         broken.save(path)  # NaN is not JSON: refused, old file intact, no temporary left
     assert path.read_text() == before
     assert [p.name for p in tmp_path.iterdir()] == ["result.json"]
@@ -140,7 +141,8 @@ def test_cli_check_junit_has_one_case_per_check(tmp_path):
     for suite, path in zip(suites, (JEFFCOTT, failing), strict=True):
         result = optirotor.analyze(optirotor.load_problem(path))
         cases = suite.findall("testcase")
-        assert [c.get("name") for c in cases] == [c["name"] for c in result.checks]
+        # test names are the checks' stable ids (band and mode order), not their values
+        assert [c.get("name") for c in cases] == [c["id"] for c in result.checks]
         assert int(suite.get("tests")) == len(cases)
         assert int(suite.get("failures")) == sum(not c["passed"] for c in result.checks)
         assert [c.find("failure") is not None for c in cases] == \

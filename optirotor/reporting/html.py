@@ -217,7 +217,7 @@ def build_report(source: Source) -> str:
 def write_report(path_in: str | Path, out: str | Path, figures: str | None = None) -> Path:
     """Build the report of ``path_in`` and write it to ``out`` (atomically); with
     ``figures`` (png, svg or pdf) also write each figure beside it."""
-    from optirotor.results.optimization import _write
+    from optirotor.results.files import write_text_atomic
 
     if figures is not None and figures not in FIGURE_FORMATS:
         raise ProblemError(f"figure format {figures!r}: valid are {', '.join(FIGURE_FORMATS)}",
@@ -226,7 +226,7 @@ def write_report(path_in: str | Path, out: str | Path, figures: str | None = Non
     text = build_report(source)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    _write(out, text)
+    write_text_atomic(out, text)
     if figures:
         for i, (_, caption, figure) in enumerate(source.figures, 1):
             stem = file_stem(caption.lower(), 40)

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from optirotor.results.files import write_json_atomic
 from optirotor.results.modal import CampbellResult
 
 SCHEMA = "optirotor.result/1"
@@ -84,18 +83,3 @@ class AnalysisResult:
     def load(cls, path: str | Path) -> AnalysisResult:
         """Read a result file written by :meth:`save`."""
         return cls.from_dict(json.loads(Path(path).read_text(encoding="utf-8")))
-
-
-def write_json_atomic(path: str | Path, data: dict) -> None:
-    """Write ``data`` as JSON to a temporary file beside ``path``, then rename it."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(handle, "w", encoding="utf-8") as stream:
-            json.dump(data, stream, indent=1, allow_nan=False)
-            stream.write("\n")
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise

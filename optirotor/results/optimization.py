@@ -2,17 +2,17 @@
 
 from __future__ import annotations
 
-import json
 import os
-import tempfile
 from pathlib import Path
+
+from optirotor.results.files import json_text, write_text_atomic
 
 SCHEMA = "optirotor.optimization/1"
 
 
 def _checks(result) -> list[dict]:
-    return [{k: c[k] for k in ("name", "kind", "passed", "value", "required")}
-            for c in result.checks]
+    """Every field of each check (its id, and under api684 the AF and why)."""
+    return [dict(c) for c in result.checks]
 
 
 def to_dict(out: dict) -> dict:
@@ -59,19 +59,6 @@ def to_dict(out: dict) -> dict:
     }
 
 
-def _write(path: Path, text: str) -> None:
-    """Write through a temporary file in the same folder, so nothing is half-written."""
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(handle, "w") as file:
-            file.write(text)
-        os.chmod(temporary, 0o644)  # mkstemp's 0600 is for the temporary only
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-
-
 def relocated(text: str, source_dir: Path, directory: Path) -> str:
     """The problem text with every data-file path (``file = "..."`` of a support table,
     relative to the problem file) made relative to ``directory`` instead, so the written
@@ -90,6 +77,38 @@ def relocated(text: str, source_dir: Path, directory: Path) -> str:
     return re.sub(r'(\bfile\s*=\s*)"([^"]+)"', move, text)
 
 
+def check_can_save(problem, directory: str | Path) -> None:
+    """Refuse, before a search, what would make :func:`save` fail after it: an output
+    location that is a file, lies under a file or cannot be created or written, and a
+    problem text the writer cannot write the design into (its start values are written as
+    a trial). ProblemError naming the location or the problem file."""
+    from optirotor.optimize.design import get_value
+    from optirotor.spec.errors import ProblemError
+    from optirotor.spec.writer import with_values
+
+    directory = Path(directory)
+    existing = directory
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent  # the folder is made by save(), not here
+    if not existing.is_dir():
+        what = "is a file" if existing == directory else f"lies under the file {existing}"
+        raise ProblemError(f"cannot be the output folder: it {what}; give a folder",
+                           str(directory))
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise ProblemError(f"cannot be the output folder: {existing} is not writable",
+                           str(directory))
+    source = problem.source
+    if source is None:
+        return
+    targets = [v.target for v in problem.optimize.variables]
+    try:
+        with_values(Path(source).read_text(encoding="utf-8"),
+                    {t: get_value(problem, t) for t in targets}, str(source))
+    except ValueError as exc:
+        raise ProblemError(f"the optimised design could not be written into this file "
+                           f"({exc})", str(source)) from None
+
+
 def save(out: dict, directory: str | Path) -> tuple[Path, Path]:
     """DIR/optimized.toml (the problem with the best design written in),
     DIR/optimization.json, and the analyses DIR/analysis_before.json and
@@ -100,13 +119,12 @@ def save(out: dict, directory: str | Path) -> tuple[Path, Path]:
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     source = statement.problem.source
+    toml_path, json_path = directory / "optimized.toml", directory / "optimization.json"
+    write_text_atomic(json_path, json_text(to_dict(out), "optimization.json"))  # first
     text = Path(source).read_text()
     values = dict(zip(statement.targets, out["best"]["values"], strict=True))
     toml = relocated(with_values(text, values, str(source)), Path(source).parent, directory)
-    data = json.dumps(to_dict(out), indent=1)
-    toml_path, json_path = directory / "optimized.toml", directory / "optimization.json"
-    _write(toml_path, toml)
-    _write(json_path, data)
+    write_text_atomic(toml_path, toml)
     # the analyses before and after, so figures and reports need no recomputation
     for name, result in (("before", out["before"]), ("after", out["best"]["result"])):
         result.save(directory / f"analysis_{name}.json")

@@ -27,7 +27,7 @@ from optirotor.methods.isotropic import (
     with_kd,
 )
 from optirotor.methods.statespace import StateSpace
-from optirotor.methods.tabulated_critical import tabulated_critical_speeds
+from optirotor.methods.tabulated_critical import NEWTON_TOLERANCE, tabulated_critical_speeds
 from optirotor.methods.whirl import forward_fraction
 
 TWO_PI = 2 * math.pi
@@ -101,14 +101,17 @@ def test_the_batch_equals_one_state_space_per_speed(literature):
 
 
 def test_the_plane_route_finds_the_two_plane_routes_critical_speeds(literature, monkeypatch):
-    # both refine on the full real model by the same Newton (to 1e-11) from estimates of
-    # two different reductions of one problem: equal to ~1e-11 (measured 2e-13)
+    # both refine on the full real model by the same Newton from estimates of two different
+    # reductions of one problem; each stops at a step below NEWTON_TOLERANCE (1e-11)
+    # relative, so each root is within about one such step: the two agree to
+    # 2 x NEWTON_TOLERANCE, and rtol 10 x NEWTON_TOLERANCE allows the quadratic phase's
+    # last step to be up to 5 times the final error (a lost or extra root changes the count)
     plane, _ = tabulated_critical_speeds(literature, (0.0, 500.0), 1.0)
     monkeypatch.setattr(tabulated_critical, "plane_of", lambda model: None)
     two, _ = tabulated_critical_speeds(literature, (0.0, 500.0), 1.0)
     assert len(plane) == len(two) == 8
     np.testing.assert_allclose([c.speed_hz for c in plane], [c.speed_hz for c in two],
-                               rtol=1e-10)
+                               rtol=10 * NEWTON_TOLERANCE)
     np.testing.assert_allclose([c.log_dec for c in plane], [c.log_dec for c in two],
                                rtol=1e-8)
 
@@ -361,10 +364,10 @@ def test_the_nlp_criticals_in_complex_coordinates_are_the_two_plane_pencils(name
     # the optimiser's undamped forward criticals and d W / d v: the real pencil
     # (k - mu (m - g)) of half the size against the two-plane Hermitian pencil
     # (K - mu (M - iG)) with its forward filter, at the file's design and at two random
-    # ones. The same roots to the eigen-solvers' rounding (measured 3e-11 below 10 kHz;
-    # the MHz roots of jeffcott_design's stiff shaft 1e-8, where the two-plane pencil's
-    # roots are x/y double roots): 1e-9 below 10 kHz; the derivatives to 1e-9 of the
-    # largest (measured 3e-12)
+    # ones. The same roots to the eigen-solvers' rounding: a backward-stable solve gives
+    # each mu = W^2 to ~n eps mu_max, so W to n eps (W_max / W)^2 / 2 relative (measured
+    # 3e-11 below 10 kHz, far inside that bound; a wrong or lost root is off by percent);
+    # the derivatives to 1e-9 of the largest (measured 3e-12)
     from optirotor.optimize import sensitivity
     from optirotor.optimize.nlp import start_point, transcribe
 
@@ -381,7 +384,8 @@ def test_the_nlp_criticals_in_complex_coordinates_are_the_two_plane_pencils(name
         expected, expected_slopes = sensitivity.forward_criticals(statement.model, v)
         low = expected < 1e4
         assert len(speeds) == len(expected) and low.sum() >= 2
-        np.testing.assert_allclose(speeds[low], expected[low], rtol=1e-9)
+        rounding = M.shape[0] * np.finfo(float).eps * (expected.max() / expected[low]) ** 2
+        assert np.all(np.abs(speeds[low] - expected[low]) <= rounding * expected[low] / 2)
         np.testing.assert_allclose(slopes[low], expected_slopes[low], rtol=0,
                                    atol=1e-9 * np.abs(expected_slopes[low]).max())
 

@@ -17,6 +17,7 @@ from conftest import ROOT
 import optirotor
 from optirotor.methods.critical import ForwardModes, critical_speeds, scan_crossings
 from optirotor.methods.tabulated_critical import (
+    NEWTON_TOLERANCE,
     ReducedModel,
     eigenpair,
     tabulated_critical_speeds,
@@ -270,7 +271,9 @@ def test_a_steep_bracket_refined_from_its_sampled_estimate_is_brents_critical(li
         k = int(np.argmin(np.abs(values.imag / TWO_PI - found[0].speed_hz)))
         speed, _, _ = refine(reduced.system, found[0].speed_hz, values[k],
                              reduced.basis @ vectors[:, k])
-        assert speed == pytest.approx(direct[0], rel=1e-10)
+        # two Newtons on the same full model, each stopped at a relative W step below
+        # NEWTON_TOLERANCE: within about one step each, so 10 x NEWTON_TOLERANCE
+        assert speed == pytest.approx(direct[0], rel=10 * NEWTON_TOLERANCE)
 
 
 def test_a_steep_bracket_whose_samples_count_more_crossings_is_refused():

@@ -307,3 +307,17 @@ def test_a_design_the_writer_cannot_write_is_refused_before_the_search(tmp_path)
     assert "the optimised design could not be written into this file" in run.stderr
     assert "write each as its own [[...]] table" in run.stderr
     assert not out.exists()
+
+
+def test_names_are_plain_text_but_the_log_axes_keep_their_mathtext_ticks():
+    # the plain-text rule is for names; log-scale tick labels are "$\mathdefault{10^{3}}$"
+    # and must still be typeset (turned off, they printed as that source text)
+    from optirotor import plotting
+    from optirotor.results.analysis import AnalysisResult
+
+    result = AnalysisResult.load(ROOT / "results" / "jeffcott.json")
+    figure = plotting.unbalance_figure(result)
+    for ax in figure.axes:
+        assert not ax.title.get_parse_math() and not ax.yaxis.label.get_parse_math()
+        ticks = ax.yaxis.get_major_ticks()
+        assert ticks and all(t.label1.get_parse_math() for t in ticks)

@@ -16,8 +16,15 @@ def plain_text(figure_function):
         from matplotlib.text import Text
 
         figure = figure_function(*args, **kwargs)
+        numbers = set()  # tick labels and offsets are the axes' own (log ticks are mathtext)
+        for ax in figure.axes:
+            for axis in (ax.xaxis, ax.yaxis):
+                numbers.add(axis.offsetText)
+                for tick in axis.get_major_ticks() + axis.get_minor_ticks():
+                    numbers.update((tick.label1, tick.label2))
         for text in figure.findobj(Text):
-            text.set_parse_math(False)
+            if text not in numbers:
+                text.set_parse_math(False)
         return figure
 
     return draw

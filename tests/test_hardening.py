@@ -321,3 +321,50 @@ def test_names_are_plain_text_but_the_log_axes_keep_their_mathtext_ticks():
         assert not ax.title.get_parse_math() and not ax.yaxis.label.get_parse_math()
         ticks = ax.yaxis.get_major_ticks()
         assert ticks and all(t.label1.get_parse_math() for t in ticks)
+
+
+DESIGN = ROOT / "problems" / "jeffcott_design.toml"
+
+
+def test_another_programs_database_is_refused_and_left_untouched(tmp_path):
+    # --store on another program's SQLite file added tables and switched it to WAL
+    import sqlite3
+
+    from optirotor.exploration.run import explore
+
+    other = tmp_path / "app.sqlite"
+    with sqlite3.connect(other) as db:
+        db.execute("CREATE TABLE users (name TEXT)")
+    before = other.read_bytes()
+    with pytest.raises(ProblemError, match="another program's SQLite database"):
+        explore(load_problem(DESIGN), method="lhs", samples=2, store=other, workers=1)
+    assert other.read_bytes() == before
+
+
+@pytest.mark.parametrize("content", [b"garbage, not SQLite" * 100, b"SQLite format 3\x00"])
+def test_a_garbage_or_truncated_store_is_refused_naming_the_file(content, tmp_path):
+    # "internal error: DatabaseError ... malformed" without the file's name
+    from optirotor.exploration.run import explore
+
+    store = tmp_path / "s.sqlite"
+    store.write_bytes(content)
+    with pytest.raises(ProblemError) as caught:
+        explore(load_problem(DESIGN), method="lhs", samples=2, store=store, workers=1)
+    assert caught.value.file == str(store) and "not an optirotor store" in caught.value.reason
+
+
+def test_a_store_in_use_by_another_exploration_is_refused(tmp_path):
+    # two explorations on one store at once left rows of two problem keys in one table
+    from optirotor.exploration.run import explore
+    from optirotor.exploration.store import Store
+
+    store = tmp_path / "s.sqlite"
+    first = Store(store, {"format": 0}, ["support.S1.mass"])
+    try:
+        with pytest.raises(ProblemError, match="is in use by another exploration"):
+            explore(load_problem(DESIGN), method="lhs", samples=2, store=store, workers=1)
+    finally:
+        first.close()
+    done = explore(load_problem(DESIGN), method="lhs", samples=2,
+                   store=tmp_path / "free.sqlite", workers=1)
+    assert len(done.rows()) == 2

@@ -198,6 +198,7 @@ def explore(problem: Problem, method: str = "lhs", samples: int = 16, seed: int 
 
     workers = workers or os.cpu_count() or 1
     if not todo:  # resumed with every point stored: no backend to start
+        db.release()
         return db
     job = (problem, targets, optimize)  # what every worker receives once
     try:
@@ -212,6 +213,7 @@ def explore(problem: Problem, method: str = "lhs", samples: int = 16, seed: int 
             _pool(job, points, todo, workers, finished)
     finally:
         _forget_statement()  # the workers have their own; this one is not kept alive
+        db.release()  # the rows are written: another run may open the store now
     return db
 
 

@@ -50,13 +50,67 @@ def _differences(stored_text: str, key: dict) -> str:
     return "; ".join(parts)
 
 
+APPLICATION_ID = 0x6F70726F
+"""SQLite's application_id of an optirotor store ("opro")."""
+STORE_TABLES = {"exploration", "designs"}
+
+
+def _exclusive(path: Path):
+    """An open handle on the store file holding an exclusive lock (flock) for as long as
+    the store is open: a second exploration on the same file is refused, instead of the two
+    writing rows of two problems into one table."""
+    import fcntl
+
+    try:
+        handle = open(path, "ab")  # noqa: SIM115 - held open for the store's lifetime
+    except OSError as exc:
+        raise ProblemError(f"cannot open the store ({exc.strerror})", str(path)) from None
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        handle.close()
+        raise ProblemError("is in use by another exploration; wait for it to finish, or "
+                           "use another --store file", str(path)) from None
+    return handle
+
+
+def _check_is_a_store(db: sqlite3.Connection, path: Path) -> None:
+    """Refuse a file that is not SQLite, is damaged, or is another program's database
+    (its application_id, or tables of its own): nothing is added to it."""
+    try:
+        application = db.execute("PRAGMA application_id").fetchone()[0]
+        tables = {row[0] for row in db.execute(
+            "SELECT name FROM sqlite_master WHERE type = 'table'")}
+    except sqlite3.DatabaseError:
+        raise ProblemError("is not an optirotor store (not an SQLite database, or a damaged "
+                           "one); give a new --store file", str(path)) from None
+    if application not in (0, APPLICATION_ID) or not tables <= STORE_TABLES:
+        raise ProblemError("is another program's SQLite database, not an optirotor store; "
+                           "give a new --store file", str(path))
+
+
 class Store:
     """One exploration's SQLite file."""
 
     def __init__(self, path: str | Path, key: dict, targets: list[str],
                  optimize: bool = False) -> None:
         self.path, self.targets, self.optimize = Path(path), targets, optimize
-        self.db = sqlite3.connect(self.path, timeout=60)
+        self._lock = _exclusive(self.path)
+        try:
+            self.db = sqlite3.connect(self.path, timeout=60)
+        except BaseException:
+            self._lock.close()
+            raise
+        try:
+            self._open(key)
+        except BaseException:
+            self.close()  # a refused store is left as it was, and free
+            raise
+
+    def _open(self, key: dict) -> None:
+        """Check the file, then create or check the tables of this exploration."""
+        _check_is_a_store(self.db, self.path)
+        self.db.execute(f"PRAGMA application_id={APPLICATION_ID}")
         self.db.execute("PRAGMA journal_mode=WAL")
         self.db.execute("PRAGMA synchronous=NORMAL")
         self.db.execute("CREATE TABLE IF NOT EXISTS exploration (key TEXT NOT NULL)")
@@ -69,7 +123,7 @@ class Store:
             raise ProblemError(f"the store holds another exploration ({differs}); its rows are "
                                "not mixed with this one's: use a new --store file, or delete "
                                "this one to start over", str(self.path))
-        columns = ", ".join([f"{_quote(t)} REAL" for t in targets]
+        columns = ", ".join([f"{_quote(t)} REAL" for t in self.targets]
                             + [f"{n} {kind}" for n, kind in RESULT_COLUMNS]
                             + [f"{_quote(n)} {kind}" for n, kind in self._search_columns()])
         self.db.execute(f"CREATE TABLE IF NOT EXISTS designs (id INTEGER PRIMARY KEY, {columns})")
@@ -115,5 +169,10 @@ class Store:
             writer.writeheader()
             writer.writerows(rows)
 
+    def release(self) -> None:
+        """Let another exploration open the file (the run is over; reading goes on)."""
+        self._lock.close()
+
     def close(self) -> None:
         self.db.close()
+        self.release()

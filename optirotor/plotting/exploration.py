@@ -47,6 +47,9 @@ def exploration_rows(path: str | Path) -> list[dict]:
         except sqlite3.OperationalError:
             raise ProblemError("not an exploration store: it has no table 'designs'",
                                str(path)) from None
+        except sqlite3.DatabaseError:
+            raise ProblemError("not an exploration store (not an SQLite database, or a "
+                               "damaged one)", str(path)) from None
         names = [c[0] for c in cursor.description]
         return [dict(zip(names, row, strict=True)) for row in cursor]
 

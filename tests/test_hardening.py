@@ -368,3 +368,14 @@ def test_a_store_in_use_by_another_exploration_is_refused(tmp_path):
     done = explore(load_problem(DESIGN), method="lhs", samples=2,
                    store=tmp_path / "free.sqlite", workers=1)
     assert len(done.rows()) == 2
+
+
+@pytest.mark.parametrize("shear, ratio", [("1e20", "-1"), ("1.2e11", "-0.121")])
+def test_a_shear_modulus_no_shaft_material_has_is_refused(shear, ratio, tmp_path):
+    # G = 1e20 Pa (Poisson's ratio -1 + 1e-9) was accepted; E / (2G) - 1 < 0 is no metal
+    text = (ROOT / "problems" / "jeffcott.toml").read_text()
+    assert "G = 8.12e10" in text
+    path = tmp_path / "p.toml"
+    path.write_text(text.replace("G = 8.12e10", f"G = {shear}"))
+    with pytest.raises(ProblemError, match=f"Poisson's ratio E/\\(2G\\)-1 = {ratio}"):
+        load_problem(path)

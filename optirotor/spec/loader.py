@@ -141,10 +141,12 @@ def _materials(top: TableReader, file: str) -> dict[str, Material]:
         if reader.has("G"):
             G = reader.number("G", strictly_positive=True)
         else:
-            G = E / (2.0 * (1.0 + reader.number("nu", minimum=-0.999, maximum=0.5)))
-        if not -1.0 < E / (2.0 * G) - 1.0 <= 0.5:
+            G = E / (2.0 * (1.0 + reader.number("nu", minimum=0.0, maximum=0.5)))
+        if not 0.0 <= E / (2.0 * G) - 1.0 <= 0.5:
             raise reader.error("G", f"gives Poisson's ratio E/(2G)-1 = {E / (2 * G) - 1:.3g}, "
-                                    "outside (-1, 0.5]")
+                                    "outside [0, 0.5], where every shaft material lies (an "
+                                    "isotropic solid allows (-1, 0.5]; a negative ratio is an "
+                                    "auxetic foam, not a shaft): G between E/3 and E/2")
         reader.finish()
         materials[name] = Material(name, E, rho, G)
     return materials

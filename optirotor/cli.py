@@ -55,6 +55,11 @@ def _check_one(path: str, json_file: str | None,
 
     try:
         problem = optirotor.load_problem(path, allow_outside_tables=allow_outside_tables)
+        if not (problem.operating_bands or problem.force_limits
+                or problem.min_log_dec is not None):
+            raise ProblemError("no checks defined: declare an [[operating_band]], a "
+                               "[[force_limit]] or [stability] min_log_dec for check to judge "
+                               "(a file with none would pass with nothing checked)", path)
         result = optirotor.analyze(problem, scope="full" if json_file else "checks")
     except ProblemError as exc:
         print(f"{path}: INVALID\n  error: {exc}")

@@ -379,3 +379,47 @@ def test_a_shear_modulus_no_shaft_material_has_is_refused(shear, ratio, tmp_path
     path.write_text(text.replace("G = 8.12e10", f"G = {shear}"))
     with pytest.raises(ProblemError, match=f"Poisson's ratio E/\\(2G\\)-1 = {ratio}"):
         load_problem(path)
+
+
+def design_variant(tmp_path, old, new):
+    text = (ROOT / "problems" / "aero_hp_rotor_design.toml").read_text()
+    assert old in text
+    text = text.replace(old, new).replace('file = "data/',
+                                          f'file = "{(ROOT / "problems").as_posix()}/data/')
+    path = tmp_path / "p.toml"
+    path.write_text(text)
+    return path
+
+
+def test_a_realised_support_is_held_to_its_tables_range(tmp_path):
+    # the realisation of a 0-600 Hz table was evaluated up to 50 kHz without a word
+    path = design_variant(tmp_path, "speed_range_hz = [0.0, 500.0]",
+                          "speed_range_hz = [0.0, 50000.0]")
+    with pytest.raises(ProblemError, match="covers 0-600 Hz but the analysis needs 0-50000 Hz"):
+        load_problem(path)
+
+
+def test_a_band_without_a_margin_has_margin_0(tmp_path):
+    # the documented default was not applied: 'margin' was reported as required
+    path = design_variant(tmp_path, "margin = 0.05\n", "")
+    assert load_problem(path).operating_bands[0].margin == 0.0
+
+
+def test_a_zero_in_a_table_is_refused_naming_the_file_and_its_line(tmp_path):
+    # the message had neither the file nor the line, and counted rows from 0
+    table = (ROOT / "problems" / "data" / "aero_S1_dynamic_stiffness.csv").read_text()
+    lines = table.splitlines()
+    lines[3] = lines[3].split(",")[0] + ",0.0,0.0"
+    (tmp_path / "zero.csv").write_text("\n".join(lines) + "\n")
+    with pytest.raises(ProblemError) as caught:
+        tabulated_problem(tmp_path, "zero.csv")
+    assert caught.value.file.endswith("zero.csv")
+    assert caught.value.reason.startswith("line 4: the dynamic_stiffness is 0")
+
+
+def test_check_on_a_problem_without_checks_is_an_error_not_a_pass():
+    # "PASS (0 of 0 checks passed)" let a CI gate pass on a file that declares nothing
+    path = ROOT / "problems" / "aero_hp_rotor.toml"
+    run = run_cli("check", path)
+    assert run.returncode == 2 and "PASS" not in run.stdout
+    assert f"error: {path}: no checks defined" in run.stdout

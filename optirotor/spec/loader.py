@@ -407,11 +407,22 @@ def _check_table_ranges(supports, analysis: Analysis, file: str) -> None:
                                                                  "dynamic_stiffness_y"),
                               strict=False):
             if not table.covers(lo, hi):
-                a, b = table.range_hz
-                raise ProblemError(f"table {table.file} covers {a:g}-{b:g} Hz but the analysis "
-                                   f"needs {lo:g}-{hi:g} Hz (speed range and Campbell speeds); "
-                                   "extend the table or join static_stiffness below a frequency",
-                                   file, f"support[{i}]", key)
+                _refuse_range(table.file, table.range_hz, lo, hi, file, i, key)
+        for axis, key in (("x", "dynamic_stiffness"), ("y", "dynamic_stiffness_y")):
+            fit = (support.realisation or {}).get(axis)
+            if isinstance(fit, dict) and not (fit["table_range_hz"][0] <= lo
+                                              and hi <= fit["table_range_hz"][1]):
+                # the realised structure is a fit of the table: trusted where the data are
+                _refuse_range(fit["file"], fit["table_range_hz"], lo, hi, file, i, key)
+
+
+def _refuse_range(table: str, range_hz, lo: float, hi: float, file: str, index: int,
+                  key: str) -> None:
+    a, b = range_hz
+    raise ProblemError(f"table {table} covers {a:g}-{b:g} Hz but the analysis needs "
+                       f"{lo:g}-{hi:g} Hz (speed range and Campbell speeds); extend the table "
+                       "or join static_stiffness below a frequency", file, f"support[{index}]",
+                       key)
 
 
 def _support_diagonal(reader: TableReader, symbol: str, required: bool):
@@ -538,7 +549,7 @@ def _band(body, index: int, file: str) -> OperatingBand:
     if isinstance(margin_raw, str):
         margin = reader.string("margin", choices=("api684",))
     else:
-        margin = reader.number("margin", minimum=0.0, maximum=0.99)
+        margin = reader.number("margin", 0.0, minimum=0.0, maximum=0.99)
     reader.finish()
     return OperatingBand(name, edges[0], edges[1], margin)
 

@@ -151,7 +151,12 @@ def read_table(path: Path, quantity: str | None, support: str = "",
     else:
         rows = _check_rows(_csv_rows(path), file)
     frequency = np.array([r[0] for r in rows])
-    values = dynamic_stiffness_from(quantity, frequency, np.array([r[1] + 1j * r[2] for r in rows]))
+    measured = np.array([r[1] + 1j * r[2] for r in rows])
+    zero = np.flatnonzero(measured == 0)
+    if zero.size:  # no dynamic stiffness follows from a zero (rigid or free at that line)
+        raise ProblemError(f"{rows[zero[0]][3]}: the {quantity} is 0; every value must be "
+                           "non-zero (drop lines without information)", file)
+    values = dynamic_stiffness_from(quantity, frequency, measured)
     if not np.all(np.isfinite(values)):
         bad = int(np.flatnonzero(~np.isfinite(values))[0])
         raise ProblemError(f"{rows[bad][3]}: the {quantity} "

@@ -31,23 +31,50 @@ def api684_required(af: float | None, below: bool) -> float:
     return min(16.0, term) / 100.0 if below else min(26.0, 10.0 + term) / 100.0
 
 
+def speed_text(speed_hz: float, unit: str) -> str:
+    """A speed in the unit the problem file uses (rpm with Hz in brackets, or Hz).
+
+    Examples
+    --------
+    >>> speed_text(192.5, "rpm"), speed_text(192.5, "hz")
+    ('11550 rpm (192.5 Hz)', '192.5 Hz')
+    """
+    return f"{60 * speed_hz:.0f} rpm ({speed_hz:.4g} Hz)" if unit == "rpm" else \
+        f"{speed_hz:.4g} Hz"
+
+
 def log_decrement_check(problem: Problem, model) -> dict | None:
     """``[stability] min_log_dec``: every mode whose damped frequency lies in the speed range,
-    at the range's top speed (state-space roots of ``model``; tabulated supports with K_D at
-    that speed), or None when not declared."""
+    at the maximum continuous speed (:attr:`~optirotor.spec.problem.Problem.mcs_hz`; state-
+    space roots of ``model``, tabulated supports with K_D at that speed), or None when not
+    declared. The check names the least damped mode (frequency and whirl)."""
     if problem.min_log_dec is None:
         return None
+    from optirotor.methods.modal import shaft_rows
     from optirotor.methods.statespace import StateSpace
+    from optirotor.methods.whirl import whirl_label
 
-    top = problem.analysis.speed_range_hz[1]
-    state = StateSpace(model.at_frequency(top) if model.tabulated else model)
-    roots = state.roots(2 * np.pi * top).eigenvalues
-    roots = roots[roots.imag / (2 * np.pi) <= top]
-    delta = -2 * np.pi * roots.real / roots.imag
-    smallest = float(delta.min()) if len(delta) else float("inf")
-    return {"name": f"log decrement of every mode up to {top:g} Hz at {top:g} Hz",
-            "kind": "log_decrement", "passed": bool(smallest >= problem.min_log_dec),
-            "value": smallest, "required": float(problem.min_log_dec)}
+    top, mcs = problem.analysis.speed_range_hz[1], problem.mcs_hz
+    unit = problem.analysis.speed_unit
+    state = StateSpace(model.at_frequency(mcs) if model.tabulated else model)
+    roots = state.roots(2 * np.pi * mcs)
+    keep = roots.eigenvalues.imag / (2 * np.pi) <= top
+    values, vectors = roots.eigenvalues[keep], roots.vectors[:, keep]
+    delta = -2 * np.pi * values.real / values.imag
+    name = f"log decrement at MCS {speed_text(mcs, unit)}"
+    if not len(delta):
+        return {"id": "stability/log-decrement", "name": name, "kind": "log_decrement",
+                "passed": True, "value": float("inf"), "required": float(problem.min_log_dec),
+                "note": f"no mode below {speed_text(top, unit)}"}
+    k = int(np.argmin(delta))
+    x_rows, y_rows = shaft_rows(model)
+    whirl = whirl_label(vectors[x_rows, k], vectors[y_rows, k])
+    frequency = float(values[k].imag / (2 * np.pi))
+    return {"id": "stability/log-decrement", "name": name, "kind": "log_decrement",
+            "passed": bool(delta[k] >= problem.min_log_dec), "value": float(delta[k]),
+            "required": float(problem.min_log_dec), "mcs_hz": float(mcs),
+            "mode_hz": frequency, "whirl": whirl,
+            "note": f"least damped: the {whirl} mode at {speed_text(frequency, unit)}"}
 
 
 def margin_checks(problem: Problem, criticals_hz: list[float], frequency_hz: np.ndarray,

@@ -183,14 +183,15 @@ class Statement:
         return max([self.problem.analysis.speed_range_hz[1]] + [1.25 * e for e in edges])
 
     def log_decrements(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Log decrements (ascending by frequency) of the modes in the speed range at its
-        top speed, and d log dec / d z."""
+        """Log decrements (ascending by frequency) of the modes in the speed range at the
+        maximum continuous speed (where the stability check judges them), and d log dec /
+        d z."""
         from optirotor.optimize.stability import log_decrements
 
         key = ("stability",) + _point(z)
         if key not in self.cache:
             top = self.problem.analysis.speed_range_hz[1]
-            _, delta, dv = log_decrements(self.model, self.values(z), top, top)
+            _, delta, dv = log_decrements(self.model, self.values(z), self.problem.mcs_hz, top)
             scale = self.dvalues_dz(z)
             self.cache[key] = (delta, dv * scale[None, :])
         return self.cache[key]

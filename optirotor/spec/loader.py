@@ -114,6 +114,11 @@ def problem_from_dict(data: dict, file: str = "<problem>", source: Path | None =
     bands = tuple(_band(b, i, file) for i, b in enumerate(top.sub_tables("operating_band"), 1))
     for index, band in enumerate(bands, 1):
         _check_band_in_range(band, index, analysis, file)
+    if analysis.mcs_hz is not None and bands and analysis.mcs_hz < max(b.min_hz for b in bands):
+        raise ProblemError(f"maximum continuous speed {analysis.mcs_hz:g} Hz is below the "
+                           "bottom of the highest operating band; MCS is the top of the "
+                           "operating speeds", file, "analysis",
+                           "mcs_rpm" if analysis.speed_unit == "rpm" else "mcs_hz")
     limits = tuple(_force_limit(f, i, bearings, file)
                    for i, f in enumerate(top.sub_tables("force_limit"), 1))
     optimize = _optimize(top.raw("optimize"), disks, bearings, supports, length, file) \
@@ -528,8 +533,18 @@ def _analysis(body, file: str) -> Analysis:
             raise reader.error(campbell[0], "must be a non-empty list of ascending, distinct "
                                             "speeds >= 0")
     modes = reader.integer("modes", 12)
+    mcs = reader.hz_or_rpm("mcs", required=False)
+    mcs_hz = None
+    if mcs is not None:
+        mcs_hz = reader.to_hz(mcs[0], reader.number(mcs[0], strictly_positive=True))
+        if not lo <= mcs_hz <= hi:
+            raise reader.error(mcs[0], f"maximum continuous speed {mcs_hz:g} Hz is outside the "
+                                       f"speed range {lo:g}-{hi:g} Hz; stability is judged "
+                                       "there, so the range must hold it")
     reader.finish()
-    return Analysis((lo, hi), step_hz, speeds, modes)
+    unit_key = mcs[0] if mcs is not None else key  # the speed the file states last
+    return Analysis((lo, hi), step_hz, speeds, modes, mcs_hz,
+                    "rpm" if unit_key.endswith("_rpm") else "hz")
 
 
 def _band(body, index: int, file: str) -> OperatingBand:

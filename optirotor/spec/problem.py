@@ -139,6 +139,12 @@ class Analysis:
     """Speeds of the Campbell diagram, Hz."""
     modes: int = 12
     """How many lowest modes to report."""
+    mcs_hz: float | None = None
+    """Maximum continuous speed as given (``mcs_hz`` or ``mcs_rpm``), Hz; None: the top of
+    the highest operating band (:attr:`Problem.mcs_hz`)."""
+    speed_unit: str = "hz"
+    """"hz" or "rpm": the unit the file gives its MCS in, else its speed range (reports
+    use it)."""
 
 
 @dataclass(frozen=True)
@@ -223,6 +229,17 @@ class Problem:
     """Every declared material."""
     source: Path | None = field(default=None, compare=False)
     """File the problem was read from."""
+
+    @property
+    def mcs_hz(self) -> float:
+        """Maximum continuous speed, Hz, where stability is judged: ``[analysis] mcs_hz`` /
+        ``mcs_rpm``, else the top of the highest operating band, else the top of the speed
+        range."""
+        if self.analysis.mcs_hz is not None:
+            return self.analysis.mcs_hz
+        if self.operating_bands:
+            return max(b.max_hz for b in self.operating_bands)
+        return self.analysis.speed_range_hz[1]
 
     @property
     def shaft_length(self) -> float:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from conftest import ROOT
@@ -423,3 +424,51 @@ def test_check_on_a_problem_without_checks_is_an_error_not_a_pass():
     run = run_cli("check", path)
     assert run.returncode == 2 and "PASS" not in run.stdout
     assert f"error: {path}: no checks defined" in run.stdout
+
+
+def children_of(pid: int) -> set[int]:
+    """Pids whose parent is ``pid`` (Linux /proc)."""
+    found = set()
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            found.add(int(stat.parent.name))
+    return found
+
+
+def alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
+def test_pool_workers_die_with_a_killed_exploration(tmp_path):
+    # after SIGKILL of `explore` its two workers (~85 MB each) lived on for 30 s or more
+    import signal
+    import time
+
+    command = [sys.executable, "-m", "optirotor.cli", "explore", str(DESIGN), "--samples",
+               "4096", "--method", "sobol", "--workers", "2", "--store",
+               str(tmp_path / "s.sqlite"), "--quiet"]
+    process = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL)
+    try:
+        deadline, workers = time.time() + 60, set()
+        while time.time() < deadline and len(workers) < 2 and process.poll() is None:
+            time.sleep(0.1)
+            workers = children_of(process.pid)
+        assert len(workers) >= 2, "the pool's workers never started"
+        time.sleep(1.0)  # past the workers' initializer, into the chunks
+    finally:
+        process.send_signal(signal.SIGKILL)
+        process.wait()
+    deadline = time.time() + 10  # the kernel kills them at once; 10 s for a busy machine
+    while time.time() < deadline and any(alive(pid) for pid in workers):
+        time.sleep(0.1)
+    assert not any(alive(pid) for pid in workers)

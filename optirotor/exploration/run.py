@@ -33,6 +33,7 @@ from optirotor.exploration.key import exploration_key
 from optirotor.exploration.store import Store
 from optirotor.spec.errors import OptirotorError
 from optirotor.spec.problem import Problem
+from optirotor.workers import die_with_parent
 
 WORKER: dict = {}
 """A pool worker process's problem, targets and mode (:func:`init_worker`), what
@@ -127,9 +128,12 @@ def optimum(problem: Problem, targets: list[str], values) -> dict:
     return record
 
 
-def init_worker(problem: Problem, targets: list[str], optimize: bool) -> None:
+def init_worker(problem: Problem, targets: list[str], optimize: bool,
+                parent_pid: int | None = None) -> None:
     """The local pool's initializer: each worker process receives the problem once
-    (:data:`WORKER`), not with every chunk."""
+    (:data:`WORKER`), not with every chunk, and dies with the exploring process."""
+    if parent_pid is not None:
+        die_with_parent(parent_pid)
     WORKER.update(problem=problem, targets=targets, optimize=optimize)
 
 
@@ -249,7 +253,8 @@ def _until_broken(job: tuple, tasks: list, processes: int, limit: int,
     dies. Returns the chunks lost with the pool (none when it did not break) and how its
     worker processes ended ("exit code 1", "signal 11: Segmentation fault")."""
     running: dict = {}
-    with ProcessPoolExecutor(processes, initializer=init_worker, initargs=job) as pool:
+    with ProcessPoolExecutor(processes, initializer=init_worker,
+                             initargs=(*job, os.getpid())) as pool:
         started = getattr(pool, "_processes", {})  # filled as they start; no public API
         try:
             while tasks or running:

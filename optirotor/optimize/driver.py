@@ -14,6 +14,7 @@ is never reported as feasible.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 
 import numpy as np
@@ -32,6 +33,7 @@ from optirotor.optimize.nlp import (
 )
 from optirotor.spec.errors import NumericalError
 from optirotor.spec.problem import Problem
+from optirotor.workers import die_with_parent
 
 TIGHTENING_ROUNDS = 5
 TIGHTENING_SLACK = 1e-6
@@ -247,7 +249,8 @@ _WORKER: dict = {}
 """A search worker process's statement (:func:`_init_worker`)."""
 
 
-def _init_worker(problem: Problem, objective: Callable | None) -> None:
+def _init_worker(problem: Problem, objective: Callable | None, parent_pid: int) -> None:
+    die_with_parent(parent_pid)  # a killed `optimize` leaves no search running
     _WORKER["statement"] = transcribe(problem, objective)
 
 
@@ -273,7 +276,7 @@ def _in_processes(problem: Problem, objective: Callable | None, plan: list, work
                             f"are not forked here, so it must be picklable (a module-level "
                             f"function): {exc}; or search with workers=1") from None
     pool = ProcessPoolExecutor(min(workers, len(plan)), initializer=_init_worker,
-                               initargs=(problem, objective))
+                               initargs=(problem, objective, os.getpid()))
     try:
         futures = {pool.submit(_search_task, point, splits): i
                    for i, (point, splits) in enumerate(plan)}

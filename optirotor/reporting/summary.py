@@ -20,7 +20,7 @@ def analysis_summary(result: AnalysisResult) -> str:
     detail = result.extras.get("critical_speeds", [])
     if detail:
         crit = ", ".join(f"{c['speed_hz']:.2f} Hz ({c['speed_rpm']:.0f} rpm, log dec "
-                         f"{c['log_dec']:.3f}"
+                         f"{c['log_dec']:.3f}" + _amplification(c)
                          + (f", at support resonance {c['support_resonance']}"
                             if c.get("support_resonance") else "") + ")" for c in detail)
     else:
@@ -36,3 +36,14 @@ def analysis_summary(result: AnalysisResult) -> str:
         lines.append(f"checks: {len(result.checks) - len(failed)} of {len(result.checks)} passed"
                      + (f"; failed: {'; '.join(failed)}" if failed else ""))
     return "\n".join(lines)
+
+
+def _amplification(critical: dict) -> str:
+    """", AF 439 (modal)" or ", AF 1.9 (half power), critically damped"; "" when the result
+    file has no AF (written before the per-critical AF)."""
+    af = critical.get("amplification_factor")
+    if af is None:
+        return ""
+    method = "half power" if critical.get("af_method") == "half_power" else "modal"
+    return f", AF {af:.3g} ({method})" + (", critically damped"
+                                         if critical.get("critically_damped") else "")

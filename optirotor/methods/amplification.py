@@ -123,17 +123,20 @@ def amplification(critical_hz: float, log_dec: float, others_hz: list[float],
     return Amplification(modal_amplification(log_dec), None, "modal", curve_name)
 
 
-def mode_amplitudes(model, critical_hz: float,
-                    points: list[tuple[str, float]]) -> dict[str, float]:
+def mode_amplitudes(model, critical_hz: float, points: list[tuple[str, float]],
+                    state=None) -> dict[str, float]:
     """Amplitude (major semi-axis, any common scale) of the forward mode at the critical
     speed at each named axial position: the mode whose damped frequency, at spin speed
-    ``critical_hz`` (K_D of tabulated supports at that speed), is nearest the critical."""
+    ``critical_hz`` (K_D of tabulated supports at that speed), is nearest the critical.
+    ``state``: the model's state space when it does not change with speed (no tables)."""
     from optirotor.methods.modal import shaft_rows
     from optirotor.methods.statespace import StateSpace
     from optirotor.methods.whirl import forward_fraction, major_semi_axis
 
     w = 2.0 * math.pi * critical_hz
-    roots = StateSpace(model.at_frequency(critical_hz)).roots(w)
+    if state is None:
+        state = StateSpace(model.at_frequency(critical_hz))
+    roots = state.roots(w)
     if not len(roots.eigenvalues) or not points:
         return {}
     x_rows, y_rows = shaft_rows(model)
@@ -152,11 +155,15 @@ def critical_amplifications(model, criticals, frequency_hz: np.ndarray,
     """The :class:`Amplification` of every critical speed (``criticals``: objects with
     ``speed_hz`` and ``log_dec``), each on the response curve of ``responses`` where its
     mode is largest (``points``: the curves' names and axial positions)."""
+    from optirotor.methods.statespace import StateSpace
+
     speeds = [c.speed_hz for c in criticals]
+    # one state space for every critical unless K_D tables make it change with speed
+    state = StateSpace(model) if criticals and not model.tabulated else None
     found = []
     for i, critical in enumerate(criticals):
         shape = mode_amplitudes(model, critical.speed_hz,
-                                [(n, z) for n, z in points if n in responses])
+                                [(n, z) for n, z in points if n in responses], state)
         name = max(shape, key=shape.get) if shape else None
         found.append(amplification(critical.speed_hz, critical.log_dec,
                                    speeds[:i] + speeds[i + 1:], frequency_hz,

@@ -637,7 +637,7 @@ def _optimize(body, disks, bearings, supports, length: float, file: str) -> Opti
         lower, upper = item.number("lower"), item.number("upper")
         if upper <= lower:
             raise item.error("upper", f"{upper:g} must be above lower {lower:g}")
-        _check_bounds(item, target, lower, upper, length, tabulated)
+        _check_variable_bounds(item, target, lower, upper, length, tabulated)
         item.finish()
         variables.append(DesignVariable(target, lower, upper))
     if not variables:
@@ -647,8 +647,8 @@ def _optimize(body, disks, bearings, supports, length: float, file: str) -> Opti
     return Optimize(objective, tuple(variables))
 
 
-def _check_bounds(item: TableReader, target: str, lower: float, upper: float, length: float,
-                  tabulated: set[str]) -> None:
+def _check_variable_bounds(item: TableReader, target: str, lower: float, upper: float,
+                           length: float, tabulated: set[str]) -> None:
     """Refuse bounds that admit a value the target's own field refuses (so no design the
     search returns can be one the loader would not accept), or too many decades."""
     kind, name, quantity = target.split(".")

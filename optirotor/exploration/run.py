@@ -125,10 +125,10 @@ def optimum(problem: Problem, targets: list[str], values,
     statement = thread_statement(problem)
     # the start's splits from the undamped criticals, as optimize plans them: the previous
     # start's search may have left the statement on damped ones (search resets it itself)
-    statement.damped, statement.cache = False, {}
+    statement.reset()
     start = np.clip([s.z(float(v)) for s, v in zip(statement.scalings, values, strict=True)],
                     0.0, 1.0)
-    statement.budget = None if max_iterations is None else Budget(max_iterations)
+    statement.limit(None if max_iterations is None else Budget(max_iterations))
     runs = []
     for splits in split_candidates(statement, start):
         if runs and spent(statement):

@@ -165,6 +165,65 @@ REAL_TOLERANCE = 1e-8
 """|Im mu| / |mu| above this is not a real synchronous root."""
 
 
+def synchronous_roots(M: np.ndarray, K: np.ndarray, B: np.ndarray, vectors: bool = True,
+                      real_tolerance: float = REAL_TOLERANCE
+                      ) -> tuple[np.ndarray, np.ndarray | None]:
+    """Real positive roots mu = W^2 (ascending) of the synchronous pencil (K - mu B) x = 0,
+    the dofs without mass (zero diagonal of ``M``) condensed statically, and x on every dof
+    (None unless ``vectors``: LAPACK's eigenvalues alone, the same roots).
+
+    The one solve behind every undamped critical: B = M - i G on the two planes, or
+    m - g in an isotropic rotor's complex coordinates. A root is real when
+    |Im mu| <= ``real_tolerance`` |mu| (cross-coupled stiffness makes them slightly complex);
+    its real part is returned."""
+    mu, full = _complex_roots(M, K, B, vectors, real_tolerance)
+    return mu.real, full
+
+
+def forward_synchronous_roots(M: np.ndarray, K: np.ndarray, G: np.ndarray,
+                              x_rows: np.ndarray, y_rows: np.ndarray,
+                              real_tolerance: float = REAL_TOLERANCE
+                              ) -> tuple[np.ndarray, np.ndarray]:
+    """The forward-dominant roots mu (ascending) of the two-plane synchronous pencil
+    K - mu (M - i G) and their vectors on every dof (:func:`synchronous_roots`).
+
+    The pencil's backward synchronous roots are left out: each vector's forward fraction is
+    taken on the shaft rows ``x_rows``/``y_rows``, a degenerate pair rotated into its
+    backward and forward whirl first and a fraction near 1/2 recomputed from the pencil
+    itself (:func:`~optirotor.methods.whirl.whirl_fractions`: the QZ vectors of a
+    straight-line mode carry the other plane's mode at random)."""
+    B = M - 1j * G
+    mu, full = _complex_roots(M, K, B, True, real_tolerance)
+    full, fraction = whirl_fractions(mu, full, x_rows, y_rows, lambda value: K - value * B)
+    forward = forward_dominant(fraction)
+    return mu.real[forward], full[:, forward]
+
+
+def _complex_roots(M: np.ndarray, K: np.ndarray, B: np.ndarray, vectors: bool,
+                   real_tolerance: float) -> tuple[np.ndarray, np.ndarray | None]:
+    """:func:`synchronous_roots` with the roots as LAPACK gives them (complex)."""
+    n = M.shape[0]
+    massless = np.flatnonzero(np.diag(M) == 0.0)
+    kept = np.setdiff1d(np.arange(n), massless)
+    K_kept, recovery = condense_static(K, massless.tolist(), kept.tolist())
+    pencil = (K_kept, B[np.ix_(kept, kept)])
+    if vectors:
+        mu, modes = scipy.linalg.eig(*pencil, check_finite=False)
+    else:
+        mu, modes = scipy.linalg.eigvals(*pencil, check_finite=False), None
+    real = np.isfinite(mu) & (np.abs(mu.imag) <= real_tolerance * np.abs(mu)) & (mu.real > 0)
+    mu = mu[real]
+    order = np.argsort(mu.real)
+    if modes is None:
+        return mu[order], None
+    modes = modes[:, real][:, order]
+    full = np.zeros((n, len(mu)), dtype=complex)
+    full[kept] = modes
+    if len(massless):
+        full[massless] = recovery @ modes
+    return mu[order], full
+
+
 def undamped_critical_speeds(model: RotorModel, max_hz: float,
                              real_tolerance: float = REAL_TOLERANCE) -> list[float]:
     """Forward synchronous critical speeds below ``max_hz`` of the undamped model, Hz
@@ -176,35 +235,15 @@ def undamped_critical_speeds(model: RotorModel, max_hz: float,
     its complex coordinates (:func:`~optirotor.methods.isotropic.plane_of`): forward
     synchronous whirl z = v e^{iWt} needs (k - W^2 (m - g)) v = 0, half the size and every
     root forward, no eigenvectors to classify (the same roots as the two-plane pencil's
-    forward ones to its rounding)."""
+    forward ones to its rounding). Both are :func:`synchronous_roots`, the solve the
+    optimiser differentiates."""
     plane = plane_of(model)
     if plane is not None:
-        return _plane_undamped_critical_speeds(plane, max_hz, real_tolerance)
-    massless = model.massless.tolist()
-    kept = [i for i in range(model.dofs.size) if i not in massless]
-    K, _ = condense_static(model.K, massless, kept)
-    pencil = model.M[np.ix_(kept, kept)] - 1j * model.G[np.ix_(kept, kept)]
-    mu, vectors = scipy.linalg.eig(K, pencil)
-    finite = np.isfinite(mu) & (np.abs(mu.imag) <= real_tolerance * np.abs(mu)) & (mu.real > 0)
-    mu, vectors = mu[finite], vectors[:, finite]
-    order = np.argsort(mu.real)
-    mu, vectors = mu[order], vectors[:, order]
-    x_rows, y_rows = model.dofs.shaft_rows()  # shaft dofs come first, so kept indices equal them
-    # the whirl of a root near a straight line is taken from K - mu (M - i G) itself (see
-    # optirotor.methods.whirl): the QZ vectors carry the other plane's mode at random
-    _, fraction = whirl_fractions(mu, vectors, x_rows, y_rows, lambda value: K - value * pencil)
-    speeds = np.sort(np.sqrt(mu.real[forward_dominant(fraction)]) / TWO_PI)
-    return speeds[speeds <= max_hz].tolist()
-
-
-def _plane_undamped_critical_speeds(plane, max_hz: float, real_tolerance: float) -> list[float]:
-    """:func:`undamped_critical_speeds` on an isotropic rotor's complex coordinates."""
-    synchronous = plane.synchronous()  # k - W^2 (m - g)
-    massless = plane.massless.tolist()
-    kept = [i for i in range(len(plane.M)) if i not in massless]
-    K, _ = condense_static(synchronous.K, massless, kept)
-    mu = scipy.linalg.eigvals(K, np.real(synchronous.M)[np.ix_(kept, kept)],
-                              check_finite=False)
-    finite = np.isfinite(mu) & (np.abs(mu.imag) <= real_tolerance * np.abs(mu)) & (mu.real > 0)
-    speeds = np.sort(np.sqrt(mu[finite].real) / TWO_PI)
+        synchronous = plane.synchronous()  # k - W^2 (m - g)
+        mu, _ = synchronous_roots(plane.M, synchronous.K, np.real(synchronous.M),
+                                  vectors=False, real_tolerance=real_tolerance)
+    else:
+        mu, _ = forward_synchronous_roots(model.M, model.K, model.G, *model.dofs.shaft_rows(),
+                                          real_tolerance=real_tolerance)
+    speeds = np.sqrt(mu) / TWO_PI
     return speeds[speeds <= max_hz].tolist()

@@ -244,7 +244,7 @@ def optimize(problem: Problem, starts: int = 1, seed: int = 1,
     plan = [(point, splits) for point in points
             for splits in split_candidates(statement, point)]
     if max_iterations is not None or time_limit_s is not None:
-        statement.budget = Budget(max_iterations, time_limit_s)
+        statement.limit(Budget(max_iterations, time_limit_s))
     if workers > 1 and len(plan) > 1:
         runs, stopped = _in_processes(problem, objective, plan, workers, report,
                                       statement.budget)
@@ -305,7 +305,7 @@ def _init_worker(problem: Problem, objective: Callable | None, parent_pid: int,
                  budget: Budget | None) -> None:
     die_with_parent(parent_pid)  # a killed `optimize` leaves no search running
     _WORKER["statement"] = transcribe(problem, objective)
-    _WORKER["statement"].budget = budget  # the parent's deadline; its own iterations
+    _WORKER["statement"].limit(budget)  # the parent's deadline; its own iterations
 
 
 def _search_task(start: np.ndarray, splits: list[int]) -> tuple[dict | None, str | None]:

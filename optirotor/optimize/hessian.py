@@ -59,7 +59,6 @@ def _differenced_hessian(statement: Statement, x: np.ndarray, splits: list[int],
     model evaluations per variable that moves the criticals (a damping coefficient does
     not: its column is 0). The point's cache is kept."""
     nz = len(statement.targets)
-    kept = statement.cache
     z = x[:nz]
 
     def gradient(point: np.ndarray) -> np.ndarray:
@@ -68,7 +67,7 @@ def _differenced_hessian(statement: Statement, x: np.ndarray, splits: list[int],
 
     h = DIFFERENCE_STEP
     H = np.zeros((len(x), len(x)))
-    try:
+    with statement.cache_kept():
         moving = np.any(statement.criticals(z)[1] != 0.0, axis=0)
         for j in np.flatnonzero(moving):
             step = np.zeros(nz)
@@ -80,6 +79,4 @@ def _differenced_hessian(statement: Statement, x: np.ndarray, splits: list[int],
             else:
                 step[j] = h
                 H[:nz, j] = (gradient(z + step) - gradient(z - step)) / (2.0 * h)
-    finally:
-        statement.cache = kept
     return 0.5 * (H + H.T)

@@ -10,9 +10,12 @@ from optirotor.optimize.clusters import band_rows, edge_clusters
 from optirotor.optimize.statement import Statement
 
 MARGIN_BACKOFF = 1e-8
-"""The NLP keeps each separation margin this much (a fraction) above its requirement: the
-analysis' critical of an undamped design differs from the NLP's pencil root by ~5e-10
-relative (measured on jeffcott_design undamped), so a design on the margin would miss it
+"""The NLP keeps each separation margin this much (a fraction) above its requirement. The
+NLP's criticals are the analysis' undamped ones (one solve:
+:func:`~optirotor.methods.critical.synchronous_roots`), but the analysis reports the damped
+route's, read from state-space eigenvalues: on an undamped design they are the same roots
+to that solve's rounding, up to 6e-9 relative on jeffcott_design undamped (its near-massless
+shaft puts roots at 28 Hz and 8e7 Hz in one model), so a design on the margin would miss it
 by that and cost a tightening round (see FORCE_BACKOFF)."""
 LOG_DEC_BACKOFF = 1e-7
 """The NLP keeps each log decrement this much above the floor (see FORCE_BACKOFF)."""

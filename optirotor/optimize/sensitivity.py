@@ -28,19 +28,20 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
-from optirotor.methods.critical import critical_speeds
+from optirotor.methods.critical import (
+    critical_speeds,
+    forward_synchronous_roots,
+    synchronous_roots,
+)
 from optirotor.methods.isotropic import lift_matrix, plane_block, plane_dofs
-from optirotor.methods.statespace import StateSpace, condense_static
+from optirotor.methods.statespace import StateSpace
 from optirotor.methods.tabulated_critical import eigenpair
-from optirotor.methods.whirl import forward_fraction, separate_degenerate
+from optirotor.methods.whirl import forward_dominant, whirl_fractions
 from optirotor.optimize.design import AffineModel
 from optirotor.optimize.stability import left_vector
 
 TWO_PI = 2.0 * math.pi
-REAL_TOLERANCE = 1e-8
-"""|Im mu| / |mu| above this is not a real synchronous root."""
 
 def quadratic_forms(vectors: np.ndarray, derivatives: np.ndarray,
                     entries: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
@@ -115,7 +116,8 @@ def forward_modes(model, values: np.ndarray, modes: bool = False
     if roots is not None:
         mu, full, modes = roots
     else:
-        (mu, full), modes = _two_plane_roots(model, M, K, B), None
+        (mu, full), modes = forward_synchronous_roots(M, K, G,
+                                                      *model.base.dofs.shaft_rows()), None
     norm = np.sum(full.conj() * (B @ full), axis=0).real
     dB_forms = quadratic_forms(full, dM, touched[0]) - 1j * quadratic_forms(full, dG,
                                                                             touched[2])
@@ -185,48 +187,12 @@ def critical_hessians(model, modes: PlaneModes, indices: list[int]
     return slopes, hessians
 
 
-def _pencil_roots(M: np.ndarray, K: np.ndarray, B: np.ndarray, vectors: bool = True
-                  ) -> tuple[np.ndarray, np.ndarray | None]:
-    """Real positive roots mu (ascending) of (K - mu B) x = 0 with the massless dofs of M
-    condensed statically, and x on every dof (not computed, None, unless ``vectors``:
-    LAPACK's eigenvalues alone, which are the same)."""
-    n = M.shape[0]
-    massless = np.flatnonzero(np.diag(M) == 0.0)
-    kept = np.setdiff1d(np.arange(n), massless)
-    K_kept, recovery = condense_static(K, massless.tolist(), kept.tolist())
-    pencil = (K_kept, B[np.ix_(kept, kept)])
-    mu, vectors = scipy.linalg.eig(*pencil) if vectors else \
-        (scipy.linalg.eigvals(*pencil), None)
-    real = np.isfinite(mu) & (np.abs(mu.imag) <= REAL_TOLERANCE * np.abs(mu)) & (mu.real > 0)
-    mu = mu[real].real
-    if vectors is None:
-        return np.sort(mu), None
-    vectors = vectors[:, real]
-    full = np.zeros((n, len(mu)), dtype=complex)
-    full[kept] = vectors
-    if len(massless):
-        full[massless] = recovery @ vectors
-    order = np.argsort(mu)
-    return mu[order], full[:, order]
-
-
-def _two_plane_roots(model, M: np.ndarray, K: np.ndarray, B: np.ndarray
-                     ) -> tuple[np.ndarray, np.ndarray]:
-    """The forward roots of the two-plane pencil (K - mu (M - iG)) with their vectors."""
-    mu, full = _pencil_roots(M, K, B)
-    x_rows, y_rows = model.base.dofs.shaft_rows()
-    # an isotropic rotor without gyroscopic coupling has double roots whose eigenvectors
-    # the solver returns in any basis: rotate each pair into its backward and forward whirl
-    full = separate_degenerate(1j * mu, full, x_rows, y_rows)
-    forward = forward_fraction(full[x_rows], full[y_rows]) > 0.5
-    return mu[forward], full[:, forward]
-
-
 def plane_roots(model, M: np.ndarray, K: np.ndarray, G: np.ndarray, vectors: bool = True
                  ) -> tuple[np.ndarray, np.ndarray | None, PlaneModes | None] | None:
     """The forward roots of an isotropic design from its complex-coordinate pencil
     (k - mu (m - g)), the modes lifted to the real dofs, and the pencil's own modes (both
-    None unless ``vectors``: the roots alone, :func:`_pencil_roots`); None when it is not
+    None unless ``vectors``: the roots alone,
+    :func:`~optirotor.methods.critical.synchronous_roots`); None when it is not
     isotropic.
     The plane dofs and the lift depend on the dof map only: found once per design model.
     Public: it decides whether :func:`forward_criticals` solves in complex coordinates
@@ -240,7 +206,7 @@ def plane_roots(model, M: np.ndarray, K: np.ndarray, G: np.ndarray, vectors: boo
     if m is None or k is None or g is None:
         return None
     b = m - g
-    mu, modes = _pencil_roots(m, k, b, vectors)
+    mu, modes = synchronous_roots(m, k, b, vectors)
     if modes is None:
         return mu, None, None
     return mu, lift @ modes, PlaneModes(mu, modes, k, b)
@@ -281,9 +247,9 @@ def damped_forward_criticals(model, values: np.ndarray, top_hz: float, step_hz: 
     for critical in found:
         w = TWO_PI * critical.speed_hz
         roots = state.roots(w)
-        vectors = separate_degenerate(roots.eigenvalues, roots.vectors, x_rows, y_rows)
-        forward = forward_fraction(vectors[x_rows], vectors[y_rows]) > 0.5
-        candidates = np.flatnonzero(forward)
+        vectors, fraction = whirl_fractions(roots.eigenvalues, roots.vectors, x_rows, y_rows,
+                                            state.pencil(w))
+        candidates = np.flatnonzero(forward_dominant(fraction))
         k = candidates[np.argmin(np.abs(roots.eigenvalues[candidates].imag - w))]
         value, x, dlam_dw = eigenpair(rotor, critical.speed_hz, roots.eigenvalues[k],
                                        vectors[:, k])

@@ -35,6 +35,7 @@ only and the objective is a built-in one other than min_peak_force
 from __future__ import annotations
 
 from collections.abc import Callable
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -129,6 +130,21 @@ class Statement:
     def warm_start_from(self, solution: Solution | None) -> None:
         """The next solve starts from ``solution`` (:attr:`warm_start`); None: cold."""
         self.warm_start = solution
+
+    def limit(self, budget: Budget | None) -> None:
+        """Spend ``budget`` (:attr:`budget`) from now on; None: no limit."""
+        self.budget = budget
+
+    @contextmanager
+    def cache_kept(self):
+        """Evaluations inside the block (e.g. at the difference points of a Hessian) leave
+        the cache as it was: the current point's entries stay, theirs are dropped."""
+        kept = self.cache
+        self.cache = dict(kept)
+        try:
+            yield
+        finally:
+            self.cache = kept
 
     def count_evaluations(self, count: int) -> None:
         """Add ``count`` model evaluations made elsewhere (a search in a worker process)

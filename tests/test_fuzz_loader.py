@@ -35,8 +35,9 @@ MUTATIONS = 400
 ANALYSED = {"jeffcott.toml", "two_disk_rotor.toml", "jeffcott_design.toml",
             "jeffcott_support_mass.toml"}
 """Sources whose loaded mutations are analysed too (each in about a second)."""
-ANALYSES = 8
-"""Loaded mutations analysed per seed (the first ones, in the seeded order)."""
+ANALYSES = 4
+"""Loaded mutations analysed per seed (the first ones, in the seeded order): 16 analyses in
+all, each about two seconds; benchmarks/fuzz_campaign.py analyses thousands."""
 TIME_LIMIT_S = 60
 """An analysis of a ~50-dof rotor that takes longer than this hangs."""
 

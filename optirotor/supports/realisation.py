@@ -355,6 +355,24 @@ def fit_modal(frequency_hz: ArrayLike, dynamic_stiffness: ArrayLike, modes: int,
     """
     f, target = _table(frequency_hz, dynamic_stiffness, modes, residual_mode)
     static = _static_flexibility(static_stiffness)
+    key = (f.tobytes(), target.tobytes(), modes, static, residual_mode)
+    if key not in _FITS:
+        if len(_FITS) >= FIT_CACHE_SIZE:
+            del _FITS[next(iter(_FITS))]  # the oldest
+        _FITS[key] = _fitted(f, target, modes, static, residual_mode)
+    return _FITS[key]
+
+
+FIT_CACHE_SIZE = 64
+"""Fits kept per process (:func:`fit_modal` is a pure function of its table and options):
+a problem loaded again, by an exploration's workers, a repeated check or a report, reuses
+its supports' fits instead of repeating the least-squares searches (~0.5 s per table)."""
+_FITS: dict = {}
+
+
+def _fitted(f: np.ndarray, target: np.ndarray, modes: int, static: float | None,
+            residual_mode: bool) -> ModalFit:
+    """:func:`fit_modal` on a checked table; its arrays read-only (the fit is shared)."""
     starts, lower, upper = _pole_box(f, target, modes, residual_mode)
     scale = float(np.max(np.abs(target)))
     w, w_ref = TWO_PI * f, TWO_PI * float(f[-1])
@@ -377,6 +395,8 @@ def fit_modal(frequency_hz: ArrayLike, dynamic_stiffness: ArrayLike, modes: int,
     fit = ModalFit(natural_hz[order], damping_ratio[order], coefficients[order],
                    float(coefficients[n]), RelativeError(0.0, 0.0), extra)
     error = np.abs(fit.receptance(f) - target) / scale
+    for array in (fit.natural_hz, fit.damping_ratio, fit.residue):
+        array.setflags(write=False)
     return replace(fit, relative_error=RelativeError(float(error.max()),
                                                      float(np.sqrt(np.mean(error**2)))))
 

@@ -203,6 +203,60 @@ def test_ross_critical_speeds():
                                rtol=SAME_MODEL)
 
 
+STIFFENING = {"kxx": [2e7, 3e7, 4e7, 5e7], "kyy": [3e7, 4e7, 5e7, 6e7],
+              "kxy": [0.0, 2e6, 4e6, 6e6], "kyx": [0.0, -2e6, -4e6, -6e6],
+              "cxx": [900.0, 800.0, 700.0, 600.0], "cyy": [1000.0, 900.0, 800.0, 700.0]}
+"""Anisotropic bearings stiffening with speed, their cross-coupling growing with it (at
+0, 40, 80, 120 Hz)."""
+
+
+def _the_two_routes(monkeypatch):
+    """(the fast route's criticals, the scan's) on the rotor on STIFFENING bearings, the
+    fast route run with the scan disabled."""
+    from optirotor.methods import critical
+
+    model = optirotor.assemble(problem_from_dict(
+        _rotor(_bearings(STIFFENING, [0.0, 40.0, 80.0, 120.0])), "<t>"))
+    settings = model.problem.analysis
+    args = (model, settings.speed_range_hz, settings.speed_step_hz)
+    scanned, _ = critical.scan_critical_speeds(*args)
+    with monkeypatch.context() as patch:
+        patch.setattr(critical, "scan_critical_speeds", lambda *a, **k: pytest.fail(
+            "the secant route fell back to the scan"))
+        fast, warnings = critical.critical_speeds(*args)
+    assert not warnings
+    return args, [c.speed_hz for c in fast], [c.speed_hz for c in scanned]
+
+
+def test_the_secant_route_finds_the_scans_criticals(monkeypatch):
+    """The count-verified secants from the seeds at rest answer on their own (no scan) and
+    give the scan's criticals: both end when a step is below ROOT_TOLERANCE of the top
+    speed, so they agree to a few times that (asserted to 1e-8 relative). (The ROSS golden
+    rotor goes to the scan: a pair of its overdamped roots turns underdamped near 42 Hz
+    and changes the count of forward modes below 1X without a crossing.)"""
+    _, fast, scanned = _the_two_routes(monkeypatch)
+    assert len(fast) == len(scanned) >= 1
+    np.testing.assert_allclose(fast, scanned, rtol=1e-8)
+
+
+def test_a_critical_the_seeds_miss_is_found_by_the_scan(monkeypatch):
+    """Without the seed of the critical, the counts at the ends of the range see it and the
+    range goes to the scan: the same critical as with every seed."""
+    from optirotor.methods import critical
+
+    args, every, _ = _the_two_routes(monkeypatch)
+    seeds = critical.undamped_critical_speeds
+    monkeypatch.setattr(critical, "undamped_critical_speeds",
+                        lambda *a, **k: [s for s in seeds(*a, **k)
+                                         if abs(s - every[0]) > 0.3 * every[0]])
+    scans = []
+    scan = critical.scan_critical_speeds
+    monkeypatch.setattr(critical, "scan_critical_speeds",
+                        lambda *a, **k: scans.append(1) or scan(*a, **k))
+    found = [c.speed_hz for c in critical.critical_speeds(*args)[0]]
+    assert scans and found == pytest.approx(every, rel=1e-8)
+
+
 def test_ross_unbalance_response():
     """ROSS run_unbalance_response at 20 Hz (below the table), 50 and 150 Hz (between
     table points) and 100 Hz (a table point), at the disks, journals and the pedestal."""

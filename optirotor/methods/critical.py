@@ -26,11 +26,18 @@ import scipy.linalg
 
 from optirotor.methods.forward import ForwardModes
 from optirotor.methods.isotropic import plane_of
-from optirotor.methods.scan import SCAN_INTERVALS, CriticalSpeed, scan_crossings, speed_grid
+from optirotor.methods.scan import (
+    ROOT_TOLERANCE,
+    SCAN_INTERVALS,
+    CriticalSpeed,
+    scan_crossings,
+    speed_grid,
+)
 from optirotor.methods.statespace import condense_static
 from optirotor.methods.tabulated_critical import kd_grid, tabulated_critical_speeds
 from optirotor.methods.whirl import forward_dominant, whirl_fractions
 from optirotor.model.assembly import RotorModel
+from optirotor.spec.errors import ProblemError
 
 TWO_PI = 2.0 * math.pi
 
@@ -62,8 +69,8 @@ def critical_speeds(model: RotorModel, range_hz: tuple[float, float], step_hz: f
     [29.08]
     """
 
-    if model.speed_dependent:  # no single pencil: the count-verified scan, a model per speed
-        return scan_critical_speeds(model, range_hz, step_hz, damped)
+    if model.speed_dependent:  # no single pencil: secants from seeds at rest, verified
+        return _speed_dependent_critical_speeds(model, range_hz, step_hz, damped)
     if model.tabulated:  # K_D(W) changes with W: reduced scan, refined on the full model
         fast = tabulated_critical_speeds(model, range_hz, step_hz) if damped else None
         return fast if fast is not None else scan_critical_speeds(model, range_hz, step_hz,
@@ -92,6 +99,90 @@ def critical_speeds(model: RotorModel, range_hz: tuple[float, float], step_hz: f
     if not _counts_agree(modes, found, directions, lo, hi):
         return scan_critical_speeds(model, range_hz, step_hz, damped)
     return found, []
+
+
+SECANT_ITERATIONS = 12
+"""Secant steps allowed per critical of a model whose bearings or seals depend on speed."""
+
+
+def _speed_dependent_critical_speeds(model: RotorModel, range_hz: tuple[float, float],
+                                     step_hz: float, damped: bool
+                                     ) -> tuple[list[CriticalSpeed], list[str]]:
+    """:func:`critical_speeds` of a model whose bearings or seals depend on speed.
+
+    Every speed needs its own eigen-solve (the model at that speed), so the fast path is
+    the constant model's with a secant in the Newton's place: from each undamped
+    critical of the model at rest, the iteration W <- f(W) (f: the forward mode at W most
+    like the seed's shape, each step following the last one's), then secant steps on
+    h(W) = f(W) - W until a step is below :data:`~optirotor.methods.scan.ROOT_TOLERANCE`
+    of the range. The criticals found are verified by the same counts of forward modes
+    below 1X (ends of the range and between criticals); any disagreement, or an iteration
+    that does not settle, hands the range to the count-verified scan."""
+    modes = ForwardModes(model, damped)
+    undamped = modes if not damped else ForwardModes(model, damped=False)
+    lo, hi = range_hz
+    found: list[CriticalSpeed] = []
+    directions: list[int] = []
+    for seed in undamped_critical_speeds(model, 2.0 * hi + 1.0, real_tolerance=0.2):
+        if seed < 0.5 * lo:
+            continue
+        try:
+            shape = undamped.nearest_shape(seed)
+        except ProblemError:  # the seed lies outside a "refuse" table: outside the range
+            continue
+        refined = None if shape is None else _secant(modes, seed, hi, shape)
+        if refined is None:
+            return scan_critical_speeds(model, range_hz, step_hz, damped)
+        if refined is False:
+            continue  # settled outside the range
+        critical, direction = refined
+        if lo <= critical.speed_hz <= hi and not any(
+                abs(critical.speed_hz - c.speed_hz) <= 1e-8 * hi for c in found):
+            found.append(critical)
+            directions.append(direction)
+    order = np.argsort([c.speed_hz for c in found])
+    found = [found[i] for i in order]
+    directions = [directions[i] for i in order]
+    if not _counts_agree(modes, found, directions, lo, hi):
+        return scan_critical_speeds(model, range_hz, step_hz, damped)
+    return found, []
+
+
+def _secant(modes: ForwardModes, seed: float, scale: float, shape: np.ndarray
+            ) -> tuple[CriticalSpeed, int] | bool | None:
+    """The critical the mode of ``shape`` reaches from ``seed`` by the secant iteration of
+    :func:`_speed_dependent_critical_speeds` and its direction (+1 when the count of forward
+    modes below 1X rises through it); False when the iteration leaves the range far behind
+    (above twice its top: a critical there is none of the range's, and the counts would
+    see one it lost; the same when it leaves a table that refuses speeds outside it),
+    None when it does not settle."""
+    tolerance = ROOT_TOLERANCE * scale
+    speed, previous = seed, None
+    for _ in range(SECANT_ITERATIONS):
+        try:
+            near = modes.most_like(speed, shape)
+        except ProblemError:  # outside a "refuse" table, so outside the range (which the
+            return False       # tables cover): the counts see any critical it lost
+        if near is None:
+            return None
+        frequency, log_dec, fraction, shape = near
+        gap = frequency - speed
+        if previous is None or gap == previous[1]:
+            step, slope = gap, None  # W <- f(W): the first step, or no secant to take
+        else:
+            slope = (gap - previous[1]) / (speed - previous[0])
+            step = -gap / slope
+        if abs(step) <= tolerance:
+            slope = slope if slope is not None else -1.0
+            return CriticalSpeed(float(speed + step), float(log_dec), fraction), \
+                (1 if slope < 0 else -1)
+        previous = (speed, gap)
+        speed += step
+        if speed < 0.0:
+            return None
+        if speed > 2.0 * scale + 1.0:
+            return False
+    return None
 
 
 def _newton(modes: ForwardModes, seed: float, scale: float, shape: np.ndarray | None = None

@@ -124,6 +124,26 @@ class ForwardModes:
                                         - speed_hz))]
         return self._shaft(vectors[:, k])
 
+    def most_like(self, speed_hz: float, shape: np.ndarray
+                  ) -> tuple[float, float, float, np.ndarray] | None:
+        """The forward mode at ``speed_hz`` most like ``shape`` (shaft rows,
+        :meth:`nearest_shape`; largest MAC): (frequency Hz, log dec, forward fraction, its
+        shaft rows), or None when no mode is forward. One eigen-solve of the model at that
+        speed, without slopes: what the secant iteration of a model whose bearings or seals
+        depend on speed follows (:mod:`optirotor.methods.critical`)."""
+        self.evaluations += 1
+        state = self._state(speed_hz)
+        roots = state.roots(TWO_PI * speed_hz)
+        vectors, fraction = whirl_fractions(roots.eigenvalues, roots.vectors, self.x_rows,
+                                            self.y_rows, state.pencil(TWO_PI * speed_hz))
+        candidates = np.flatnonzero(forward_dominant(fraction))
+        if not len(candidates):
+            return None
+        k = candidates[np.argmax(mac(shape, self._shaft(vectors[:, candidates])))]
+        value = roots.eigenvalues[k]
+        return (value.imag / TWO_PI, -TWO_PI * value.real / value.imag, float(fraction[k]),
+                self._shaft(vectors[:, k]))
+
     def _shaft(self, vectors: np.ndarray) -> np.ndarray:
         return vectors[np.r_[self.x_rows, self.y_rows]]
 

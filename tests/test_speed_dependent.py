@@ -383,7 +383,7 @@ def test_the_optimiser_refuses_speed_dependent_coefficients():
     problem = problem_from_dict(data, "<t>")
     with pytest.raises(ProblemError, match="depend on rotor speed") as info:
         affine_model(problem, ["bearing.B1.c"])
-    assert info.value.table == "optimize"
+    assert info.value.table == "optimize.variable[1]" and "bearing B1" in str(info.value)
     with pytest.raises(ProblemError, match="given against rotor speed"):
         set_value(problem, "bearing.B1.k", 1e7)
 

@@ -1,10 +1,17 @@
 """Design variables: read and set a target on a Problem, scale it, and the model's
 (exactly affine) dependence on it.
 
-Support mass, stiffness and damping and bearing stiffness and damping enter M, K and C
-linearly, so M(v) = M(0) + v dM for each target, and two assemblies give dM exactly.
+Each target enters M, K and C linearly on its own: support mass, stiffness and damping; a
+bearing's isotropic ``k`` and ``c``, one direct term (``kxx``, ``kyy``, ``cxx``, ``cyy``),
+and the factors ``k_scale`` and ``c_scale`` on its whole stiffness or damping matrix as the
+problem gives it (:mod:`optirotor.spec.targets`). So M(v) = M(0) + v dM for each target, and
+two assemblies give dM exactly. A scale is always relative to the problem as written: the
+bearing keeps its written matrices once a scale is set (:attr:`Bearing.written
+<optirotor.spec.problem.Bearing.written>`), so setting a scale on a problem that already
+holds one replaces it, and the model assembled with every target at 0 still knows what a
+scale multiplies.
 Each variable is scaled to z in [0, 1]: logarithmically when its lower bound is positive
-(stiffness-like variables span decades), linearly otherwise.
+(stiffness-like variables and scales span decades), linearly otherwise.
 """
 
 from __future__ import annotations
@@ -17,10 +24,12 @@ import numpy as np
 
 from optirotor.model.assembly import assemble
 from optirotor.spec.errors import ProblemError
-from optirotor.spec.problem import DesignVariable, Problem
+from optirotor.spec.problem import Bearing, DesignVariable, Problem
+from optirotor.spec.targets import DIRECT, SCALES, clash, matrix_symbol
 
 AFFINE_TARGETS = {("support", "k"), ("support", "mass"), ("support", "c"), ("bearing", "k"),
-                  ("bearing", "c")}
+                  ("bearing", "c"), ("bearing", "kxx"), ("bearing", "kyy"), ("bearing", "cxx"),
+                  ("bearing", "cyy"), ("bearing", "k_scale"), ("bearing", "c_scale")}
 
 
 def _split(target: str) -> tuple[str, str, str]:
@@ -29,7 +38,9 @@ def _split(target: str) -> tuple[str, str, str]:
 
 
 def get_value(problem: Problem, target: str) -> float:
-    """The value a problem gives ``target`` (isotropic: x and y equal, no cross terms).
+    """The value a problem gives ``target``: a support's or bearing's ``k``/``c`` isotropic (x
+    and y equal, no cross terms), a direct term as it stands, a scale as set (1 when none
+    has been: the problem as written).
 
     Examples
     --------
@@ -37,6 +48,8 @@ def get_value(problem: Problem, target: str) -> float:
     >>> p = optirotor.load_problem("problems/jeffcott_support_mass.toml")
     >>> get_value(p, "support.S1.mass"), get_value(p, "bearing.B1.k")
     (8.0, 5000000.0)
+    >>> get_value(p, "bearing.B1.k_scale"), get_value(p, "bearing.B1.kyy")
+    (1.0, 5000000.0)
     """
     kind, name, quantity = _split(target)
     if kind == "disk":
@@ -50,20 +63,105 @@ def get_value(problem: Problem, target: str) -> float:
             raise ProblemError(f"{target} is anisotropic ({pair[0]:g}, {pair[1]:g}); a design "
                                "variable needs one value", _file(problem), f"support {name}")
         return pair[0]
-    b = next(b for b in problem.bearings if b.name == name)
-    matrix = b.stiffness if quantity == "k" else b.damping
+    b = _constant_bearing(problem, target)
+    if quantity in SCALES:
+        return b.scales[_axis(quantity)]
+    matrix = b.stiffness if matrix_symbol(quantity) == "k" else b.damping
+    if quantity in DIRECT:
+        i = DIRECT[quantity][1]
+        return matrix[i][i]
     if matrix[0][0] != matrix[1][1] or matrix[0][1] or matrix[1][0]:
         raise ProblemError(f"{target} is anisotropic or cross-coupled; a design variable needs "
-                           "one isotropic value", _file(problem), f"bearing {name}")
+                           f"one isotropic value (bearing.{name}.{quantity}_scale scales the "
+                           f"whole matrix, bearing.{name}.{quantity}xx and {quantity}yy set "
+                           "one direct term)", _file(problem), f"bearing {name}")
     return matrix[0][0]
+
+
+def target_reading(problem: Problem, target: str):
+    """What a problem file holds of ``target``: its value (:func:`get_value`), or for a
+    scale the matrix it multiplies, as nested tuples. A file written with a scale holds the
+    scaled coefficients and reads back with scale 1, so its coefficients are what must
+    match."""
+    kind, _, quantity = _split(target)
+    if kind == "bearing" and quantity in SCALES:
+        b = _constant_bearing(problem, target)
+        return b.stiffness if SCALES[quantity] == "k" else b.damping
+    return get_value(problem, target)
 
 
 def _file(problem: Problem) -> str:
     return str(problem.source) if problem.source else "<problem>"
 
 
+def _axis(quantity: str) -> int:
+    """0 for a stiffness quantity, 1 for a damping one (the index into ``written``)."""
+    return 0 if matrix_symbol(quantity) == "k" else 1
+
+
+def _variable_table(problem: Problem, target: str) -> str:
+    declared = [v.target for v in problem.optimize.variables] if problem.optimize else []
+    return f"optimize.variable[{declared.index(target) + 1}]" if target in declared \
+        else "optimize.variable"
+
+
+def speed_table_refusal(problem: Problem, target: str) -> ProblemError:
+    """The error for a design target on a bearing given against rotor speed."""
+    _, name, quantity = _split(target)
+    return ProblemError(f"{target}: bearing {name} is given against rotor speed (a speed "
+                        f"table): {quantity} on a speed table is not supported by the "
+                        "optimiser yet. Its model is one matrix pencil M, K, C for every speed "
+                        "(eigenvalue derivatives and undamped seeds assume it), so coefficients "
+                        "that depend on rotor speed cannot follow it; give the bearing constant "
+                        "coefficients to make them a design variable", _file(problem),
+                        _variable_table(problem, target), "target")
+
+
+def _constant_bearing(problem: Problem, target: str) -> Bearing:
+    """The bearing a target names, refused when it is given against rotor speed (a single
+    value cannot replace its table)."""
+    _, name, _ = _split(target)
+    bearing = next(b for b in problem.bearings if b.name == name)
+    if bearing.coefficients is not None:
+        raise speed_table_refusal(problem, target)
+    return bearing
+
+
+def _scaled(matrix, factor: float) -> tuple[tuple[float, float], tuple[float, float]]:
+    return tuple(tuple(factor * entry for entry in row) for row in matrix)
+
+
+def _set_bearing(bearing: Bearing, target: str, value: float, file: str) -> Bearing:
+    """The bearing with one of its targets set (a scale on the matrices as written)."""
+    _, name, quantity = _split(target)
+    axis = _axis(quantity)
+    field = ("stiffness", "damping")[axis]
+    written = bearing.written
+    if quantity in SCALES:
+        written = written or (bearing.stiffness, bearing.damping)
+        scales = (value, bearing.scales[1]) if axis == 0 else (bearing.scales[0], value)
+        return dataclasses.replace(bearing, **{field: _scaled(written[axis], value)},
+                                   written=written, scales=scales)
+    if written is not None and bearing.scales[axis] != 1.0:
+        raise ProblemError(f"{target}: bearing {name}'s {field} is scaled "
+                           f"({('k_scale', 'c_scale')[axis]} {bearing.scales[axis]:g}); a "
+                           "direct term and a scale of the same matrix cannot both be set",
+                           file, "optimize.variable", "target")
+    (xx, xy), (yx, yy) = getattr(bearing, field)
+    if quantity in DIRECT:
+        xx, yy = (value, yy) if DIRECT[quantity][1] == 0 else (xx, value)
+    else:  # isotropic k or c: both direct terms (cross terms, zero by get_value, kept)
+        xx = yy = value
+    matrix = ((xx, xy), (yx, yy))
+    if written is not None:  # a later scale multiplies the matrix as now set
+        written = (matrix, written[1]) if axis == 0 else (written[0], matrix)
+    return dataclasses.replace(bearing, **{field: matrix}, written=written)
+
+
 def set_value(problem: Problem, target: str, value: float) -> Problem:
-    """The problem with ``target`` set to ``value`` (x and y alike)."""
+    """The problem with ``target`` set to ``value``: a support's or bearing's ``k``/``c`` x
+    and y alike, a direct term alone, a scale times the bearing's matrix as written (so
+    setting a scale twice is setting it once)."""
     kind, name, quantity = _split(target)
     if kind == "disk":  # an unbalance given by the disk's name moves with it
         disks = tuple(dataclasses.replace(d, position=value) if d.name == name else d
@@ -80,14 +178,9 @@ def set_value(problem: Problem, target: str, value: float) -> Problem:
         supports = tuple(dataclasses.replace(s, **{field: new}) if s.name == name else s
                          for s in problem.supports)
         return dataclasses.replace(problem, supports=supports)
-    bearing = next(b for b in problem.bearings if b.name == name)
-    if bearing.coefficients is not None:
-        raise ProblemError(f"{target}: bearing {name} is given against rotor speed; a single "
-                           "value cannot replace its table (give it constant coefficients to "
-                           "make them a design variable)", _file(problem), "optimize.variable")
-    field = "stiffness" if quantity == "k" else "damping"
-    bearings = tuple(dataclasses.replace(b, **{field: ((value, 0.0), (0.0, value))})
-                     if b.name == name else b for b in problem.bearings)
+    bearing = _constant_bearing(problem, target)
+    bearings = tuple(_set_bearing(b, target, value, _file(problem)) if b is bearing else b
+                     for b in problem.bearings)
     return dataclasses.replace(problem, bearings=bearings)
 
 
@@ -96,6 +189,25 @@ def with_values(problem: Problem, targets: list[str], values: np.ndarray) -> Pro
     for target, value in zip(targets, values, strict=True):
         problem = set_value(problem, target, float(value))
     return problem
+
+
+def bearing_derivatives(problem: Problem, name: str, targets: list[str]
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """d K_b / d v and d C_b / d v, each (variables, 2, 2), of constant bearing ``name``'s own
+    stiffness and damping with respect to each target (zero for other elements' targets).
+    Each bearing target is affine on its own (a scale multiplies the matrices as written),
+    so the matrices at 1 minus those at 0 are the derivative exactly (I for ``k``, one
+    diagonal entry for ``kxx``, the written matrix for ``k_scale``)."""
+    dK, dC = np.zeros((len(targets), 2, 2)), np.zeros((len(targets), 2, 2))
+    for j, target in enumerate(targets):
+        kind, owner, _ = _split(target)
+        if kind != "bearing" or owner != name:
+            continue
+        one, zero = (next(b for b in set_value(problem, target, v).bearings if b.name == name)
+                     for v in (1.0, 0.0))
+        dK[j] = np.subtract(one.stiffness, zero.stiffness)
+        dC[j] = np.subtract(one.damping, zero.damping)
+    return dK, dC
 
 
 @dataclass(frozen=True)
@@ -152,7 +264,9 @@ class AffineModel:
     """
 
     base: object
-    """The RotorModel with every target at zero (dof map, mesh, G)."""
+    """The RotorModel with every target at zero (dof map, mesh, G); its problem's bearings
+    keep their written matrices, so a scale set on it is relative to the problem as
+    written."""
     targets: tuple[str, ...]
     """The design targets, in the order of the values."""
     M0: np.ndarray
@@ -195,22 +309,35 @@ def affine_model(problem: Problem, targets: list[str]) -> AffineModel:
     The dof map does not depend on the values (a support of zero mass keeps its dofs, which
     are then massless), so it never changes during a search. Tabulated supports and disk
     positions are not affine and are refused here, and so are bearings and seals given
-    against rotor speed (the model is one pencil for every speed).
+    against rotor speed (the model is one pencil for every speed; a target on such a bearing
+    is refused naming it), and two targets of one bearing's matrix of which one is a scale
+    (their product is not affine; the loader refuses them too).
     """
-    for target in targets:
+    for i, target in enumerate(targets):
         kind, name, quantity = _split(target)
         if (kind, quantity) not in AFFINE_TARGETS:
             raise ProblemError(f"{target} is not affine in the matrices: use "
                                "optirotor.optimize.morph.morphed_model", _file(problem),
                                "optimize.variable")
+        if kind == "bearing":
+            _constant_bearing(problem, target)
+            for other in targets[:i]:
+                if other.startswith(f"bearing.{name}.") and clash(quantity, _split(other)[2]):
+                    raise ProblemError(f"{target} and {other} both move bearing {name}'s "
+                                       "matrix and one is a scale (or both set one entry): "
+                                       "not affine in the design; give one of them",
+                                       _file(problem), _variable_table(problem, target),
+                                       "target")
     if any(s.tabulated for s in problem.supports):
         raise ProblemError("the optimiser needs tabulated supports as their modal realisation "
                            "(give realisation_modes = N in the support): with K_D(W) read "
                            "directly from the table it is not implemented yet", _file(problem),
                            "optimize")
-    varying = [e.name for e in problem.bearings + problem.seals if e.coefficients is not None]
+    varying = [f"{kind} {e.name}" for kind, items in (("bearing", problem.bearings),
+               ("seal", problem.seals)) for e in items if e.coefficients is not None]
     if varying:
-        raise ProblemError(f"{', '.join(varying)} depend on rotor speed: the optimiser's model "
+        raise ProblemError(f"{', '.join(varying)}: coefficients that depend on rotor speed "
+                           "(a speed table); the optimiser's model "
                            "is one matrix pencil M, K, C for every speed (its eigenvalue "
                            "derivatives and undamped seeds assume it), so their coefficients "
                            "cannot follow the rotor speed; analyze or check the problem, or "

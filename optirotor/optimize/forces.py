@@ -11,7 +11,7 @@ regular). The force in a bearing is f = (K_b + i W C_b) r, r = u_journal - u_sup
     df = (dK_b + i W dC_b) r + (K_b + i W C_b) dr
 
 dF = 0: no design target changes an unbalance's magnitude, phase or dof (support k/mass/c
-and bearing k/c do not touch it; a disk position on a morphed mesh,
+and bearing coefficients and scales do not touch it; a disk position on a morphed mesh,
 :mod:`optirotor.optimize.morph`, moves the disk's node and its unbalance with it, keeping the
 node index). The amplitude is the major semi-axis a = |f+| + |f-| of the force orbit,
 f+- = (fx +- i fy) / 2 (:func:`~optirotor.methods.whirl.major_semi_axis`), so
@@ -32,7 +32,7 @@ import scipy.linalg
 
 from optirotor.methods.isotropic import plane_block, plane_of
 from optirotor.methods.unbalance import BATCH, dynamic_stiffness_matrices, unbalance_forces
-from optirotor.optimize.design import with_values
+from optirotor.optimize.design import bearing_derivatives, with_values
 from optirotor.spec.errors import OptirotorError
 
 TWO_PI = 2.0 * math.pi
@@ -70,8 +70,9 @@ def bearing_coefficients(model, values: np.ndarray, name: str,
     serves one bearing), so K_b = -K[journal, support] and dK_b = -dK[:, journal, support]
     exactly, whatever the design model. A bearing to ground shares its journal block with
     the shaft. With the design targets (``targets``, else ``model.targets`` if the model has
-    them) its coefficients are those of the problem with the values set, and
-    ``bearing.NAME.k`` / ``.c`` (isotropic) have derivative I. Without them, K_b is the base
+    them) its coefficients are those of the problem with the values set, with the exact
+    derivatives of its targets (I for ``bearing.NAME.k`` / ``.c``, one entry for ``kxx``,
+    the written matrix for ``k_scale``). Without them, K_b is the base
     model's value plus the change of the journal block, which holds when every variable that
     touches the block touches nothing else in K and C (true of support and bearing targets;
     refused otherwise, e.g. for disk positions on a morphed mesh).
@@ -100,15 +101,15 @@ def bearing_coefficients(model, values: np.ndarray, name: str,
 
 def _from_targets(rotor, values: np.ndarray, name: str, journal: list[int],
                   targets: list[str]) -> BearingCoefficients:
-    """A grounded bearing's coefficients from the problem with the values set
-    (:func:`~optirotor.optimize.design.set_value` sets k or c isotropically)."""
+    """A grounded bearing's coefficients from the problem with the values set (every target
+    set relative to the problem as written, so a problem that already holds the values
+    gives the same), and their exact derivatives
+    (:func:`~optirotor.optimize.design.bearing_derivatives`)."""
     problem = with_values(rotor.problem, targets, np.asarray(values, dtype=float))
     bearing = next(b for b in problem.bearings if b.name == name)
-    unit = np.eye(2)[None]
-    dK = np.array([t == f"bearing.{name}.k" for t in targets], dtype=float)[:, None, None]
-    dC = np.array([t == f"bearing.{name}.c" for t in targets], dtype=float)[:, None, None]
+    dK, dC = bearing_derivatives(problem, name, targets)
     return BearingCoefficients(journal, None, np.asarray(bearing.stiffness),
-                               np.asarray(bearing.damping), dK * unit, dC * unit)
+                               np.asarray(bearing.damping), dK, dC)
 
 
 def _check_local(rotor, name: str, journal: list[int], dK: np.ndarray,

@@ -1,10 +1,14 @@
 """Undamped forward synchronous critical speeds and their exact derivatives.
 
 Forward synchronous whirl of the undamped model needs (K - mu (M - i G)) x = 0, mu = W^2
-(see :mod:`optirotor.methods.csmap`). The pencil is Hermitian, so for a simple real root
-the left eigenvector is the right one and
+(see :mod:`optirotor.methods.csmap`). For a simple root with left vector y
+(y^H (K - mu (M - i G)) = 0)
 
-    d mu / d v = x^H (dK - mu (dM - i dG)) x / x^H (M - i G) x,
+    d mu / d v = y^H (dK - mu (dM - i dG)) x / y^H (M - i G) x;
+
+with symmetric K the pencil is Hermitian and y = x; cross-coupled stiffness (kxy != kyx)
+makes it not, and y comes from the root's bordered matrix
+(:func:`~optirotor.optimize.stability.left_vector`),
 
 with x on every dof (a massless dof's part recovered from the static condensation; its
 mass row is zero, so the formula holds on the full dofs). W_hz = sqrt(mu) / 2 pi.
@@ -44,12 +48,15 @@ from optirotor.optimize.stability import left_vector
 TWO_PI = 2.0 * math.pi
 
 def quadratic_forms(vectors: np.ndarray, derivatives: np.ndarray,
-                    entries: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+                    entries: tuple[np.ndarray, np.ndarray] | None = None,
+                    left: np.ndarray | None = None) -> np.ndarray:
     """x_k^H D_v x_k (rows: the columns x_k of ``vectors``, columns: the variables) of
     (variables, n, n) ``derivatives``, summed over the entries some D_v touches (a support
-    or bearing variable touches a few; ``entries``: those (rows, columns), when known)."""
+    or bearing variable touches a few; ``entries``: those (rows, columns), when known);
+    y_k^H D_v x_k with the columns y_k of ``left`` when given."""
     rows, cols = _touched(derivatives) if entries is None else entries
-    return (vectors[rows].conj() * vectors[cols]).T @ derivatives[:, rows, cols].T
+    left = vectors if left is None else left
+    return (left[rows].conj() * vectors[cols]).T @ derivatives[:, rows, cols].T
 
 
 def _touched(derivatives: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -118,12 +125,31 @@ def forward_modes(model, values: np.ndarray, modes: bool = False
     else:
         (mu, full), modes = forward_synchronous_roots(M, K, G,
                                                       *model.base.dofs.shaft_rows()), None
-    norm = np.sum(full.conj() * (B @ full), axis=0).real
-    dB_forms = quadratic_forms(full, dM, touched[0]) - 1j * quadratic_forms(full, dG,
-                                                                            touched[2])
-    dmu = (quadratic_forms(full, dK, touched[1]) - mu[:, None] * dB_forms).real / norm[:, None]
+    left = _left_vectors(K, B, mu, full)
+    norm = np.sum((full if left is None else left).conj() * (B @ full), axis=0)
+    dB_forms = quadratic_forms(full, dM, touched[0], left) - \
+        1j * quadratic_forms(full, dG, touched[2], left)
+    forms = quadratic_forms(full, dK, touched[1], left) - mu[:, None] * dB_forms
+    # Hermitian: real forms over a real norm; else the complex quotient's real part
+    dmu = forms.real / norm.real[:, None] if left is None else (forms / norm[:, None]).real
     speeds = np.sqrt(mu) / TWO_PI
     return speeds, dmu / (2.0 * np.sqrt(mu)[:, None] * TWO_PI), modes
+
+
+SYMMETRY_TOLERANCE = 1e-12
+"""K is symmetric when |K - K^T| stays below this fraction of its largest entry; then the
+pencil K - mu (M - i G) is Hermitian and a root's left vector is its right one."""
+
+
+def _left_vectors(K: np.ndarray, B: np.ndarray, mu: np.ndarray, vectors: np.ndarray
+                  ) -> np.ndarray | None:
+    """The left vectors y_k (y^H (K - mu_k B) = 0, y^H B x_k = 1) of the roots when K is not
+    symmetric (cross-coupled stiffness: the pencil is not Hermitian and the right vector
+    alone gives d mu / d v wrong by the coupling), else None (the right vectors serve)."""
+    if np.abs(K - K.T).max() <= SYMMETRY_TOLERANCE * np.abs(K).max():
+        return None
+    return np.column_stack([left_vector(K - value * B, B, x) for value, x
+                            in zip(mu, vectors.T, strict=True)]) if len(mu) else vectors
 
 
 def plane_derivatives(model) -> tuple[np.ndarray, np.ndarray] | None:

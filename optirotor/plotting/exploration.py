@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from optirotor.plotting.common import plain_text, shade_bands, single_panel
+from optirotor.spec.targets import UNITS
 
 if TYPE_CHECKING:  # pragma: no cover
     from pathlib import Path
@@ -102,8 +103,9 @@ def _variable(problem: Problem, target: str) -> tuple:
     raise ValueError(f"{target!r} is not a design variable of {problem.name}; valid: {valid}")
 
 
-VARIABLE_UNITS = {"mass": "kg", "k": "N/m", "c": "N s/m", "position": "m"}
-"""SI unit of a design target by its last part (disk targets are positions)."""
+VARIABLE_UNITS = {**UNITS, "position": "m"}
+"""SI unit of a design target by its last part (disk targets are positions; a scale, a
+plain factor, has none: "-")."""
 
 
 def _variable_label(target: str) -> str:

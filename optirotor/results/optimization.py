@@ -130,14 +130,27 @@ def judged_on_tables(toml: str) -> str:
     return REALISATION_LINE.sub(lambda m: f"{m.group(1)}# {m.group(2)}  {JUDGED_NOTE}", toml)
 
 
-def refusal(toml: str, directory: Path, values: dict[str, float]) -> str | None:
+def refusal(toml: str, directory: Path, values: dict[str, float],
+            problem=None) -> str | None:
     """Why the loader refuses the written design ``toml`` as a problem file (loaded from a
     temporary file in ``directory``, where its table paths point from), or does not read back
     ``values``; None when it is a valid problem with exactly those values. A design is only
-    reported feasible when it is a problem file the tool itself accepts."""
+    reported feasible when it is a problem file the tool itself accepts.
+
+    ``problem``: the problem the values were set on, needed when a target is a scale (a
+    written file holds the scaled coefficients and its own scale is 1, so the coefficients
+    are compared with those of ``problem`` at the values,
+    :func:`~optirotor.optimize.design.target_reading`)."""
     import tempfile
 
-    from optirotor.optimize.design import get_value
+    from optirotor.optimize.design import target_reading, with_values
+    from optirotor.spec.targets import SCALES
+
+    scaled = [t for t in values if t.rpartition(".")[2] in SCALES]
+    if scaled and problem is None:
+        raise TypeError(f"refusal: {', '.join(scaled)} need the problem the values were set on")
+    expected = None if problem is None else with_values(problem, list(values),
+                                                        list(values.values()))
     from optirotor.spec.errors import ProblemError
     from optirotor.spec.loader import load_problem
 
@@ -151,7 +164,8 @@ def refusal(toml: str, directory: Path, values: dict[str, float]) -> str | None:
         return f"the loader refuses the design: {exc}".replace(name, "optimized.toml")
     finally:
         os.unlink(name)
-    wrong = [t for t, v in values.items() if get_value(design, t) != float(v)]
+    wrong = [t for t, v in values.items() if target_reading(design, t) !=
+             (float(v) if expected is None else target_reading(expected, t))]
     return f"the written design does not read back {', '.join(wrong)}" if wrong else None
 
 
@@ -203,7 +217,7 @@ def save(out: dict, directory: str | Path) -> tuple[Path, Path]:
     toml = relocated(with_values(text, values, str(source)), Path(source).parent, directory)
     if out["best"]["verification"]["on_tables"]:
         toml = judged_on_tables(toml)
-    refused = refusal(toml, directory, values)
+    refused = refusal(toml, directory, values, statement.problem)
     if refused:
         out["feasible"], out["design_refused"] = False, refused
     write_text_atomic(json_path, json_text(to_dict(out), "optimization.json"))  # first

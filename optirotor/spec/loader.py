@@ -29,6 +29,7 @@ from optirotor.spec.problem import (
 from optirotor.spec.review import REVIEW_TABLES, with_review_tables
 from optirotor.spec.rotor import read_disk, read_materials, read_shaft
 from optirotor.spec.supports import check_table_ranges, read_support
+from optirotor.spec.targets import QUANTITIES, check_bearing_targets, check_variable_bounds
 
 ELEMENTS = ("timoshenko", "euler_bernoulli")
 MAX_SWEEP_POINTS = 10**6
@@ -341,9 +342,9 @@ def _optimize(body, disks, bearings, supports, length: float, file: str) -> Opti
     if reserve >= RESERVE_LIMIT:
         raise reader.error("reserve", f"must be < {RESERVE_LIMIT:g} (a fraction of speed added "
                                       f"to every required separation margin), got {reserve:g}")
-    valid = {f"support.{s.name}.{q}" for s in supports for q in ("k", "mass", "c")}
-    valid |= {f"bearing.{b.name}.{q}" for b in bearings for q in ("k", "c")}
-    valid |= {f"disk.{d.name}.position" for d in disks}
+    valid = {f"{kind}.{entry.name}.{q}" for kind, entries in (("support", supports),
+             ("bearing", bearings), ("disk", disks)) for entry in entries
+             for q in QUANTITIES[kind]}
     tabulated = {s.name for s in supports if s.tabulated}
     variables: list[DesignVariable] = []
     for i, var in enumerate(reader.sub_tables("variable"), 1):
@@ -358,7 +359,9 @@ def _optimize(body, disks, bearings, supports, length: float, file: str) -> Opti
         lower, upper = item.number("lower"), item.number("upper")
         if upper <= lower:
             raise item.error("upper", f"{upper:g} must be above lower {lower:g}")
-        _check_variable_bounds(item, target, lower, upper, length, tabulated)
+        check_variable_bounds(item, target, lower, upper, length, tabulated, BOUND_DECADES)
+        if target.startswith("bearing."):
+            check_bearing_targets(item, target, [v.target for v in variables], bearings)
         item.finish()
         variables.append(DesignVariable(target, lower, upper))
     if not variables:
@@ -366,29 +369,6 @@ def _optimize(body, disks, bearings, supports, length: float, file: str) -> Opti
                                        "(target, lower, upper) for the search to move")
     reader.finish()
     return Optimize(objective, tuple(variables), reserve)
-
-
-def _check_variable_bounds(item: TableReader, target: str, lower: float, upper: float,
-                           length: float, tabulated: set[str]) -> None:
-    """Refuse bounds that admit a value the target's own field refuses (so no design the
-    search returns can be one the loader would not accept), or too many decades."""
-    kind, name, quantity = target.split(".")
-    if kind == "disk":
-        if lower < 0.0 or upper > length:
-            raise item.error("lower" if lower < 0.0 else "upper",
-                             f"disk positions lie on the shaft, 0 to {length:g} m; got "
-                             f"[{lower:g}, {upper:g}]")
-        return
-    plain_support_k = kind == "support" and quantity == "k" and name not in tabulated
-    if plain_support_k and lower <= 0.0:
-        raise item.error("lower", f"support stiffness to ground must be > 0 N/m, got {lower:g}")
-    if lower < 0.0:
-        unit = {"k": "N/m", "c": "N s/m", "mass": "kg"}[quantity]
-        raise item.error("lower", f"{quantity} must be >= 0 {unit}, got {lower:g}")
-    if lower > 0.0 and upper / lower > 10.0 ** BOUND_DECADES:
-        raise item.error("upper", f"[{lower:g}, {upper:g}] spans more than {BOUND_DECADES} "
-                                  "decades; narrow the bounds to the values a design can "
-                                  "have")
 
 
 def _stability(body, file: str) -> float:

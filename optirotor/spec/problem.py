@@ -156,6 +156,16 @@ class Bearing:
     (W = 0, by the table's ``outside`` rule; a "refuse" table that does not reach 0 gives
     its lowest speed's values): what static loads and the supported-rotor check use.
     None: constant coefficients."""
+    written: tuple[tuple[tuple[float, float], tuple[float, float]],
+                   tuple[tuple[float, float], tuple[float, float]]] | None = \
+        field(default=None, compare=False, repr=False)
+    """(stiffness, damping) as the problem gives them, kept once a design scale
+    (``bearing.NAME.k_scale`` or ``c_scale``,
+    :func:`~optirotor.optimize.design.set_value`) has been set: every scale multiplies
+    these, so it is relative to the problem as written and setting it again replaces it.
+    None: no scale set. Not compared: bearings with equal coefficients are equal."""
+    scales: tuple[float, float] = field(default=(1.0, 1.0), compare=False, repr=False)
+    """(k_scale, c_scale) applied to ``written`` (1: as written)."""
 
 
 @dataclass(frozen=True)

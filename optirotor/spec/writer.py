@@ -1,12 +1,15 @@
 """Write design values back into the text of a TOML problem file.
 
 :func:`with_values` edits only the lines that hold the design-variable targets (target names
-``support.NAME.k|mass|c``, ``bearing.NAME.k|c``, ``disk.NAME.position``); comments, order,
-spacing and every other table stay as written, and ``[optimize]`` is kept so the file can be
-optimised again. A small scanner finds the ``[[support]]``, ``[[bearing]]`` and
-``[[rotor.disk]]`` tables in either form TOML allows (a ``[[...]]`` header per table, or an
-inline array ``support = [{ name = "S1", ... }, ...]``, also as ``disk = [...]`` under
-``[rotor]`` or ``rotor.disk = [...]``); ``tomllib`` checks the result reads back as intended.
+``support.NAME.k|mass|c``, ``bearing.NAME.k|c|kxx|kyy|cxx|cyy|k_scale|c_scale``,
+``disk.NAME.position``; :mod:`optirotor.spec.targets`); comments, order, spacing and every
+other table stay as written, and ``[optimize]`` is kept so the file can be optimised again.
+A scale is written as the coefficients it gives: each of the bearing's ``k``, ``kxx``,
+``kxy``, ``kyx``, ``kyy`` lines (``c...`` for ``c_scale``) multiplied by it. A small
+scanner finds the ``[[support]]``, ``[[bearing]]`` and ``[[rotor.disk]]`` tables in either
+form TOML allows (a ``[[...]]`` header per table, or an inline array ``support = [{ name =
+"S1", ... }, ...]``, also as ``disk = [...]`` under ``[rotor]`` or ``rotor.disk = [...]``);
+``tomllib`` checks the result reads back as intended.
 """
 
 from __future__ import annotations
@@ -17,10 +20,10 @@ import re
 import tomllib
 from dataclasses import dataclass
 
+from optirotor.spec.targets import DIRECT, QUANTITIES, SCALES
+
 ARRAYS = {"support": ("support",), "bearing": ("bearing",), "disk": ("rotor", "disk")}
 """The array of tables each target kind lives in."""
-QUANTITIES = {"support": ("k", "mass", "c"), "bearing": ("k", "c"), "disk": ("position",)}
-"""The quantities each kind offers as a design variable (as the loader's ``_optimize``)."""
 ABSENT_MEANS_ZERO = ("mass", "c")
 """Keys the loader defaults to 0 when absent; written as a new line when set."""
 COMMENT = "# optimised by optirotor: {target} {old!r} -> {new!r}"
@@ -38,6 +41,22 @@ class _Statement:
     """"[" or "[[" for a table header, "" for a key/value pair."""
 
 
+@dataclass(frozen=True)
+class _Edit:
+    """One key a target sets: its value before and after."""
+
+    key: str
+    old: float
+    new: float
+    label: str
+    """What the note names (the target, and for a scale the factor and the key)."""
+    rename: str | None = None
+    """The key whose line this one takes over (``k`` when ``kxx`` is set on a bearing
+    written with an isotropic ``k``), or None."""
+    companion: tuple[str, float] | None = None
+    """The other direct term, written with it when ``key`` is new or renamed."""
+
+
 def with_values(text: str, values: dict[str, float], file: str = "") -> str:
     """The problem text with each design-variable target set to its new value.
 
@@ -49,7 +68,10 @@ def with_values(text: str, values: dict[str, float], file: str = "") -> str:
         New value of each target, e.g. ``{"support.S1.k": 2.0e8}`` (SI). A support's or
         bearing's ``k`` (``c``) written as ``kxx``/``kyy`` (``cxx``/``cyy``) sets both direct
         terms, which must be equal; cross terms are left as they are. A ``mass`` or ``c``
-        the table leaves out (0) is written as a new line after the table's ``name``.
+        the table leaves out (0) is written as a new line after the table's ``name``. A
+        bearing's ``kxx`` (``kyy``, ``cxx``, ``cyy``) on a table written with ``k`` turns
+        that line into ``kxx`` and adds ``kyy`` with the old value. A ``k_scale``
+        (``c_scale``) multiplies every stiffness (damping) key the table gives.
     file : str
         Name of the file, for messages.
 
@@ -94,17 +116,21 @@ def with_values(text: str, values: dict[str, float], file: str = "") -> str:
         inline = _inline_array(statements, ARRAYS[kind])
         body = None if inline is not None else \
             _body(statements, ARRAYS[kind], index, len(_entries(data, kind)), target, where)
-        for key, old in _keys(entry, kind, quantity, target, where):
-            if old == new:
+        for edit in _edits(entry, kind, quantity, new, target, where):
+            if edit.old == edit.new:
                 continue
-            note = COMMENT.format(target=target, old=float(old), new=new)
+            note = COMMENT.format(target=edit.label, old=float(edit.old), new=edit.new)
             if inline is not None:
-                _set_inline(lines, above, inline, index, key, note, new, target, where)
-            elif key in body:
-                _replace(lines, above, body[key], key, note, new, target, where)
+                _set_inline(lines, above, inline, index, edit, note, target, where)
+            elif edit.rename is not None:
+                _rename(lines, above, below, body[edit.rename], edit, note, target, where)
+            elif edit.key in body:
+                _replace(lines, above, body[edit.key], edit.key, note, edit.new, target, where)
             else:
-                _insert(lines, below, body.get("name"), key, note, new, target, where)
-            _entries(expected, kind)[index][key] = new
+                _insert(lines, below, body.get("name"), edit, note, target, where)
+            table = _entries(expected, kind)[index]
+            table.pop(edit.rename, None)
+            table.update([(edit.key, edit.new), *([edit.companion] if edit.companion else [])])
     result = "\n".join(_with_inserted(lines, above, below))
     if tomllib.loads(result) != expected:
         raise ValueError(f"{where}: the edited text does not read back as intended; write "
@@ -148,6 +174,41 @@ def _entry(data: dict, kind: str, name: str, target: str, where: str) -> tuple[i
     return found[0], entries[found[0]]
 
 
+def _edits(entry: dict, kind: str, quantity: str, new: float, target: str,
+           where: str) -> list[_Edit]:
+    """The keys the target sets to ``new`` (:class:`_Edit`), following the loader's
+    spellings."""
+    if kind == "bearing" and quantity in SCALES:
+        symbol = SCALES[quantity]
+        keys = [k for k in (symbol, *(symbol + s for s in ("xx", "xy", "yx", "yy")))
+                if k in entry]
+        return [_Edit(key, old, float(old) * new, f"{target} = {new!r}, {key}")
+                for key, old in ((key, _number(entry, key, None, target, where))
+                                 for key in keys)]
+    if kind == "bearing" and quantity in DIRECT:
+        symbol, axis = DIRECT[quantity]
+        other = symbol + ("yy" if axis == 0 else "xx")
+        if quantity in entry:
+            return [_Edit(quantity, _number(entry, quantity, None, target, where), new,
+                          target)]
+        if symbol in entry:  # an isotropic k: kxx takes its line, kyy keeps its value
+            old = _number(entry, symbol, None, target, where)
+            return [_Edit(quantity, old, new, f"{target} ({symbol} split into {quantity} "
+                          f"and {other})", symbol, (other, old))]
+        return [_Edit(quantity, 0.0, new, target, None, (other, 0.0))]  # c left out: 0
+    return [_Edit(key, old, new, target) for key, old in _keys(entry, kind, quantity, target,
+                                                               where)]
+
+
+def _number(entry: dict, key: str, default: float | None, target: str, where: str) -> float:
+    """The number the table gives ``key`` (``default`` when absent; None: required)."""
+    old = entry.get(key, default)
+    if isinstance(old, bool) or not isinstance(old, int | float):
+        what = "is missing" if old is None else f"is {old!r}, not a number"
+        raise ValueError(f"{where}: target {target!r}: '{key}' {what}")
+    return old
+
+
 def _keys(entry: dict, kind: str, quantity: str, target: str,
           where: str) -> list[tuple[str, float]]:
     """(key, old value) of every key the target sets, following the loader's spellings."""
@@ -164,14 +225,8 @@ def _keys(entry: dict, kind: str, quantity: str, target: str,
                                  f"{entry.get(xx)} and {yy} = {entry.get(yy)}; an anisotropic "
                                  "value has no single design value (make them equal or write "
                                  f"'{quantity}')")
-    pairs = []
-    for key in keys:
-        old = entry.get(key, 0.0 if key in absent_zero else None)
-        if isinstance(old, bool) or not isinstance(old, int | float):
-            what = "is missing" if old is None else f"is {old!r}, not a number"
-            raise ValueError(f"{where}: target {target!r}: '{key}' {what}")
-        pairs.append((key, old))
-    return pairs
+    return [(key, _number(entry, key, 0.0 if key in absent_zero else None, target, where))
+            for key in keys]
 
 
 def _body(statements: list[_Statement], array: tuple[str, ...], index: int, count: int,
@@ -205,10 +260,10 @@ def _inline_array(statements: list[_Statement], array: tuple[str, ...]) -> _Stat
 
 
 def _set_inline(lines: list[str], above: dict[int, list[str]], statement: _Statement,
-                index: int, key: str, note: str, new: float, target: str, where: str) -> None:
-    """Set ``key`` of the ``index``-th inline table of the array ``statement`` writes: the
-    value replaced in place, or ``, key = value`` added before the table's ``}``; the note
-    goes above the statement."""
+                index: int, edit: _Edit, note: str, target: str, where: str) -> None:
+    """Set ``edit.key`` of the ``index``-th inline table of the array ``statement`` writes:
+    the value replaced in place (a renamed pair rewritten with its companion after it), or
+    ``, key = value`` added before the table's ``}``; the note goes above the statement."""
     chunk = "\n".join(lines[statement.first:statement.last + 1])
     tables = _inline_tables(chunk)
     if index >= len(tables):
@@ -216,12 +271,16 @@ def _set_inline(lines: list[str], above: dict[int, list[str]], statement: _State
                          f"of the array on line {statement.first + 1}")
     start, end = tables[index]
     pairs = _inline_pairs(chunk, start, end)
-    if key in pairs:
-        first, last = pairs[key]
-        chunk = chunk[:first] + repr(new) + chunk[last:]
+    companion = f", {edit.companion[0]} = {edit.companion[1]!r}" if edit.companion else ""
+    if edit.rename is not None:
+        key_first, _, last = pairs[edit.rename]
+        chunk = chunk[:key_first] + f"{edit.key} = {edit.new!r}{companion}" + chunk[last:]
+    elif edit.key in pairs:
+        _, first, last = pairs[edit.key]
+        chunk = chunk[:first] + repr(edit.new) + chunk[last:]
     else:
         last = len(chunk[:end - 1].rstrip())  # the last value's end; "}" at end - 1
-        chunk = chunk[:last] + f", {key} = {new!r}" + chunk[last:]
+        chunk = chunk[:last] + f", {edit.key} = {edit.new!r}{companion}" + chunk[last:]
     edited = chunk.split("\n")
     if len(edited) != statement.last - statement.first + 1:
         raise ValueError(f"{where}: target {target!r}: cannot edit the inline table on line "
@@ -257,8 +316,9 @@ def _inline_tables(chunk: str) -> list[tuple[int, int]]:
     return tables
 
 
-def _inline_pairs(chunk: str, start: int, end: int) -> dict[str, tuple[int, int]]:
-    """[first, last) of the value of each plain key of the inline table ``chunk[start:end]``."""
+def _inline_pairs(chunk: str, start: int, end: int) -> dict[str, tuple[int, int, int]]:
+    """(key start, first, last) of each plain key of the inline table ``chunk[start:end]``:
+    [first, last) is its value, [key start, last) the whole pair."""
     pairs, j, depth, begin = {}, start + 1, 0, start + 1
     while j < end:
         char = chunk[j]
@@ -278,7 +338,8 @@ def _inline_pairs(chunk: str, start: int, end: int) -> dict[str, tuple[int, int]
             if path is not None and len(path) == 1:
                 value = part[equals + 1:]
                 first = begin + equals + 1 + (len(value) - len(value.lstrip()))
-                pairs[path[0]] = (first, begin + equals + 1 + len(value.rstrip()))
+                key_first = begin + len(part) - len(part.lstrip())
+                pairs[path[0]] = (key_first, first, begin + equals + 1 + len(value.rstrip()))
             begin = j + 1
         j += 1
     return pairs
@@ -294,15 +355,33 @@ def _replace(lines: list[str], above: dict[int, list[str]], statement: _Statemen
     above.setdefault(statement.first, []).append(match.group(1) + note + _cr(line))
 
 
-def _insert(lines: list[str], below: dict[int, list[str]], name: _Statement | None, key: str,
-            note: str, new: float, target: str, where: str) -> None:
+def _rename(lines: list[str], above: dict[int, list[str]], below: dict[int, list[str]],
+            statement: _Statement, edit: _Edit, note: str, target: str, where: str) -> None:
+    """The line of ``edit.rename`` rewritten as ``edit.key = new`` (its comment kept), with
+    the companion key on a new line under it."""
+    line = lines[statement.first]
+    match = re.match(r"(\s*)([^=]*=\s*)([^\s#]+)", line)
+    if statement.last != statement.first or match is None:
+        raise ValueError(f"{where}: target {target!r}: cannot edit the '{edit.rename}' line "
+                         f"{line!r}")
+    indent = match.group(1)
+    lines[statement.first] = f"{indent}{edit.key} = {edit.new!r}{line[match.end():]}"
+    above.setdefault(statement.first, []).append(indent + note + _cr(line))
+    key, value = edit.companion
+    below.setdefault(statement.first, []).append(f"{indent}{key} = {value!r}{_cr(line)}")
+
+
+def _insert(lines: list[str], below: dict[int, list[str]], name: _Statement | None,
+            edit: _Edit, note: str, target: str, where: str) -> None:
     if name is None:
         raise ValueError(f"{where}: target {target!r}: the table has no name = ... line to "
-                         f"write '{key}' after")
+                         f"write '{edit.key}' after")
     line = lines[name.last]
     indent = re.match(r"\s*", lines[name.first]).group(0)
+    added = [(edit.key, edit.new), *([edit.companion] if edit.companion else [])]
     below.setdefault(name.last, []).extend(
-        [indent + note + _cr(line), f"{indent}{key} = {new!r}{_cr(line)}"])
+        [indent + note + _cr(line), *(f"{indent}{key} = {value!r}{_cr(line)}"
+                                      for key, value in added)])
 
 
 def _cr(line: str) -> str:

@@ -13,6 +13,8 @@ from conftest import ROOT
 import optirotor
 from optirotor import plotting
 
+pytestmark = pytest.mark.figures  # pages and figures: the native kernel only (.ci/run)
+
 EXPLORE = ROOT / "problems" / "jeffcott_explore.toml"
 MASS, STIFFNESS = "support.S1.mass", "support.S1.k"
 

@@ -210,6 +210,7 @@ def test_debug_prints_the_traceback_of_the_error(tmp_path):
 MARKUP = ("<script", "<img src=x", "<b onmouseover", "\"><img")
 
 
+@pytest.mark.figures
 @pytest.mark.parametrize("source", ["xss_support_name.toml", "report_crafted_result_xss.json"])
 def test_the_report_shows_markup_from_its_input_as_text(source, tmp_path):
     # names with <script> and onerror= in a problem file; a result file with markup in
@@ -232,6 +233,7 @@ def test_the_report_shows_markup_from_its_input_as_text(source, tmp_path):
             "&lt;img src=x onerror=alert") in page
 
 
+@pytest.mark.figures
 def test_a_dollar_in_a_name_is_text_in_the_figures(tmp_path):
     # "d$^$" and "$\frac{1}{$" were parsed as mathtext: the report failed with exit 3
     out = tmp_path / "r.html"
@@ -240,6 +242,7 @@ def test_a_dollar_in_a_name_is_text_in_the_figures(tmp_path):
     assert out.read_text().count("src='data:image/png;base64,") >= 3
 
 
+@pytest.mark.figures
 def test_a_problem_name_never_leads_written_figures_out_of_their_folder(tmp_path):
     # name = "../../escaped/pwn": explore --figures wrote PNGs two folders up
     figures = tmp_path / "a" / "b" / "figs"

@@ -15,6 +15,8 @@ from optirotor.optimize.driver import optimize
 from optirotor.reporting.html import write_report
 from optirotor.results.optimization import save
 
+pytestmark = pytest.mark.figures  # pages and figures: the native kernel only (.ci/run)
+
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 PROBE = """<script>window.addEventListener('load', () => { const im = [...document.images];
 document.title = 'images=' + im.length + ' broken=' +

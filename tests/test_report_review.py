@@ -25,6 +25,8 @@ from optirotor.reporting.statics import (
     two_bearing_reactions_n,
 )
 
+pytestmark = pytest.mark.figures  # pages and figures: the native kernel only (.ci/run)
+
 STEEL_RHO = 7810.0
 
 

@@ -98,6 +98,7 @@ def test_a_tampered_optimisation_directory_is_refused_naming_the_field(tmp_path)
     assert "variables[0].after: must be a finite number, not a string" in run.stderr
 
 
+@pytest.mark.figures
 def test_report_takes_the_problem_of_a_result_file(tmp_path):
     # a result JSON alone has no speed unit or input data; --problem gives them, and a
     # problem of another rotor is refused

@@ -27,6 +27,8 @@ from optirotor.reporting.html import build_report, load_source, write_report
 from optirotor.reporting.support_fit import SECTION, support_fit_figures
 from optirotor.supports.realisation import dynamic_stiffness_error
 
+pytestmark = pytest.mark.figures  # pages and figures: the native kernel only (.ci/run)
+
 FREQUENCY_HZ = np.arange(0.0, 250.5, 0.5)
 PROBLEM = 'name = "realised_support"\n' + LIGHT_JEFFCOTT + """
 [[support]]

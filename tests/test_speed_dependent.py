@@ -257,6 +257,30 @@ def test_a_critical_the_seeds_miss_is_found_by_the_scan(monkeypatch):
     assert scans and found == pytest.approx(every, rel=1e-8)
 
 
+@pytest.mark.parametrize("case", ["stiffening", "golden"])
+def test_a_count_from_below_is_the_full_calls_lowest_modes(case):
+    """ForwardModes counted from below classifies the roots from the lowest up, each vector
+    by inverse iteration on the pencil at its eigenvalue, until three forward modes lie
+    above 1X: those modes are the full call's lowest (eigenvalues of the same matrix by
+    another LAPACK driver: 1e-9 relative; fractions to 1e-6, the inverse iteration's
+    residue after three steps being far below), and so is the count below 1X."""
+    from optirotor.methods.forward import ABOVE_1X, ForwardModes
+
+    model = _golden()[1] if case == "golden" else optirotor.assemble(problem_from_dict(
+        _rotor(_bearings(STIFFENING, [0.0, 40.0, 80.0, 120.0])), "<t>"))
+    modes = ForwardModes(model)
+    for speed in np.linspace(0.0, model.problem.analysis.speed_range_hz[1], 7):
+        lowest = modes(speed)
+        modes.COUNT_FROM_TOP = True  # the full call
+        full = modes(speed)
+        modes.COUNT_FROM_TOP = False
+        n = len(lowest[0])
+        assert np.sum(lowest[0] > speed) == min(ABOVE_1X, np.sum(full[0] > speed))
+        np.testing.assert_allclose(lowest[0], full[0][:n], rtol=1e-9)
+        np.testing.assert_allclose(lowest[1], full[1][:n], rtol=1e-6, atol=1e-9)
+        np.testing.assert_allclose(lowest[2], full[2][:n], atol=1e-6)
+
+
 def test_ross_unbalance_response():
     """ROSS run_unbalance_response at 20 Hz (below the table), 50 and 150 Hz (between
     table points) and 100 Hz (a table point), at the disks, journals and the pedestal."""

@@ -17,10 +17,23 @@ import scipy.linalg
 
 from optirotor.methods.isotropic import forward, plane_of
 from optirotor.methods.statespace import OVERDAMPED_TOLERANCE, StateSpace
-from optirotor.methods.whirl import forward_dominant, whirl_fractions
+from optirotor.methods.whirl import (
+    clusters,
+    forward_dominant,
+    forward_fraction,
+    inverse_iteration,
+    whirl_fractions,
+)
 from optirotor.model.assembly import RotorModel
 
 TWO_PI = 2.0 * math.pi
+ABOVE_1X = 3
+"""Forward modes above 1X a count from below returns (:meth:`ForwardModes._lowest`): the
+scans read the ranks next to the count (the count's, one less, and, at a neighbouring
+grid speed or a multiple root, up to two more)."""
+LOWEST_STEPS = 3
+"""Inverse-iteration steps per root from the generic start (each shrinks the other modes'
+share by |error of the root| / their gap: after three, rounding)."""
 
 
 class ForwardModes:
@@ -60,12 +73,55 @@ class ForwardModes:
             return (values.imag / TWO_PI, -TWO_PI * values.real / values.imag,
                     np.ones(len(values)))
         state = self._state(speed_hz)
+        if not self.COUNT_FROM_TOP:
+            lowest = self._lowest(state, TWO_PI * speed_hz)
+            if lowest is not None:
+                return lowest
         roots = state.roots(TWO_PI * speed_hz)
         _, fraction = whirl_fractions(roots.eigenvalues, roots.vectors, self.x_rows,
                                       self.y_rows, state.pencil(TWO_PI * speed_hz))
         is_forward = forward_dominant(fraction)
         values = roots.eigenvalues[is_forward]
         return values.imag / TWO_PI, -TWO_PI * values.real / values.imag, fraction[is_forward]
+
+    def _lowest(self, state: StateSpace, w: float
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """:meth:`__call__` up to the :data:`ABOVE_1X` th forward mode above 1X: the
+        eigenvalues alone (a third of the cost of the vectors), and the vector of each root
+        from the lowest up, until that many forward ones lie above 1X, by inverse iteration
+        on the quadratic pencil at the root (what :func:`whirl_fractions` refines with; a
+        root's own vector to ~|error of the root| / gap). The counts below 1X and the ranks
+        next to it, all the scans read of a model counted from below, are the full
+        call's. None where two of those roots form a cluster (a double root needs its
+        basis rotated: the full call)."""
+        values = scipy.linalg.eigvals(state.S0 + w * state.S1, check_finite=False)
+        values = values[values.imag > OVERDAMPED_TOLERANCE * np.abs(values)]
+        values = values[np.argsort(values.imag)]
+        pencil = state.pencil(w)
+        start = self._start(len(self.model.M))
+        kept, fractions, above = [], [], 0
+        for k, value in enumerate(values):
+            if k + 1 < len(values) and clusters(values[k:k + 2])[0] == (0, 2):
+                return None
+            vector = inverse_iteration(pencil(value), start, LOWEST_STEPS)
+            if vector is None:
+                return None
+            fraction = forward_fraction(vector[self.x_rows, None], vector[self.y_rows, None])[0]
+            if forward_dominant(fraction):
+                kept.append(value)
+                fractions.append(fraction)
+                above += value.imag > w
+                if above == ABOVE_1X:
+                    break
+        kept = np.array(kept, dtype=complex)
+        return kept.imag / TWO_PI, -TWO_PI * kept.real / kept.imag, np.array(fractions)
+
+    def _start(self, n: int) -> np.ndarray:
+        """A fixed generic start vector for :meth:`_lowest`'s inverse iterations."""
+        if getattr(self, "_start_vector", None) is None or len(self._start_vector) != n:
+            rng = np.random.default_rng(0)
+            self._start_vector = rng.standard_normal(n) + 1j * rng.standard_normal(n)
+        return self._start_vector
 
     def nearest_with_slope(self, speed_hz: float, shape: np.ndarray | None = None
                            ) -> tuple[float, float, float, float] | None:

@@ -17,6 +17,8 @@ import pytest
 from optirotor.spec.errors import ProblemError
 from optirotor.spec.loader import load_problem
 
+pytestmark = pytest.mark.io  # input, output, what is printed: the native kernel only (.ci/run)
+
 DISK_GEOMETRY = 'width = 0.07\nouter_diameter = 0.28\ninner_diameter = 0.04\nmaterial = "steel"\n'
 ANALYSIS = "[analysis]\nspeed_range_hz = [0.0, 100.0]\nspeed_step_hz = 0.5\n"
 

@@ -8,6 +8,8 @@ import re
 import pytest
 from conftest import ROOT
 
+pytestmark = pytest.mark.io  # input, output, what is printed: the native kernel only (.ci/run)
+
 PAGES = [ROOT / "README.md", ROOT / "CHANGELOG.md"] + sorted((ROOT / "docs").glob("*.md"))
 OUTSIDE = re.compile(r"CONTRACT\.md|DESIGN\.md|STYLE\.md|\.\./shared|\bpitfall \d|\bissue \d+"
                      r"|\bthis release\b|\blast release\b|\breviewers?\b|\bsessions?\b",

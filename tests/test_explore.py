@@ -21,6 +21,8 @@ from conftest import ROOT
 import optirotor
 from optirotor.exploration.samples import design_points
 
+pytestmark = pytest.mark.io  # input, output, what is printed: the native kernel only (.ci/run)
+
 DESIGN = ROOT / "problems" / "jeffcott_design.toml"
 EXPLORE = ROOT / "problems" / "jeffcott_explore.toml"
 

@@ -27,6 +27,8 @@ from optirotor.results.schema import validate
 from optirotor.spec.errors import NumericalError, ProblemError
 from optirotor.spec.loader import problem_from_dict
 
+pytestmark = pytest.mark.io  # input, output, what is printed: the native kernel only (.ci/run)
+
 SOURCES = ["jeffcott.toml", "two_disk_rotor.toml", "jeffcott_design.toml",
            "jeffcott_support_mass.toml", "aero_hp_rotor.toml", "aero_hp_rotor_design.toml"]
 VALUES = [0, -1, 0.0, -1.0, 1e-300, 1e300, -1e300, math.nan, math.inf, -math.inf, True, "",

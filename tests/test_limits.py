@@ -12,6 +12,8 @@ import optirotor
 from optirotor.cli import main
 from optirotor.optimize import driver
 
+pytestmark = pytest.mark.io  # input, output, what is printed: the native kernel only (.ci/run)
+
 DESIGN = ROOT / "problems" / "jeffcott_design.toml"
 
 

@@ -14,6 +14,8 @@ import optirotor
 from optirotor.results.analysis import AnalysisResult
 from optirotor.results.schema import OPTIMIZATION, LayoutError, validate
 
+pytestmark = pytest.mark.io  # input, output, what is printed: the native kernel only (.ci/run)
+
 COMMITTED = sorted(p for p in (ROOT / "results").rglob("*.json")
                    if json.loads(p.read_text()).get("schema") == "optirotor.result/1")
 

@@ -18,6 +18,8 @@ from optirotor.methods.csmap import critical_speed_map
 from optirotor.results.analysis import SCHEMA, AnalysisResult
 from optirotor.spec.errors import NumericalError
 
+pytestmark = pytest.mark.io  # input, output, what is printed: the native kernel only (.ci/run)
+
 JEFFCOTT = ROOT / "problems" / "jeffcott.toml"
 CONTRACT_FIELDS = {"schema", "name", "dof", "natural_frequencies_hz", "campbell",
                    "critical_speeds_hz", "unbalance_response", "bearing_forces", "checks",

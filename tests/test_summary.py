@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import pytest
 from conftest import ROOT
 
 import optirotor
 from optirotor.reporting.summary import analysis_summary
+
+pytestmark = pytest.mark.io  # input, output, what is printed: the native kernel only (.ci/run)
 
 
 def test_the_summary_of_a_checks_only_analysis_says_what_it_skipped():

@@ -14,6 +14,8 @@ from optirotor import load_problem
 from optirotor.spec.errors import ProblemError
 from optirotor.spec.writer import with_values
 
+pytestmark = pytest.mark.io  # input, output, what is printed: the native kernel only (.ci/run)
+
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 MARK = "# optimised by optirotor:"
 VALUE_LINE = re.compile(r"(\s*[^=]*=\s*)([^\s#]+)(.*)")

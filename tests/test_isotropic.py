@@ -19,7 +19,7 @@ from conftest import ROOT
 import optirotor
 from optirotor.methods import tabulated_critical
 from optirotor.methods.critical import scan_critical_speeds
-from optirotor.methods.forward import ForwardModes
+from optirotor.methods.forward import ABOVE_1X, ForwardModes
 from optirotor.methods.isotropic import forward, plane_of, whirling
 from optirotor.methods.reduction import PlaneReducedModel
 from optirotor.methods.statespace import StateSpace
@@ -189,7 +189,12 @@ def test_forward_modes_in_complex_coordinates_are_the_two_plane_ones(name, monke
     real = ForwardModes(model)
     assert real.plane is None
     for speed, (f, log_dec, fraction) in zip(speeds, ours, strict=True):
+        # the two-plane count from below stops at the ABOVE_1X-th forward mode above 1X
+        # (the full list where a double root needs the full call, as at rest)
         expected = real(speed)
+        n = len(expected[0])
+        assert n == len(f) or np.sum(expected[0] > speed) == ABOVE_1X
+        f, log_dec, fraction = f[:n], log_dec[:n], fraction[:n]
         np.testing.assert_allclose(f, expected[0], rtol=1e-6 if speed == 0.0 else 1e-7)
         np.testing.assert_allclose(fraction, expected[2], atol=1e-9)
         if speed > 0.0:

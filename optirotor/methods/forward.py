@@ -65,7 +65,9 @@ class ForwardModes:
         return StateSpace(self.model.at_frequency(speed_hz), self.damped)
 
     def __call__(self, speed_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(damped frequencies Hz, log decrements, forward fractions) of forward modes."""
+        """(damped frequencies Hz, log decrements, forward fractions) of forward modes,
+        ascending: all of them in complex coordinates or counted from the top; counted
+        from below, those up to the :data:`ABOVE_1X` th above 1X (:meth:`_lowest`)."""
         self.evaluations += 1
         if self.plane is not None:
             values = forward(scipy.linalg.eigvals(

@@ -1,0 +1,92 @@
+"""The industrial rotor's analysis, stage by stage, in one run.
+
+    python benchmarks/bench_industrial.py
+
+problems/compressor_tilting_pad.toml (216 lateral dofs, anisotropic tilting-pad bearings
+and seals given against speed, so every speed is a model of its own): the wall time of
+each stage of the full ``analyze`` (from its progress callback), of the checks-only
+analysis (what ``check`` and the optimiser's verification run), and of the critical-speed
+search by its fast route (secants from the seeds at rest, verified by counts) against the
+count-verified scan, with the criticals both give; the cost of one dense eigen-solve of
+the state matrix (with and without vectors) for scale. One BLAS thread; the committed
+output is results/benchmark_industrial.txt. The machine is shared: read the ratios.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import time
+from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+import scipy.linalg  # noqa: E402
+
+import optirotor  # noqa: E402
+from optirotor.methods.critical import critical_speeds, scan_critical_speeds  # noqa: E402
+from optirotor.methods.statespace import StateSpace  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+PROBLEM = ROOT / "problems" / "compressor_tilting_pad.toml"
+
+
+def timed(function):
+    start = time.perf_counter()
+    value = function()
+    return value, time.perf_counter() - start
+
+
+def stages(problem) -> tuple[list[tuple[str, float]], float]:
+    """(stage, seconds) of the full analysis in order, and its total."""
+    marks = []
+    _, total = timed(lambda: optirotor.analyze(
+        problem, progress=lambda stage: marks.append((stage, time.perf_counter()))))
+    end = marks[0][1] + total if marks else 0.0
+    ends = [t for _, t in marks[1:]] + [end]
+    return [(name, stop - start) for (name, start), stop in zip(marks, ends, strict=True)], total
+
+
+def main() -> None:
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
+                            capture_output=True, text=True).stdout.strip() or "unknown"
+    problem = optirotor.load_problem(PROBLEM)
+    model = optirotor.assemble(problem)
+    settings = problem.analysis
+    lateral = model.dofs.size
+    print("# bench_industrial (`python benchmarks/bench_industrial.py`)")
+    print(f"optirotor {optirotor.__version__} at {commit}, {time.strftime('%Y-%m-%d')}, "
+          f"{os.cpu_count()} cores, one BLAS thread, one run of each")
+    print(f"problem: {PROBLEM.relative_to(ROOT)}, {lateral} dofs, "
+          f"{len(problem.bearings)} bearings and {len(problem.seals)} seals given against "
+          f"speed, {len(settings.campbell_speeds_hz)} Campbell speeds")
+    state = StateSpace(model.at_frequency(100.0))
+    S = state.S0 + 2 * np.pi * 100.0 * state.S1
+    _, eig_s = timed(lambda: scipy.linalg.eig(S, check_finite=False))
+    _, eigvals_s = timed(lambda: scipy.linalg.eigvals(S, check_finite=False))
+    print(f"one dense eigen-solve of the {S.shape[0]}-state matrix: {eig_s:.3f} s with "
+          f"vectors, {eigvals_s:.3f} s eigenvalues alone")
+    print()
+    rows, total = stages(problem)
+    print("| stage of the full analyze | s | share |")
+    print("|---|---|---|")
+    for name, seconds in rows:
+        print(f"| {name} | {seconds:.2f} | {100 * seconds / total:.0f} % |")
+    print(f"| whole analyze | {total:.2f} | 100 % |")
+    _, checks = timed(lambda: optirotor.analyze(problem, scope="checks"))
+    print(f"\nchecks-only analysis: {checks:.2f} s ({total / checks:.1f}x less than the full)")
+    args = (model, settings.speed_range_hz, settings.speed_step_hz)
+    (fast, _), fast_s = timed(lambda: critical_speeds(*args))
+    (scanned, _), scan_s = timed(lambda: scan_critical_speeds(*args))
+    a = np.array([c.speed_hz for c in fast])
+    b = np.array([c.speed_hz for c in scanned])
+    same = len(a) == len(b) and bool(np.allclose(a, b, rtol=1e-8))
+    print(f"critical speeds: fast route {fast_s:.2f} s, count-verified scan {scan_s:.2f} s: "
+          f"{scan_s / fast_s:.1f}x; criticals {np.round(a, 4).tolist()} Hz, the scan's "
+          f"{'the same' if same else np.round(b, 4).tolist()}"
+          + (f" (largest relative difference {np.max(np.abs(a / b - 1)):.1e})" if same else ""))
+
+
+if __name__ == "__main__":
+    main()

@@ -5,8 +5,9 @@ speeds): a Newton iteration from the undamped ones, verified by counting the for
 below 1X, else the crossing scan of :mod:`optirotor.methods.scan` on
 :class:`~optirotor.methods.forward.ForwardModes`; with tabulated supports the reduced scan
 of :mod:`optirotor.methods.tabulated_critical`; with bearings or seals given against speed
-(no single matrix pencil: neither the undamped seeds nor a reduction hold at every speed)
-the crossing scan on the model evaluated at each speed. The undamped ones
+(no single matrix pencil: the undamped seeds hold at rest only) secant iterations on the
+model evaluated at each speed from those seeds, verified by the same counts, else the
+crossing scan on the model evaluated at each speed. The undamped ones
 (:func:`undamped_critical_speeds`): one solve of the synchronous pencil, the seeds of the
 damped search and the curves of the critical speed map.
 
@@ -58,7 +59,9 @@ def critical_speeds(model: RotorModel, range_hz: tuple[float, float], step_hz: f
     below 1X, counted at both ends of the range and between consecutive criticals, must
     equal what the crossings found imply. Any disagreement, or a Newton failure, hands the
     whole range to :func:`scan_critical_speeds`, so nothing is missed silently. A model
-    whose bearings or seals depend on speed has no pencil to seed from: it is scanned.
+    whose bearings or seals depend on speed has no pencil that holds at every speed: its
+    seeds at rest start secant iterations instead, verified the same way
+    (:func:`_speed_dependent_critical_speeds`).
 
     Examples
     --------
@@ -77,17 +80,36 @@ def critical_speeds(model: RotorModel, range_hz: tuple[float, float], step_hz: f
                                                                   damped)
     modes = ForwardModes(model, damped)
     undamped = modes if not damped else ForwardModes(model, damped=False)
-    lo, hi = range_hz
-    seeds = [s for s in undamped_critical_speeds(model, 2.0 * hi + 1.0, real_tolerance=0.2)
-             if s >= 0.5 * lo]
-    found: list[CriticalSpeed] = []
-    directions: list[int] = []
-    for seed in seeds:
+    hi = range_hz[1]
+
+    def refine(seed: float):
         # the Newton follows the seed's own mode (its undamped shape at the seed, where its
         # frequency is 1X to rounding), not whichever is nearest 1X
-        refined = _newton(modes, seed, hi, undamped.nearest_shape(seed))
+        return _newton(modes, seed, hi, undamped.nearest_shape(seed))
+
+    found = _verified(model, modes, range_hz, refine)
+    return (found, []) if found is not None else scan_critical_speeds(model, range_hz,
+                                                                      step_hz, damped)
+
+
+def _verified(model: RotorModel, modes: ForwardModes, range_hz: tuple[float, float],
+              refine) -> list[CriticalSpeed] | None:
+    """The criticals in ``range_hz`` that ``refine`` reaches from each undamped critical
+    below twice the range's top (seeds from half its bottom), ascending, once verified by
+    the counts of forward modes below 1X (:func:`_counts_agree`); None when a refinement
+    fails or the counts disagree (the caller's scan decides). ``refine(seed)``:
+    (critical, direction), None on failure, or False for a seed that leads outside."""
+    lo, hi = range_hz
+    found: list[CriticalSpeed] = []
+    directions: list[int] = []
+    for seed in undamped_critical_speeds(model, 2.0 * hi + 1.0, real_tolerance=0.2):
+        if seed < 0.5 * lo:
+            continue
+        refined = refine(seed)
         if refined is None:
-            return scan_critical_speeds(model, range_hz, step_hz, damped)
+            return None
+        if refined is False:
+            continue
         critical, direction = refined
         if lo <= critical.speed_hz <= hi and not any(
                 abs(critical.speed_hz - c.speed_hz) <= 1e-8 * hi for c in found):
@@ -96,9 +118,7 @@ def critical_speeds(model: RotorModel, range_hz: tuple[float, float], step_hz: f
     order = np.argsort([c.speed_hz for c in found])
     found = [found[i] for i in order]
     directions = [directions[i] for i in order]
-    if not _counts_agree(modes, found, directions, lo, hi):
-        return scan_critical_speeds(model, range_hz, step_hz, damped)
-    return found, []
+    return found if _counts_agree(modes, found, directions, lo, hi) else None
 
 
 SECANT_ITERATIONS = 12
@@ -120,32 +140,18 @@ def _speed_dependent_critical_speeds(model: RotorModel, range_hz: tuple[float, f
     that does not settle, hands the range to the count-verified scan."""
     modes = ForwardModes(model, damped)
     undamped = modes if not damped else ForwardModes(model, damped=False)
-    lo, hi = range_hz
-    found: list[CriticalSpeed] = []
-    directions: list[int] = []
-    for seed in undamped_critical_speeds(model, 2.0 * hi + 1.0, real_tolerance=0.2):
-        if seed < 0.5 * lo:
-            continue
+    hi = range_hz[1]
+
+    def refine(seed: float):
         try:
             shape = undamped.nearest_shape(seed)
         except ProblemError:  # the seed lies outside a "refuse" table: outside the range
-            continue
-        refined = None if shape is None else _secant(modes, seed, hi, shape)
-        if refined is None:
-            return scan_critical_speeds(model, range_hz, step_hz, damped)
-        if refined is False:
-            continue  # settled outside the range
-        critical, direction = refined
-        if lo <= critical.speed_hz <= hi and not any(
-                abs(critical.speed_hz - c.speed_hz) <= 1e-8 * hi for c in found):
-            found.append(critical)
-            directions.append(direction)
-    order = np.argsort([c.speed_hz for c in found])
-    found = [found[i] for i in order]
-    directions = [directions[i] for i in order]
-    if not _counts_agree(modes, found, directions, lo, hi):
-        return scan_critical_speeds(model, range_hz, step_hz, damped)
-    return found, []
+            return False
+        return None if shape is None else _secant(modes, seed, hi, shape)
+
+    found = _verified(model, modes, range_hz, refine)
+    return (found, []) if found is not None else scan_critical_speeds(model, range_hz,
+                                                                      step_hz, damped)
 
 
 def _secant(modes: ForwardModes, seed: float, scale: float, shape: np.ndarray

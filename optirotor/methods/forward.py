@@ -170,16 +170,10 @@ class ForwardModes:
         or when no mode is forward."""
         if self.plane is not None:
             return None
-        self.evaluations += 1
-        state = self._state(speed_hz)
-        roots = state.roots(TWO_PI * speed_hz)
-        vectors, fraction = whirl_fractions(roots.eigenvalues, roots.vectors, self.x_rows,
-                                            self.y_rows, state.pencil(TWO_PI * speed_hz))
-        candidates = np.flatnonzero(forward_dominant(fraction))
+        values, vectors, _, candidates = self._classified(speed_hz)
         if not len(candidates):
             return None
-        k = candidates[np.argmin(np.abs(roots.eigenvalues[candidates].imag / TWO_PI
-                                        - speed_hz))]
+        k = candidates[np.argmin(np.abs(values[candidates].imag / TWO_PI - speed_hz))]
         return self._shaft(vectors[:, k])
 
     def most_like(self, speed_hz: float, shape: np.ndarray
@@ -189,18 +183,24 @@ class ForwardModes:
         shaft rows), or None when no mode is forward. One eigen-solve of the model at that
         speed, without slopes: what the secant iteration of a model whose bearings or seals
         depend on speed follows (:mod:`optirotor.methods.critical`)."""
+        values, vectors, fraction, candidates = self._classified(speed_hz)
+        if not len(candidates):
+            return None
+        k = candidates[np.argmax(mac(shape, self._shaft(vectors[:, candidates])))]
+        value = values[k]
+        return (value.imag / TWO_PI, -TWO_PI * value.real / value.imag, float(fraction[k]),
+                self._shaft(vectors[:, k]))
+
+    def _classified(self, speed_hz: float
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(roots, their vectors, forward fractions, indices of the forward ones) of the
+        model at ``speed_hz``: one eigen-solve with vectors, whirl to the planes' accuracy."""
         self.evaluations += 1
         state = self._state(speed_hz)
         roots = state.roots(TWO_PI * speed_hz)
         vectors, fraction = whirl_fractions(roots.eigenvalues, roots.vectors, self.x_rows,
                                             self.y_rows, state.pencil(TWO_PI * speed_hz))
-        candidates = np.flatnonzero(forward_dominant(fraction))
-        if not len(candidates):
-            return None
-        k = candidates[np.argmax(mac(shape, self._shaft(vectors[:, candidates])))]
-        value = roots.eigenvalues[k]
-        return (value.imag / TWO_PI, -TWO_PI * value.real / value.imag, float(fraction[k]),
-                self._shaft(vectors[:, k]))
+        return roots.eigenvalues, vectors, fraction, np.flatnonzero(forward_dominant(fraction))
 
     def _shaft(self, vectors: np.ndarray) -> np.ndarray:
         return vectors[np.r_[self.x_rows, self.y_rows]]

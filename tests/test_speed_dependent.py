@@ -281,6 +281,26 @@ def test_a_count_from_below_is_the_full_calls_lowest_modes(case):
         np.testing.assert_allclose(lowest[2], full[2][:n], atol=1e-6)
 
 
+@pytest.mark.parametrize("case", ["stiffening", "golden"])
+def test_the_mode_a_secant_follows_is_the_full_solves(case, monkeypatch):
+    """The shape a seed's iteration follows and the mode most like it at each step come
+    from the roots near 1X alone (eigenvalues, vectors by inverse iteration): the same
+    mode as from the full eigen-solve with vectors (MAC 1 to 1e-9, frequency to 1e-9
+    relative, as the roots of one matrix by two LAPACK drivers)."""
+    from optirotor.methods.forward import ForwardModes, mac
+
+    model = _golden()[1] if case == "golden" else optirotor.assemble(problem_from_dict(
+        _rotor(_bearings(STIFFENING, [0.0, 40.0, 80.0, 120.0])), "<t>"))
+    near, full = ForwardModes(model), ForwardModes(model)
+    monkeypatch.setattr(full, "_near", lambda *a: None)
+    for speed in np.linspace(10.0, model.problem.analysis.speed_range_hz[1], 5):
+        shape = near.nearest_shape(speed)
+        assert mac(shape, full.nearest_shape(speed)[:, None])[0] == pytest.approx(1, abs=1e-9)
+        ours, theirs = near.most_like(speed, shape), full.most_like(speed, shape)
+        assert ours[0] == pytest.approx(theirs[0], rel=1e-9)
+        assert mac(ours[3], theirs[3][:, None])[0] == pytest.approx(1, abs=1e-9)
+
+
 def test_ross_unbalance_response():
     """ROSS run_unbalance_response at 20 Hz (below the table), 50 and 150 Hz (between
     table points) and 100 Hz (a table point), at the disks, journals and the pedestal."""

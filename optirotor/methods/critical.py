@@ -25,7 +25,7 @@ import math
 import numpy as np
 import scipy.linalg
 
-from optirotor.methods.forward import ForwardModes
+from optirotor.methods.forward import ForwardModes, mac
 from optirotor.methods.isotropic import plane_of
 from optirotor.methods.scan import (
     ROOT_TOLERANCE,
@@ -141,47 +141,66 @@ def _speed_dependent_critical_speeds(model: RotorModel, range_hz: tuple[float, f
     modes = ForwardModes(model, damped)
     undamped = modes if not damped else ForwardModes(model, damped=False)
     hi = range_hz[1]
+    reached: list[tuple[float, np.ndarray]] = []
 
     def refine(seed: float):
         try:
             shape = undamped.nearest_shape(seed)
         except ProblemError:  # the seed lies outside a "refuse" table: outside the range
             return False
-        return None if shape is None else _secant(modes, seed, hi, shape)
+        return None if shape is None else _secant(modes, seed, hi, shape, reached)
 
     found = _verified(model, modes, range_hz, refine)
     return (found, []) if found is not None else scan_critical_speeds(model, range_hz,
                                                                       step_hz, damped)
 
 
-def _secant(modes: ForwardModes, seed: float, scale: float, shape: np.ndarray
-            ) -> tuple[CriticalSpeed, int] | bool | None:
+OUTSIDE = 1.25
+"""An iteration at a speed above the range whose mode lies this far above the range's top
+(both W and f(W)) is left: its critical, if any, is none of the range's."""
+SAME_CRITICAL = (1e-3, 0.99)
+"""A mode within this fraction of the range's top of a critical already reached, and of
+MAC above this with its mode, is that critical (a second seed leading to it)."""
+
+
+def _secant(modes: ForwardModes, seed: float, scale: float, shape: np.ndarray,
+            reached: list[tuple[float, np.ndarray]]) -> tuple[CriticalSpeed, int] | bool | None:
     """The critical the mode of ``shape`` reaches from ``seed`` by the secant iteration of
     :func:`_speed_dependent_critical_speeds` and its direction (+1 when the count of forward
-    modes below 1X rises through it); False when the iteration leaves the range far behind
-    (above twice its top: a critical there is none of the range's, and the counts would
-    see one it lost; the same when it leaves a table that refuses speeds outside it),
-    None when it does not settle."""
+    modes below 1X rises through it), added to ``reached`` with its mode. False when the
+    iteration leaves the range behind (W and f(W) above :data:`OUTSIDE` times its top, or
+    W above twice it), leaves a table that refuses speeds outside it (outside the range,
+    which the tables cover), or meets a critical already ``reached``: the counts see any
+    critical of the range it lost. None when it does not settle.
+
+    A secant's error after a step is ~|step| |previous step| / W (its superlinear rate),
+    so it stops once that product is below the root tolerance, or the step alone is."""
     tolerance = ROOT_TOLERANCE * scale
     speed, previous = seed, None
     for _ in range(SECANT_ITERATIONS):
         try:
             near = modes.most_like(speed, shape)
-        except ProblemError:  # outside a "refuse" table, so outside the range (which the
-            return False       # tables cover): the counts see any critical it lost
+        except ProblemError:
+            return False
         if near is None:
             return None
         frequency, log_dec, fraction, shape = near
+        if speed > scale and frequency > OUTSIDE * scale:
+            return False
+        if any(abs(frequency - c) <= SAME_CRITICAL[0] * scale
+               and mac(shape, mode[:, None])[0] > SAME_CRITICAL[1] for c, mode in reached):
+            return False
         gap = frequency - speed
         if previous is None or gap == previous[1]:
             step, slope = gap, None  # W <- f(W): the first step, or no secant to take
         else:
             slope = (gap - previous[1]) / (speed - previous[0])
             step = -gap / slope
-        if abs(step) <= tolerance:
-            slope = slope if slope is not None else -1.0
+        last = None if previous is None else speed - previous[0]
+        if abs(step) <= tolerance or (last is not None and abs(step * last) <= tolerance * scale):
+            reached.append((float(speed + step), shape))
             return CriticalSpeed(float(speed + step), float(log_dec), fraction), \
-                (1 if slope < 0 else -1)
+                (1 if (slope if slope is not None else -1.0) < 0 else -1)
         previous = (speed, gap)
         speed += step
         if speed < 0.0:

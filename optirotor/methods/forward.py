@@ -31,6 +31,11 @@ ABOVE_1X = 3
 """Forward modes above 1X a count from below returns (:meth:`ForwardModes._lowest`): the
 scans read the ranks next to the count (the count's, one less, and, at a neighbouring
 grid speed or a multiple root, up to two more)."""
+NEAR_1X = 3.0
+"""The modes a secant step follows or a seed's shape is taken from are those with a
+frequency within this factor of 1X (:meth:`ForwardModes._near`): an iteration converges on
+f(W) = W, and the seeds at rest lie within it of their criticals on bearings whose
+stiffness changes less than ninefold over the range."""
 LOWEST_STEPS = 3
 """Inverse-iteration steps per root from the generic start (each shrinks the other modes'
 share by |error of the root| / their gap: after three, rounding)."""
@@ -118,6 +123,33 @@ class ForwardModes:
         kept = np.array(kept, dtype=complex)
         return kept.imag / TWO_PI, -TWO_PI * kept.real / kept.imag, np.array(fractions)
 
+    def _near(self, state: StateSpace, w: float
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+        """:meth:`_classified` on the roots within a factor :data:`NEAR_1X` of 1X, from the
+        eigenvalues alone and each root's vector by inverse iteration (as
+        :meth:`_lowest`); None at rest, where a cluster lies in the window or where no
+        root in it is forward."""
+        if w <= 0.0:
+            return None
+        values = scipy.linalg.eigvals(state.S0 + w * state.S1, check_finite=False)
+        values = values[values.imag > OVERDAMPED_TOLERANCE * np.abs(values)]
+        values = values[np.argsort(values.imag)]
+        inside = np.flatnonzero((values.imag >= w / NEAR_1X) & (values.imag <= w * NEAR_1X))
+        if not len(inside):
+            return None
+        window = values[max(inside[0] - 1, 0):inside[-1] + 2]  # with a neighbour each side
+        if any(stop - start > 1 for start, stop in clusters(window)):
+            return None
+        values = values[inside]
+        pencil, start = state.pencil(w), self._start(len(self.model.M))
+        vectors = [inverse_iteration(pencil(value), start, LOWEST_STEPS) for value in values]
+        if any(v is None for v in vectors):
+            return None
+        vectors = np.column_stack(vectors)
+        fraction = forward_fraction(vectors[self.x_rows], vectors[self.y_rows])
+        candidates = np.flatnonzero(forward_dominant(fraction))
+        return None if not len(candidates) else (values, vectors, fraction, candidates)
+
     def _start(self, n: int) -> np.ndarray:
         """A fixed generic start vector for :meth:`_lowest`'s inverse iterations."""
         if getattr(self, "_start_vector", None) is None or len(self._start_vector) != n:
@@ -194,9 +226,14 @@ class ForwardModes:
     def _classified(self, speed_hz: float
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(roots, their vectors, forward fractions, indices of the forward ones) of the
-        model at ``speed_hz``: one eigen-solve with vectors, whirl to the planes' accuracy."""
+        model at ``speed_hz`` whose frequencies lie within :data:`NEAR_1X` of 1X
+        (:meth:`_near`), or, where none of those is forward or two form a cluster, of all
+        its roots: one eigen-solve with vectors, whirl to the planes' accuracy."""
         self.evaluations += 1
         state = self._state(speed_hz)
+        near = self._near(state, TWO_PI * speed_hz)
+        if near is not None:
+            return near
         roots = state.roots(TWO_PI * speed_hz)
         vectors, fraction = whirl_fractions(roots.eigenvalues, roots.vectors, self.x_rows,
                                             self.y_rows, state.pencil(TWO_PI * speed_hz))

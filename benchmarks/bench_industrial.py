@@ -26,6 +26,7 @@ import scipy.linalg  # noqa: E402
 
 import optirotor  # noqa: E402
 from optirotor.methods.critical import critical_speeds, scan_critical_speeds  # noqa: E402
+from optirotor.methods.forward import ForwardModes  # noqa: E402
 from optirotor.methods.statespace import StateSpace  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -46,6 +47,24 @@ def stages(problem) -> tuple[list[tuple[str, float]], float]:
     end = marks[0][1] + total if marks else 0.0
     ends = [t for _, t in marks[1:]] + [end]
     return [(name, stop - start) for (name, start), stop in zip(marks, ends, strict=True)], total
+
+
+def solves(function) -> tuple[object, float, int]:
+    """``function()``'s value, wall time and how many models at a speed it solved (each an
+    eigen-solve of the state matrix: ForwardModes builds one per speed it is asked at)."""
+    count = [0]
+    built = ForwardModes._state
+
+    def counted(self, speed_hz):
+        count[0] += 1
+        return built(self, speed_hz)
+
+    ForwardModes._state = counted
+    try:
+        value, seconds = timed(function)
+    finally:
+        ForwardModes._state = built
+    return value, seconds, count[0]
 
 
 def main() -> None:
@@ -77,12 +96,13 @@ def main() -> None:
     _, checks = timed(lambda: optirotor.analyze(problem, scope="checks"))
     print(f"\nchecks-only analysis: {checks:.2f} s ({total / checks:.1f}x less than the full)")
     args = (model, settings.speed_range_hz, settings.speed_step_hz)
-    (fast, _), fast_s = timed(lambda: critical_speeds(*args))
-    (scanned, _), scan_s = timed(lambda: scan_critical_speeds(*args))
+    (fast, _), fast_s, fast_n = solves(lambda: critical_speeds(*args))
+    (scanned, _), scan_s, scan_n = solves(lambda: scan_critical_speeds(*args))
     a = np.array([c.speed_hz for c in fast])
     b = np.array([c.speed_hz for c in scanned])
     same = len(a) == len(b) and bool(np.allclose(a, b, rtol=1e-8))
-    print(f"critical speeds: fast route {fast_s:.2f} s, count-verified scan {scan_s:.2f} s: "
+    print(f"critical speeds: fast route {fast_s:.2f} s ({fast_n} models at a speed solved), "
+          f"count-verified scan {scan_s:.2f} s ({scan_n}): "
           f"{scan_s / fast_s:.1f}x; criticals {np.round(a, 4).tolist()} Hz, the scan's "
           f"{'the same' if same else np.round(b, 4).tolist()}"
           + (f" (largest relative difference {np.max(np.abs(a / b - 1)):.1e})" if same else ""))

@@ -2,11 +2,12 @@
 committed analysis (results/compressor_tilting_pad.json, `python results/make_results.py`)
 against the critical-speed definition on the current code.
 
-The full analysis takes about a minute (a state space per scan speed: bearings and seals
-change with speed), so the tests check the committed result with a few eigen-solves instead
-of repeating it: each critical W is a root of the definition (a forward damped frequency of
-the model at spin W equals W), and the count of forward modes below 1X across the range
-equals the number of criticals (a lost or extra critical changes it).
+The full analysis takes about ten seconds (a state space per speed it solves: bearings and
+seals change with speed; tests/test_report_review.py runs it), so these tests check the
+committed result with a few eigen-solves instead of repeating it: each critical W is a root
+of the definition (a forward damped frequency of the model at spin W equals W), and the
+count of forward modes below 1X across the range equals the number of criticals (a lost or
+extra critical changes it).
 """
 
 from __future__ import annotations

@@ -393,18 +393,12 @@ def test_every_new_cell_is_escaped(tmp_path):
 
 
 PROBLEMS = sorted(p.name for p in (ROOT / "problems").glob("*.toml"))
-COMMITTED = {"compressor_tilting_pad.toml": ROOT / "results" / "compressor_tilting_pad.json"}
-"""Problems reported from their committed analysis with the problem given (the report a
-user makes of a result file): the industrial rotor's full analysis takes about a minute
-(a state space per scan speed), and tests/test_compressor_problem.py checks that committed
-result against the critical-speed definition on the current code."""
 
 
 @pytest.mark.parametrize("name", PROBLEMS)
 def test_every_bundled_problem_is_reported(name):
     try:
-        source = load_source(COMMITTED[name], ROOT / "problems" / name) if name in COMMITTED \
-            else load_source(ROOT / "problems" / name)
+        source = load_source(ROOT / "problems" / name)
     except optirotor.ProblemError as exc:  # a problem analyze refuses has no report
         pytest.skip(f"analyze refuses {name}: {exc}")
     page = build_report(source)

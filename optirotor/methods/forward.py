@@ -84,11 +84,8 @@ class ForwardModes:
             lowest = self._lowest(state, TWO_PI * speed_hz)
             if lowest is not None:
                 return lowest
-        roots = state.roots(TWO_PI * speed_hz)
-        _, fraction = whirl_fractions(roots.eigenvalues, roots.vectors, self.x_rows,
-                                      self.y_rows, state.pencil(TWO_PI * speed_hz))
-        is_forward = forward_dominant(fraction)
-        values = roots.eigenvalues[is_forward]
+        values, _, fraction, is_forward = self._every(state, TWO_PI * speed_hz)
+        values = values[is_forward]
         return values.imag / TWO_PI, -TWO_PI * values.real / values.imag, fraction[is_forward]
 
     def _lowest(self, state: StateSpace, w: float
@@ -232,11 +229,15 @@ class ForwardModes:
         self.evaluations += 1
         state = self._state(speed_hz)
         near = self._near(state, TWO_PI * speed_hz)
-        if near is not None:
-            return near
-        roots = state.roots(TWO_PI * speed_hz)
+        return near if near is not None else self._every(state, TWO_PI * speed_hz)
+
+    def _every(self, state: StateSpace, w: float
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`_classified` on every root: one eigen-solve with vectors, whirl to the
+        planes' accuracy (:func:`~optirotor.methods.whirl.whirl_fractions`)."""
+        roots = state.roots(w)
         vectors, fraction = whirl_fractions(roots.eigenvalues, roots.vectors, self.x_rows,
-                                            self.y_rows, state.pencil(TWO_PI * speed_hz))
+                                            self.y_rows, state.pencil(w))
         return roots.eigenvalues, vectors, fraction, np.flatnonzero(forward_dominant(fraction))
 
     def _shaft(self, vectors: np.ndarray) -> np.ndarray:

@@ -41,6 +41,13 @@ LOWEST_STEPS = 3
 share by |error of the root| / their gap: after three, rounding)."""
 
 
+def _underdamped(state: StateSpace, w: float) -> np.ndarray:
+    """The underdamped roots of ``state`` at spin ``w``, eigenvalues alone, sorted by Im."""
+    values = scipy.linalg.eigvals(state.S0 + w * state.S1, check_finite=False)
+    values = values[values.imag > OVERDAMPED_TOLERANCE * np.abs(values)]
+    return values[np.argsort(values.imag)]
+
+
 class ForwardModes:
     """Forward-dominant damped frequencies of a model as a function of spin speed."""
 
@@ -61,6 +68,7 @@ class ForwardModes:
             else StateSpace(model, damped)
         self.x_rows, self.y_rows = model.dofs.shaft_rows()
         self.evaluations = 0
+        self._start_vector = None
 
     def _state(self, speed_hz: float) -> StateSpace:
         """The state space at this speed (tabulated supports: K_D at the speed; bearings
@@ -98,11 +106,9 @@ class ForwardModes:
         next to it, all the scans read of a model counted from below, are the full
         call's. None where two of those roots form a cluster (a double root needs its
         basis rotated: the full call)."""
-        values = scipy.linalg.eigvals(state.S0 + w * state.S1, check_finite=False)
-        values = values[values.imag > OVERDAMPED_TOLERANCE * np.abs(values)]
-        values = values[np.argsort(values.imag)]
+        values = _underdamped(state, w)
         pencil = state.pencil(w)
-        start = self._start(len(self.model.M))
+        start = self._start()
         kept, fractions, above = [], [], 0
         for k, value in enumerate(values):
             if k + 1 < len(values) and clusters(values[k:k + 2])[0] == (0, 2):
@@ -128,9 +134,7 @@ class ForwardModes:
         root in it is forward."""
         if w <= 0.0:
             return None
-        values = scipy.linalg.eigvals(state.S0 + w * state.S1, check_finite=False)
-        values = values[values.imag > OVERDAMPED_TOLERANCE * np.abs(values)]
-        values = values[np.argsort(values.imag)]
+        values = _underdamped(state, w)
         inside = np.flatnonzero((values.imag >= w / NEAR_1X) & (values.imag <= w * NEAR_1X))
         if not len(inside):
             return None
@@ -138,7 +142,7 @@ class ForwardModes:
         if any(stop - start > 1 for start, stop in clusters(window)):
             return None
         values = values[inside]
-        pencil, start = state.pencil(w), self._start(len(self.model.M))
+        pencil, start = state.pencil(w), self._start()
         vectors = [inverse_iteration(pencil(value), start, LOWEST_STEPS) for value in values]
         if any(v is None for v in vectors):
             return None
@@ -147,10 +151,12 @@ class ForwardModes:
         candidates = np.flatnonzero(forward_dominant(fraction))
         return None if not len(candidates) else (values, vectors, fraction, candidates)
 
-    def _start(self, n: int) -> np.ndarray:
-        """A fixed generic start vector for :meth:`_lowest`'s inverse iterations."""
-        if getattr(self, "_start_vector", None) is None or len(self._start_vector) != n:
+    def _start(self) -> np.ndarray:
+        """A fixed generic start vector for the inverse iterations of :meth:`_lowest` and
+        :meth:`_near` (on every dof: the models at each speed share the dof map)."""
+        if self._start_vector is None:
             rng = np.random.default_rng(0)
+            n = self.model.dofs.size
             self._start_vector = rng.standard_normal(n) + 1j * rng.standard_normal(n)
         return self._start_vector
 

@@ -1,6 +1,7 @@
 """How the cost of an analysis grows with the model and the sweep, in one run.
 
     python benchmarks/bench_scaling.py [--elements 10 25 50 100 200] [--points 500 5000]
+    python benchmarks/bench_scaling.py --sweep [--elements 50 100 200 400] [--points 500 5000]
 
 The bundled Jeffcott rotor (problems/jeffcott.toml) with its shaft cut into N elements
 (lateral dofs 4 (N + 1)) and its speed grid of P points: the wall time of the full
@@ -9,6 +10,11 @@ verification run), one BLAS thread, best of ``--repeats``. Prints the table and 
 exponent of a power law fitted through the largest sizes (time ~ dofs^a, ~ points^b), so
 a user can predict a run; the committed output is results/benchmark_scaling.txt. The
 machine is shared: read the exponents and ratios, not the seconds.
+
+With ``--sweep``, the unbalance sweep alone on the dense and the banded route
+(:mod:`optirotor.methods.banded`) at each size and the smallest point count, their ratio,
+and the banded sweep's exponent in the point count at each size, which must stay linear
+(the script fails when it passes 1.2).
 """
 
 from __future__ import annotations
@@ -56,18 +62,54 @@ def exponent(x: list[float], y: list[float]) -> float:
     return float(np.polyfit(x, y, 1)[0])
 
 
+def sweep_benchmark(elements: list[int], points: list[int], repeats: int) -> None:
+    """Dense against banded unbalance sweep (the model's own route: an isotropic rotor's
+    complex coordinates), and the banded cost's growth with the speed points."""
+    from optirotor.methods.unbalance import unbalance_sweep
+
+    warm = optirotor.assemble(problem(10, 2))  # first calls load LAPACK's banded routines
+    unbalance_sweep(warm, np.linspace(0.0, 100.0, 5), banded=True)
+    print("| elements | lateral dofs | sweep points | dense s | banded s | banded / dense |")
+    print("|---|---|---|---|---|---|")
+    for count in elements:
+        p = problem(count, points[0])
+        model = optirotor.assemble(p)
+        grid = np.linspace(*p.analysis.speed_range_hz, points[0])
+        dense = best(lambda m=model, g=grid: unbalance_sweep(m, g, banded=False), repeats)
+        banded = best(lambda m=model, g=grid: unbalance_sweep(m, g, banded=True), repeats)
+        print(f"| {count} | {model.lateral_dof_count} | {points[0]} | {dense:.3g} | "
+              f"{banded:.3g} | {banded / dense:.3f} |", flush=True)
+    if len(points) < 2:
+        return
+    print()
+    for count in elements:
+        model = optirotor.assemble(problem(count, 2))
+        times = [best(lambda m=model, n=n: unbalance_sweep(m, np.linspace(0.0, 100.0, n),
+                                                           banded=True), repeats)
+                 for n in points]
+        growth = exponent(points, times)
+        print(f"{count} elements: banded sweep ~ points^{growth:.2f}")
+        assert growth < 1.2, f"the banded sweep grows as points^{growth:.2f}, not linearly"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--elements", type=int, nargs="+", default=[10, 25, 50, 100, 200])
     parser.add_argument("--points", type=int, nargs="+", default=[500, 5000])
     parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--sweep", action="store_true",
+                        help="time the unbalance sweep alone, dense against banded")
     args = parser.parse_args()
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True, cwd=ROOT).stdout.strip() or "unknown"
     print(f"# bench_scaling (`python benchmarks/bench_scaling.py --elements "
-          f"{' '.join(map(str, args.elements))} --points {' '.join(map(str, args.points))}`)")
+          f"{' '.join(map(str, args.elements))} --points {' '.join(map(str, args.points))}"
+          f"{' --sweep' if args.sweep else ''}`)")
     print(f"optirotor {optirotor.__version__} at {commit}, {time.strftime('%Y-%m-%d')}, "
           f"{os.cpu_count()} cores, one BLAS thread, best of {args.repeats}\n")
+    if args.sweep:
+        sweep_benchmark(args.elements, args.points, args.repeats)
+        return
     print("| elements | lateral dofs | sweep points | analyze s | checks-only s |")
     print("|---|---|---|---|---|")
     rows = []

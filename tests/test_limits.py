@@ -1,5 +1,7 @@
 """Long work is bounded: `optimize --max-iterations`, `--time-limit` and Ctrl-C end with the
-best design of the searches so far written and exit code 4 (optimize/budget.py)."""
+best design of the searches so far written and exit code 4 (optimize/budget.py); a problem
+whose dense routes would need more memory than the machine has is refused before any work,
+with exit code 2 (methods/memory.py)."""
 
 from __future__ import annotations
 
@@ -146,3 +148,100 @@ def test_explore_refuses_an_iteration_limit_without_searches(tmp_path, capsys):
     assert exit_.value.code == 2 and "--max-iterations bounds the searches of --optimize" in \
         capsys.readouterr().err
     assert not (tmp_path / "s.sqlite").exists()
+
+
+JEFFCOTT = ROOT / "problems" / "jeffcott.toml"
+
+
+def fine_jeffcott(elements: int, points: int):
+    """The Jeffcott rotor with ``elements`` shaft elements and ``points`` speeds, from its
+    own file (the refusal names it)."""
+    import tomllib
+
+    from optirotor.spec.loader import problem_from_dict
+
+    data = tomllib.loads(JEFFCOTT.read_text())
+    data["rotor"]["shaft"][0]["elements"] = elements
+    data["analysis"]["speed_step_hz"] = 100.0 / (points - 1)
+    return problem_from_dict(data, str(JEFFCOTT), source=JEFFCOTT)
+
+
+def machine_with(monkeypatch, gib: float) -> None:
+    from optirotor.methods import memory
+
+    monkeypatch.setattr(memory, "machine_memory_bytes", lambda: gib * 2.0 ** 30)
+
+
+def test_the_memory_estimate_is_the_formula_of_its_docstring():
+    # 200 elements: 4 x 201 = 804 dofs; 224 n^2 + 64 P n with P = 501
+    from optirotor.methods.memory import lateral_dofs, machine_memory_bytes, peak_memory_bytes
+
+    problem = fine_jeffcott(200, 501)
+    assert lateral_dofs(problem) == optirotor.assemble(problem).dofs.size == 804
+    assert peak_memory_bytes(804, 501) == 224 * 804 ** 2 + 64 * 501 * 804
+    assert 0 < machine_memory_bytes() < float("inf")
+
+
+def test_a_model_too_large_for_the_memory_is_refused_naming_the_elements(monkeypatch):
+    # 804 dofs need 0.145 GB, 0.135 GiB (the n^2 term: the mesh); on a 0.1 GiB machine the
+    # refusal names the shaft's elements and a count that fits
+    from optirotor.methods.memory import lateral_dofs, peak_memory_bytes
+    from optirotor.spec.errors import ProblemError
+
+    machine_with(monkeypatch, 0.1)
+    with pytest.raises(ProblemError) as caught:
+        optirotor.analyze(fine_jeffcott(200, 11))
+    error = caught.value
+    assert (error.file, error.table, error.field) == (str(JEFFCOTT), "rotor.shaft[1]", "elements")
+    assert "200 elements in all: 804 lateral dofs and 11 speed points need an estimated " \
+        "0.135 GiB" in error.reason and "more than the 0.1 GiB" in error.reason
+    most = int(error.reason.split("give at most ~")[1].split()[0])
+    fits = fine_jeffcott(most, 11)
+    assert peak_memory_bytes(lateral_dofs(fits), 11) <= 0.1 * 2.0 ** 30
+    assert most > 150
+
+
+def test_a_grid_too_large_for_the_memory_is_refused_naming_the_step(monkeypatch):
+    # 44 dofs and ~10^6 speed points (the loader's largest grid) need 2.62 GiB, nearly all
+    # of it the sweep's arrays: refused on a 1 GiB machine, naming the step and one that
+    # fits, before the model is even assembled
+    from optirotor.methods import analysis
+    from optirotor.methods.memory import peak_memory_bytes
+    from optirotor.spec.errors import ProblemError
+
+    machine_with(monkeypatch, 1.0)
+    monkeypatch.setattr(analysis, "assemble", lambda problem: pytest.fail("assembled"))
+    with pytest.raises(ProblemError) as caught:
+        analysis.analyze(fine_jeffcott(10, 999_999))
+    error = caught.value
+    assert (error.file, error.table, error.field) == (str(JEFFCOTT), "analysis", "speed_step_hz")
+    assert "44 lateral dofs and 999999 speed points need an estimated 2.62 GiB" in error.reason
+    step = float(error.reason.split("take a step of at least ")[1].split()[0])
+    assert peak_memory_bytes(44, int(100.0 / step) + 1) <= 2.0 ** 30
+
+
+def test_the_cli_refuses_it_with_exit_2_before_any_eigen_solve(monkeypatch, capsys, tmp_path):
+    from optirotor.methods import statespace
+
+    machine_with(monkeypatch, 5e-4)  # 537 kB: the bundled Jeffcott needs 1.0 MB, 57 % the sweep
+    monkeypatch.setattr(statespace.scipy.linalg, "eig",
+                        lambda *args, **kwargs: pytest.fail("an eigen-solve ran"))
+    for command in (["analyze", str(JEFFCOTT)], ["check", str(JEFFCOTT)]):
+        assert main(command) == 2
+    out = capsys.readouterr()
+    where = f"{JEFFCOTT}: [analysis] field 'speed_step_hz': step 0.5 Hz: 44 lateral dofs"
+    assert out.err.startswith(f"error: {where}")  # analyze
+    assert f"{JEFFCOTT}: INVALID" in out.out and where in out.out  # check's report
+    assert "GiB (224 n^2 + 64 P n bytes)" in out.err
+
+
+def test_the_optimiser_refuses_it_before_the_transcription(monkeypatch, tmp_path):
+    from optirotor.spec.errors import ProblemError
+
+    machine_with(monkeypatch, 1e-4)
+    monkeypatch.setattr(driver, "transcribe", lambda *args: pytest.fail("transcribed"))
+    with pytest.raises(ProblemError, match="GiB"):
+        driver.optimize(optirotor.load_problem(DESIGN))
+    out = tmp_path / "out"
+    assert main(["optimize", str(DESIGN), "--out", str(out), "--quiet"]) == 2
+    assert not out.exists()

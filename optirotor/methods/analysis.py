@@ -18,6 +18,7 @@ from optirotor.methods.csmap import (
     static_supports,
 )
 from optirotor.methods.level1 import level1_analysis, level1_check
+from optirotor.methods.memory import check_memory
 from optirotor.methods.modal import campbell, modal_analysis
 from optirotor.methods.probes import probe_checks, probe_pkpk_um
 from optirotor.methods.scan import speed_grid
@@ -53,6 +54,9 @@ def analyze(problem: Problem, progress=None, scope: str = "full") -> AnalysisRes
 
     ``progress``: called with the name of each stage as it starts (e.g. a terminal line).
 
+    A problem whose dense routes would need more memory than the machine has is refused
+    first (:func:`~optirotor.methods.memory.check_memory`, a ProblemError).
+
     ``scope="checks"``: only what the checks and ``passed`` need (critical speeds, the
     unbalance sweep and bearing forces, the log-decrement and Level I checks), bit for bit
     as the full analysis computes them, for callers that judge many designs (the optimiser's
@@ -73,6 +77,7 @@ def analyze(problem: Problem, progress=None, scope: str = "full") -> AnalysisRes
     """
     if scope not in SCOPES:
         raise ValueError(f"analyze: scope {scope!r} is not one of {', '.join(SCOPES)}")
+    check_memory(problem)  # before any matrix is built
     step = progress or (lambda stage: None)
     model = assemble(problem)
     settings = problem.analysis

@@ -2,7 +2,9 @@
 
 (K - W^2 M + i W (C + W G)) Q = F, F from every unbalance m e W^2 e^{i phase} on x and
 -i m e W^2 e^{i phase} on y (force m e W^2 (cos(W t + phase), sin(W t + phase))).
-Massless support dofs stay in the system (the dynamic stiffness matrix is regular).
+Massless support dofs stay in the system (the dynamic stiffness matrix is regular). A model
+of :data:`~optirotor.methods.banded.MIN_DOFS` dofs or more is solved as banded systems
+(:mod:`optirotor.methods.banded`), a smaller one by batched dense solves, the reference.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from optirotor.methods.banded import banded_pencil
 from optirotor.methods.isotropic import plane_of
 from optirotor.model.assembly import RotorModel
 from optirotor.model.kd import Matrices
@@ -67,47 +70,58 @@ def dynamic_stiffness_matrices(model: RotorModel | Matrices, omega: np.ndarray,
     return out
 
 
-def unbalance_sweep(model: RotorModel, frequency_hz: np.ndarray) -> Sweep:
+def unbalance_sweep(model: RotorModel, frequency_hz: np.ndarray, banded: bool | None = None
+                    ) -> Sweep:
     """Response to the problem's unbalances at every speed of ``frequency_hz``.
 
     An isotropic rotor (:func:`~optirotor.methods.isotropic.plane_of`) is solved in complex
     coordinates: every unbalance force whirls forward (y = -i x), so the response does too,
     z = X + iY = v e^{iWt} with (k - W^2 (m - g) + i W c + K_D) v = f, f the x components
-    of the forces: one solve of half the size per speed, lifted to q_X = v, q_Y = -i v."""
+    of the forces: one solve of half the size per speed, lifted to q_X = v, q_Y = -i v.
+    ``banded`` True or False forces the banded or the dense route (tests compare them);
+    None takes the banded one where it pays (:func:`~optirotor.methods.banded.banded_pencil`).
+    """
     frequency_hz = np.asarray(frequency_hz, dtype=float)
     omega = TWO_PI * frequency_hz
     forces = unbalance_forces(model, omega)
     plane = plane_of(model)
     if plane is not None:
-        displacement = _plane_sweep(plane, omega, forces)
+        displacement = _plane_sweep(plane, omega, forces, banded)
         return Sweep(frequency_hz, displacement, bearing_forces(model, omega, displacement))
-    n = model.dofs.size
-    displacement = np.empty((len(omega), n), dtype=complex)
-    buffer = np.empty((BATCH, n, n), dtype=complex)
-    kd = model.kd.values(omega / TWO_PI)
-    for start in range(0, len(omega), BATCH):
-        chunk = omega[start:start + BATCH]
-        Z = dynamic_stiffness_matrices(model, chunk, buffer[:len(chunk)],
-                                       kd[start:start + BATCH])
-        displacement[start:start + BATCH] = np.linalg.solve(
-            Z, forces[start:start + BATCH, :, None])[:, :, 0]
+    displacement = solve_sweep(model, omega, forces, model.kd.values(omega / TWO_PI), banded)
     return Sweep(frequency_hz, displacement, bearing_forces(model, omega, displacement))
 
 
-def _plane_sweep(plane, omega: np.ndarray, forces: np.ndarray) -> np.ndarray:
+def solve_sweep(model: RotorModel | Matrices, omega: np.ndarray, forces: np.ndarray,
+                kd_values: np.ndarray, banded: bool | None = None) -> np.ndarray:
+    """x (speeds, dofs) with Z(W) x = ``forces`` at every W of ``omega``, Z of
+    :func:`dynamic_stiffness_matrices` (``kd_values``: the K_D terms at omega / 2 pi):
+    banded where it pays (or as ``banded`` forces), else dense in batches of :data:`BATCH`."""
+    pencil = None if banded is False else banded_pencil(model, force=bool(banded))
+    if pencil is not None:
+        return pencil.solve(omega, forces, kd_values)
+    n = model.K.shape[0]
+    x = np.empty((len(omega), n), dtype=complex)
+    buffer = np.empty((BATCH, n, n), dtype=complex)
+    for start in range(0, len(omega), BATCH):
+        chunk = omega[start:start + BATCH]
+        Z = dynamic_stiffness_matrices(model, chunk, buffer[:len(chunk)],
+                                       kd_values[start:start + BATCH])
+        x[start:start + BATCH] = np.linalg.solve(Z, forces[start:start + BATCH, :, None])[:, :, 0]
+    return x
+
+
+def _plane_sweep(plane, omega: np.ndarray, forces: np.ndarray, banded: bool | None = None
+                 ) -> np.ndarray:
     """Displacements (speeds, real dofs) of an isotropic rotor under the forward forces
     ``forces`` (speeds, real dofs), solved on its complex-coordinate model ``plane``."""
     synchronous = plane.synchronous()
-    kd = synchronous.kd.values(omega / TWO_PI)
-    f = forces[:, plane.x]
-    v = np.empty((len(omega), len(plane.x)), dtype=complex)
-    buffer = np.empty((BATCH,) + plane.K.shape, dtype=complex)
-    for start in range(0, len(omega), BATCH):
-        chunk = omega[start:start + BATCH]
-        Z = dynamic_stiffness_matrices(synchronous, chunk, buffer[:len(chunk)],
-                                       kd[start:start + BATCH])
-        v[start:start + BATCH] = np.linalg.solve(Z, f[start:start + BATCH, :, None])[:, :, 0]
-    return v @ plane.lift().T
+    v = solve_sweep(synchronous, omega, forces[:, plane.x],
+                    synchronous.kd.values(omega / TWO_PI), banded)
+    displacement = np.empty((len(omega), plane.size), dtype=complex)  # v @ plane.lift().T,
+    displacement[:, plane.x] = v  # entry by entry: q_X = v, q_Y = -i v (q_y = sign Y)
+    displacement[:, plane.y] = v * (-1j * plane.sign)
+    return displacement
 
 
 def bearing_forces(model: RotorModel, omega: np.ndarray, displacement: np.ndarray

@@ -72,6 +72,14 @@ class CoefficientBlock:
             changes.append(change)
         return tuple(changes)
 
+    def dynamic_change(self, omega: np.ndarray) -> np.ndarray:
+        """dK - W^2 dM + i W dC on :attr:`dofs` at the synchronous speeds ``omega`` (rad/s,
+        the rotor speed and the frequency of the motion at once), shape (speeds, d, d): what
+        the block adds to a dynamic stiffness matrix at each speed."""
+        w = np.asarray(omega, dtype=float)
+        dK, dC, dM = self.changes(self.at(w / TWO_PI))
+        return dK - (w ** 2)[:, None, None] * dM + 1j * w[:, None, None] * dC
+
 
 @dataclass(frozen=True)
 class KDTerms:
@@ -200,9 +208,8 @@ class KDTerms:
         if self.blocks:
             w = np.asarray(omega, dtype=float)
             for block in self.blocks:
-                dK, dC, dM = block.changes(block.at(w / TWO_PI))
                 index = np.ix_(np.arange(len(w)), block.dofs, block.dofs)
-                Z[index] += dK - (w ** 2)[:, None, None] * dM + 1j * w[:, None, None] * dC
+                Z[index] += block.dynamic_change(w)
         return Z
 
     def block_values(self, speed_hz: float, frequency_hz: float | None = None,

@@ -25,6 +25,7 @@ import numpy as np
 
 from optirotor.methods.analysis import analyze
 from optirotor.methods.checks import FLOORS
+from optirotor.methods.memory import check_memory
 from optirotor.optimize.budget import Budget, NothingFinished, check_limits, spent
 from optirotor.optimize.design import get_value, with_values
 from optirotor.optimize.ipopt import solve
@@ -232,11 +233,14 @@ def optimize(problem: Problem, starts: int = 1, seed: int = 1,
     searches so far with ``stopped`` saying why; Ctrl-C (KeyboardInterrupt) does the same, the
     interrupted search left out. Stopped before any search finished, it raises
     :class:`~optirotor.optimize.budget.NothingFinished` (Ctrl-C: KeyboardInterrupt).
-    ``stopped`` is None when the work ran to its end.
+    ``stopped`` is None when the work ran to its end. A problem whose dense routes would
+    need more memory than the machine has is refused before the transcription
+    (:func:`~optirotor.methods.memory.check_memory`, a ProblemError).
     """
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
     check_limits(max_iterations, time_limit_s)
+    check_memory(problem)  # before the transcription builds anything
     statement = transcribe(problem, objective)
     rng = np.random.default_rng(seed)
     points = [start_point(statement)] + [rng.uniform(0.0, 1.0, len(statement.targets))

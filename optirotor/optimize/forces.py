@@ -18,7 +18,8 @@ f+- = (fx +- i fy) / 2 (:func:`~optirotor.methods.whirl.major_semi_axis`), so
 
     da = Re(conj(f+) df+) / |f+| + Re(conj(f-) df-) / |f-|.
 
-One LU factorisation of Z per frequency serves u and all the variables' du.
+One LU factorisation of Z per frequency serves u and all the variables' du: banded for a
+model large enough (:mod:`optirotor.methods.banded`), dense for a small one.
 """
 
 from __future__ import annotations
@@ -29,7 +30,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
+import scipy.sparse
 
+from optirotor.methods.banded import banded_pencil
 from optirotor.methods.isotropic import plane_block, plane_of
 from optirotor.methods.unbalance import BATCH, dynamic_stiffness_matrices, unbalance_forces
 from optirotor.optimize.design import bearing_derivatives, with_values
@@ -133,30 +136,41 @@ def _check_local(rotor, name: str, journal: list[int], dK: np.ndarray,
                 "design model a `targets` attribute)")
 
 
-def responses(model, values: np.ndarray, omega: np.ndarray
+def responses(model, values: np.ndarray, omega: np.ndarray, banded: bool | None = None
               ) -> tuple[np.ndarray, np.ndarray]:
     """Unbalance response u (speeds, dofs) and du / dv (speeds, dofs, variables) at the
     physical ``values`` for every spin speed in ``omega`` (rad/s).
 
     When the rotor and every variable's matrix derivatives are isotropic (each variable
     sets x and y alike), the response and its derivatives whirl forward and are solved in
-    complex coordinates (:func:`_plane_responses`), half the size."""
+    complex coordinates (:func:`_plane_responses`), half the size. ``banded`` True or False
+    forces the banded or the dense solves (:func:`_solve`; tests compare them)."""
     rotor = model.rotor_model(values)
     dM, dK, dC, dG = model.derivatives(values)
     isotropic = isotropic_plane(rotor, dM, dK, dC, dG)
     if isotropic is not None:
-        return _plane_responses(rotor, *isotropic, omega)
-    return _solve(rotor, unbalance_forces(rotor, omega), omega, dM, dK, dC, dG)
+        return _plane_responses(rotor, *isotropic, omega, banded)
+    return _solve(rotor, unbalance_forces(rotor, omega), omega, dM, dK, dC, dG, banded)
 
 
 def _solve(model, forces: np.ndarray, omega: np.ndarray, dM: np.ndarray, dK: np.ndarray,
-           dC: np.ndarray, dG: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+           dC: np.ndarray, dG: np.ndarray, banded: bool | None = None
+           ) -> tuple[np.ndarray, np.ndarray]:
     """x (speeds, dofs) of Z(W) x = ``forces`` and dx / dv = -Z^-1 dZ/dv x (speeds, dofs,
     variables), Z = K - W^2 M + i W (C + W G) of ``model`` (with its tables), one LU per
-    speed for both."""
+    speed for both: banded where it pays (:func:`~optirotor.methods.banded.banded_pencil`;
+    ``banded`` True or False forces a route), else dense."""
     n, nv = model.K.shape[0], len(dK)
     u = np.empty((len(omega), n), dtype=complex)
     du = np.empty((len(omega), n, nv), dtype=complex)
+    pencil = None if banded is False else banded_pencil(model, force=bool(banded))
+    if pencil is not None:  # the derivatives as sparse as the matrices: O(n) per speed
+        sparse = [scipy.sparse.csr_matrix(d.reshape(nv * n, n)) for d in (dM, dK, dC, dG)]
+        for k, (w, lu) in enumerate(zip(omega, pencil.factors(omega), strict=True)):
+            u[k] = lu.solve(forces[k])
+            dZx = _dZ_times(w, u[k], *sparse).reshape(nv, n)
+            du[k] = -lu.solve(dZx.T)
+        return u, du
     buffer = np.empty((BATCH, n, n), dtype=complex)
     for start in range(0, len(omega), BATCH):
         chunk = omega[start:start + BATCH]
@@ -164,10 +178,17 @@ def _solve(model, forces: np.ndarray, omega: np.ndarray, dM: np.ndarray, dK: np.
         for k, (w, z) in enumerate(zip(chunk, Z, strict=True)):
             factors = scipy.linalg.lu_factor(z, check_finite=False)
             x = scipy.linalg.lu_solve(factors, forces[start + k], check_finite=False)
-            dZx = (dK @ x - w**2 * (dM @ x) + 1j * w * (dC @ x + w * (dG @ x)))  # (nv, n)
             u[start + k] = x
-            du[start + k] = -scipy.linalg.lu_solve(factors, dZx.T, check_finite=False)
+            du[start + k] = -scipy.linalg.lu_solve(factors, _dZ_times(w, x, dM, dK, dC, dG).T,
+                                                   check_finite=False)
     return u, du
+
+
+def _dZ_times(w: float, x: np.ndarray, dM: np.ndarray, dK: np.ndarray, dC: np.ndarray,
+              dG: np.ndarray) -> np.ndarray:
+    """dZ/dv x for every variable, (variables, dofs): (dK - W^2 dM + i W (dC + W dG)) x
+    (or its rows stacked, variables x dofs, from sparse (variables x dofs, dofs) ones)."""
+    return dK @ x - w**2 * (dM @ x) + 1j * w * (dC @ x + w * (dG @ x))
 
 
 def isotropic_plane(rotor, dM: np.ndarray, dK: np.ndarray, dC: np.ndarray, dG: np.ndarray):
@@ -185,14 +206,14 @@ def isotropic_plane(rotor, dM: np.ndarray, dK: np.ndarray, dC: np.ndarray, dG: n
     return plane, [dk, dm - dg, dc]  # G = -i g, so i W (W G) = W^2 g
 
 
-def _plane_responses(rotor, plane, derivatives: list[np.ndarray], omega: np.ndarray
-                     ) -> tuple[np.ndarray, np.ndarray]:
+def _plane_responses(rotor, plane, derivatives: list[np.ndarray], omega: np.ndarray,
+                     banded: bool | None = None) -> tuple[np.ndarray, np.ndarray]:
     """:func:`responses` in complex coordinates: (k - W^2 (m - g) + i W c + K_D) x = f with
     f the x components of the (forward) unbalance forces, dx/dv = -Z^-1 (dk - W^2 (dm -
     dg) + i W dc) x, both lifted to the real dofs (q_X = x, q_Y = -i x)."""
     dk, dmg, dc = derivatives
     x, dx = _solve(plane.synchronous(), unbalance_forces(rotor, omega)[:, plane.x], omega,
-                   dmg, dk, dc, np.zeros_like(dk))
+                   dmg, dk, dc, np.zeros_like(dk), banded)
     lift = plane.lift()
     return x @ lift.T, np.einsum("rp,spv->srv", lift, dx)
 

@@ -26,7 +26,7 @@ import numpy as np
 import scipy.linalg
 
 from optirotor.methods.forward import ForwardModes, mac
-from optirotor.methods.isotropic import plane_of
+from optirotor.methods.isotropic import Plane, plane_of
 from optirotor.methods.scan import (
     ROOT_TOLERANCE,
     SCAN_INTERVALS,
@@ -34,6 +34,7 @@ from optirotor.methods.scan import (
     scan_crossings,
     speed_grid,
 )
+from optirotor.methods.sparse_roots import sparse_synchronous_roots
 from optirotor.methods.statespace import condense_static
 from optirotor.methods.tabulated_critical import kd_grid, tabulated_critical_speeds
 from optirotor.methods.whirl import forward_dominant, whirl_fractions
@@ -279,10 +280,19 @@ def scan_critical_speeds(model: RotorModel, range_hz: tuple[float, float], step_
 
 REAL_TOLERANCE = 1e-8
 """|Im mu| / |mu| above this is not a real synchronous root."""
+SPARSE_MIN_DOFS = 120
+"""Pencils of at least this many dofs with a cut-off go the sparse route
+(:mod:`~optirotor.methods.sparse_roots`) when it applies. Measured on the Jeffcott rotor cut
+into N elements (complex coordinates, 2 (N + 1) dofs; one BLAS thread): the dense QZ solve
+takes 5.3 ms at 102 dofs and 15.5 ms at 154, growing as n^3, the sparse route 7 to 10 ms
+at either (ARPACK's iterations, nearly independent of n here), so they cross near 120
+dofs; at 202 dofs the sparse route is 3 to 4 times faster. A two-plane pencil (complex
+QZ, twice the dofs) crosses lower, so this bound is conservative there."""
 
 
 def synchronous_roots(M: np.ndarray, K: np.ndarray, B: np.ndarray, vectors: bool = True,
-                      real_tolerance: float = REAL_TOLERANCE
+                      real_tolerance: float = REAL_TOLERANCE, max_mu: float = math.inf,
+                      lowest: int | None = None
                       ) -> tuple[np.ndarray, np.ndarray | None]:
     """Real positive roots mu = W^2 (ascending) of the synchronous pencil (K - mu B) x = 0,
     the dofs without mass (zero diagonal of ``M``) condensed statically, and x on every dof
@@ -291,35 +301,61 @@ def synchronous_roots(M: np.ndarray, K: np.ndarray, B: np.ndarray, vectors: bool
     The one solve behind every undamped critical: B = M - i G on the two planes, or
     m - g in an isotropic rotor's complex coordinates. A root is real when
     |Im mu| <= ``real_tolerance`` |mu| (cross-coupled stiffness makes them slightly complex);
-    its real part is returned."""
-    mu, full = _complex_roots(M, K, B, vectors, real_tolerance)
-    return mu.real, full
+    its real part is returned. Only the roots up to ``max_mu`` are returned, and with
+    ``lowest`` only the ``lowest`` lowest of those; with either, a pencil of at least
+    :data:`SPARSE_MIN_DOFS` dofs is solved on sparse matrices with the count of Sylvester's
+    law of inertia proving no root below the cut-off missed
+    (:func:`~optirotor.methods.sparse_roots.sparse_synchronous_roots`), and densely when
+    that route cannot vouch for its answer (K or B not Hermitian, K not positive definite)."""
+    mu, full = _complex_roots(M, K, B, vectors, real_tolerance, max_mu, lowest)
+    return mu.real[:lowest], None if full is None else full[:, :lowest]
 
 
 def forward_synchronous_roots(M: np.ndarray, K: np.ndarray, G: np.ndarray,
                               x_rows: np.ndarray, y_rows: np.ndarray,
-                              real_tolerance: float = REAL_TOLERANCE
+                              real_tolerance: float = REAL_TOLERANCE,
+                              max_mu: float = math.inf, lowest: int | None = None
                               ) -> tuple[np.ndarray, np.ndarray]:
     """The forward-dominant roots mu (ascending) of the two-plane synchronous pencil
-    K - mu (M - i G) and their vectors on every dof (:func:`synchronous_roots`).
+    K - mu (M - i G) and their vectors on every dof (:func:`synchronous_roots`); those up
+    to ``max_mu``, and with ``lowest`` only the ``lowest`` lowest forward ones.
 
     The pencil's backward synchronous roots are left out: each vector's forward fraction is
     taken on the shaft rows ``x_rows``/``y_rows``, a degenerate pair rotated into its
     backward and forward whirl first and a fraction near 1/2 recomputed from the pencil
     itself (:func:`~optirotor.methods.whirl.whirl_fractions`: the QZ vectors of a
-    straight-line mode carry the other plane's mode at random)."""
+    straight-line mode carry the other plane's mode at random). With ``lowest`` the sparse
+    route is asked for the 2 ``lowest`` + 2 lowest roots (a forward and a backward one per
+    forward whirl, and a pair at the top), every root within
+    :data:`~optirotor.methods.sparse_roots.CUT_MARGIN` of the highest of them included (a
+    degenerate cluster whole), and the pencil is solved again without ``lowest`` when fewer
+    than ``lowest`` of them are forward."""
     B = M - 1j * G
-    mu, full = _complex_roots(M, K, B, True, real_tolerance)
+    mu, full = _complex_roots(M, K, B, True, real_tolerance, max_mu,
+                              None if lowest is None else 2 * lowest + 2)
     full, fraction = whirl_fractions(mu, full, x_rows, y_rows, lambda value: K - value * B)
     forward = forward_dominant(fraction)
-    return mu.real[forward], full[:, forward]
+    if lowest is not None and np.count_nonzero(forward) < lowest:
+        mu, full = forward_synchronous_roots(M, K, G, x_rows, y_rows, real_tolerance, max_mu)
+        return mu[:lowest], full[:, :lowest]
+    return mu.real[forward][:lowest], full[:, forward][:, :lowest]
 
 
 def _complex_roots(M: np.ndarray, K: np.ndarray, B: np.ndarray, vectors: bool,
-                   real_tolerance: float) -> tuple[np.ndarray, np.ndarray | None]:
-    """:func:`synchronous_roots` with the roots as LAPACK gives them (complex)."""
+                   real_tolerance: float, max_mu: float = math.inf,
+                   lowest: int | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+    """:func:`synchronous_roots` with the roots as LAPACK gives them (complex), every one
+    up to ``max_mu`` that the solve found (at least the ``lowest`` lowest)."""
     n = M.shape[0]
     massless = np.flatnonzero(np.diag(M) == 0.0)
+    ranged = math.isfinite(max_mu) or lowest is not None
+    if ranged and n >= SPARSE_MIN_DOFS and not np.any(B[massless]):
+        # massless dofs stay in the sparse pencil: B's zero rows add infinite roots only
+        sparse = sparse_synchronous_roots(K, B, max_mu, lowest)
+        if sparse is not None:
+            mu, full = sparse
+            keep = mu <= max_mu
+            return mu[keep].astype(complex), full[:, keep] if vectors else None
     kept = np.setdiff1d(np.arange(n), massless)
     K_kept, recovery = condense_static(K, massless.tolist(), kept.tolist())
     pencil = (K_kept, B[np.ix_(kept, kept)])
@@ -328,12 +364,13 @@ def _complex_roots(M: np.ndarray, K: np.ndarray, B: np.ndarray, vectors: bool,
     else:
         mu, modes = scipy.linalg.eigvals(*pencil, check_finite=False), None
     real = np.isfinite(mu) & (np.abs(mu.imag) <= real_tolerance * np.abs(mu)) & (mu.real > 0)
+    real &= mu.real <= max_mu
     mu = mu[real]
     order = np.argsort(mu.real)
     if modes is None:
         return mu[order], None
     modes = modes[:, real][:, order]
-    full = np.zeros((n, len(mu)), dtype=complex)
+    full = np.zeros((n, len(order)), dtype=complex)
     full[kept] = modes
     if len(massless):
         full[massless] = recovery @ modes
@@ -341,9 +378,11 @@ def _complex_roots(M: np.ndarray, K: np.ndarray, B: np.ndarray, vectors: bool,
 
 
 def undamped_critical_speeds(model: RotorModel, max_hz: float,
-                             real_tolerance: float = REAL_TOLERANCE) -> list[float]:
+                             real_tolerance: float = REAL_TOLERANCE,
+                             lowest: int | None = None) -> list[float]:
     """Forward synchronous critical speeds below ``max_hz`` of the undamped model, Hz
-    (its matrices as they are: bearings and seals given against speed at rest).
+    (its matrices as they are: bearings and seals given against speed at rest); with
+    ``lowest``, only the ``lowest`` lowest of them.
 
     Cross-coupled stiffness (kxy != kyx) makes the pencil non-Hermitian and its roots
     slightly complex; a larger ``real_tolerance`` keeps them (as seeds for the damped
@@ -352,14 +391,25 @@ def undamped_critical_speeds(model: RotorModel, max_hz: float,
     synchronous whirl z = v e^{iWt} needs (k - W^2 (m - g)) v = 0, half the size and every
     root forward, no eigenvectors to classify (the same roots as the two-plane pencil's
     forward ones to its rounding). Both are :func:`synchronous_roots`, the solve the
-    optimiser differentiates."""
+    optimiser differentiates; a large model's goes the sparse route with its count (the cut-off
+    ``max_hz`` or ``lowest`` bound the roots it must find)."""
     plane = plane_of(model)
     if plane is not None:
-        synchronous = plane.synchronous()  # k - W^2 (m - g)
-        mu, _ = synchronous_roots(plane.M, synchronous.K, np.real(synchronous.M),
-                                  vectors=False, real_tolerance=real_tolerance)
-    else:
-        mu, _ = forward_synchronous_roots(model.M, model.K, model.G, *model.dofs.shaft_rows(),
-                                          real_tolerance=real_tolerance)
+        return plane_critical_speeds(plane, max_hz, real_tolerance, lowest)
+    mu, _ = forward_synchronous_roots(model.M, model.K, model.G, *model.dofs.shaft_rows(),
+                                      real_tolerance=real_tolerance,
+                                      max_mu=(TWO_PI * max_hz) ** 2, lowest=lowest)
+    speeds = np.sqrt(mu) / TWO_PI
+    return speeds[speeds <= max_hz].tolist()
+
+
+def plane_critical_speeds(plane: Plane, max_hz: float, real_tolerance: float = REAL_TOLERANCE,
+                          lowest: int | None = None) -> list[float]:
+    """:func:`undamped_critical_speeds` of an isotropic rotor from its complex-coordinate
+    model ``plane`` (a sweep that changes only K finds the plane once)."""
+    synchronous = plane.synchronous()  # k - W^2 (m - g)
+    mu, _ = synchronous_roots(plane.M, synchronous.K, np.real(synchronous.M), vectors=False,
+                              real_tolerance=real_tolerance, max_mu=(TWO_PI * max_hz) ** 2,
+                              lowest=lowest)
     speeds = np.sqrt(mu) / TWO_PI
     return speeds[speeds <= max_hz].tolist()

@@ -17,7 +17,8 @@ import math
 
 import numpy as np
 
-from optirotor.methods.critical import undamped_critical_speeds
+from optirotor.methods.critical import plane_critical_speeds, undamped_critical_speeds
+from optirotor.methods.isotropic import plane_block, plane_of
 from optirotor.model.assembly import assemble
 from optirotor.spec.problem import Problem
 
@@ -52,7 +53,8 @@ def critical_speed_map(problem: Problem, stiffness_n_per_m: np.ndarray, max_hz: 
     bearing (``parameter="bearing"``) or every support (``"support"``).
 
     The matrices are affine in that stiffness: K(k) = K(0) + k (K(1) - K(0)), so the model is
-    assembled twice, not once per stiffness value. Tabulated supports become springs of the
+    assembled twice, not once per stiffness value, and an isotropic rotor's complex-coordinate
+    blocks are found twice as well. Tabulated supports become springs of the
     swept stiffness in a support map; a bearing map needs them held constant first
     (:func:`static_supports`).
 
@@ -69,10 +71,16 @@ def critical_speed_map(problem: Problem, stiffness_n_per_m: np.ndarray, max_hz: 
                          "are tabulated: hold them with static_supports(problem, frequency_hz)")
     base = assemble(with_stiffness(problem, 0.0, parameter))
     unit = assemble(with_stiffness(problem, 1.0, parameter)).K - base.K
+    plane = plane_of(base)
+    unit_plane = None if plane is None else plane_block(unit, plane.x, plane.y, plane.sign)
     rows = []
     for k in stiffness_n_per_m:
+        if unit_plane is not None:  # the same K(k) blocks, without the isotropy check per k
+            swept = dataclasses.replace(plane, K=plane.K + k * unit_plane)
+            rows.append(plane_critical_speeds(swept, max_hz, lowest=count))
+            continue
         model = dataclasses.replace(base, K=base.K + k * unit)
-        rows.append(undamped_critical_speeds(model, max_hz)[:count])
+        rows.append(undamped_critical_speeds(model, max_hz, lowest=count))
     return rows
 
 

@@ -8,7 +8,9 @@ each stage of the full ``analyze`` (from its progress callback), of the checks-o
 analysis (what ``check`` and the optimiser's verification run), and of the critical-speed
 search by its fast route (secants from the seeds at rest, verified by counts) against the
 count-verified scan, with the criticals both give; the cost of one dense eigen-solve of
-the state matrix (with and without vectors) for scale. One BLAS thread; the committed
+the state matrix (with and without vectors) for scale; and an optimisation of its bearings'
+stiffness and damping scales, with what one evaluation of the criticals costs continued
+from a nearby point against searched afresh. One BLAS thread; the committed
 output is results/benchmark_industrial.txt. The machine is shared: read the ratios.
 """
 
@@ -106,6 +108,56 @@ def main() -> None:
           f"{scan_s / fast_s:.1f}x; criticals {np.round(a, 4).tolist()} Hz, the scan's "
           f"{'the same' if same else np.round(b, 4).tolist()}"
           + (f" (largest relative difference {np.max(np.abs(a / b - 1)):.1e})" if same else ""))
+
+    optimisation(problem)
+
+
+DESIGN = """
+[optimize]
+objective = "min_peak_force"
+""" + "".join(f"""
+[[optimize.variable]]
+target = "bearing.{name}.{quantity}"
+lower = 0.5
+upper = 2.0
+""" for name in ("B1", "B2") for quantity in ("k_scale", "c_scale"))
+"""The compressor's two tilting-pad bearings' stiffness and damping scales, each in
+[0.5, 2]: the lowest peak bearing force with its API 684 margins and log-decrement floor."""
+
+
+def optimisation(problem) -> None:
+    """The compressor's bearing scales optimised (one start), and what one evaluation of its
+    criticals costs continued from a point 5 % away against searched afresh."""
+    from optirotor.optimize.driver import optimize
+    from optirotor.optimize.sensitivity import tracked_forward_criticals
+    from optirotor.optimize.statement import start_point, transcribe
+    from optirotor.spec.loader import load_problem
+
+    path = PROBLEM.with_name(".bench_compressor_design.toml")
+    path.write_text(PROBLEM.read_text() + DESIGN)
+    try:
+        design = load_problem(path)
+        out, seconds = timed(lambda: optimize(design))
+    finally:
+        path.unlink()
+    best = out["best"]
+    peak, start = (max(c["value"] for c in result.checks if c["kind"] == "bearing_force")
+                   for result in (best["result"], out["before"]))
+    print(f"\noptimize, 4 bearing scales (min_peak_force, one start, with the full analyses "
+          f"of the start and the design): {seconds:.1f} s, "
+          f"{'verified' if out['feasible'] else 'NOT verified'}, {best['iterations']} Ipopt "
+          f"iterations, {out['statement'].evaluations} evaluations of the criticals; scales "
+          f"{np.round(best['values'], 3).tolist()}, peak bearing force {peak:.0f} N (start "
+          f"{start:.0f} N)")
+    statement = transcribe(design)
+    values = statement.values(start_point(statement))
+    args = (statement.model, values, statement.search_top_hz(),
+            problem.analysis.speed_step_hz)
+    (_, _, track), searched = timed(lambda: tracked_forward_criticals(*args))
+    moved = (values * 1.05,) + args[2:]
+    _, continued = timed(lambda: tracked_forward_criticals(statement.model, *moved, track))
+    print(f"one evaluation of the criticals and their derivatives: searched {searched:.2f} s, "
+          f"continued from a point 5 % away {continued:.3f} s: {searched / continued:.0f}x")
 
 
 if __name__ == "__main__":

@@ -206,12 +206,11 @@ SPEED_TABLE = 'name = "B2"\nposition = 1.0\nspeed_rpm = [0.0, 6000.0]\nk = [5.0e
     'c = 100.0'
 
 
-def test_a_scale_on_a_speed_table_exits_2_naming_the_bearing(tmp_path, capsys):
-    path = design(tmp_path, {B2_ISOTROPIC: SPEED_TABLE}, [("bearing.B2.k_scale", 0.5, 2.0)])
+def test_a_single_value_on_a_speed_table_exits_2_naming_the_bearing(tmp_path, capsys):
+    path = design(tmp_path, {B2_ISOTROPIC: SPEED_TABLE}, [("bearing.B2.kyy", 1e5, 1e7)])
     problem = optirotor.load_problem(path)  # a valid problem: analyze and check take it
     with pytest.raises(ProblemError, match=r"bearing B2 is given against rotor speed.*"
-                                           r"k_scale on a speed table is not supported by "
-                                           r"the optimiser yet") as info:
+                                           r"one value of kyy cannot replace a table") as info:
         transcribe(problem)
     assert info.value.table == "optimize.variable[2]" and info.value.field == "target"
     assert main(["optimize", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 2

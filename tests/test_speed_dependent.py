@@ -414,10 +414,10 @@ def test_csv_table_equals_the_arrays(tmp_path):
     np.testing.assert_array_equal(a.values, b.values)
 
 
-def test_the_optimiser_refuses_speed_dependent_coefficients():
-    """The optimiser's model is one pencil M, K, C for every speed (undamped seeds, eigenvalue
-    derivatives, the verification's Newton route), which cannot follow k(W): refused with a
-    ProblemError rather than optimised with the coefficients at rest."""
+def test_a_single_value_cannot_replace_a_speed_table_in_the_optimiser():
+    """A bearing given against speed carries its scales as design variables (every speed's
+    coefficients times the factor: tests/test_speed_dependent_design.py); one value of a
+    coefficient would replace its table, and is refused naming the variable."""
     from optirotor.optimize.design import affine_model, set_value
 
     data = _rotor(_bearings({"k": [3e7, 4e7], "c": 800.0}, [0.0, 120.0]),
@@ -425,11 +425,13 @@ def test_the_optimiser_refuses_speed_dependent_coefficients():
                             "variable": [{"target": "bearing.B1.c", "lower": 100.0,
                                           "upper": 1e4}]})
     problem = problem_from_dict(data, "<t>")
-    with pytest.raises(ProblemError, match="depend on rotor speed") as info:
+    with pytest.raises(ProblemError, match="given against rotor speed") as info:
         affine_model(problem, ["bearing.B1.c"])
     assert info.value.table == "optimize.variable[1]" and "bearing B1" in str(info.value)
     with pytest.raises(ProblemError, match="given against rotor speed"):
         set_value(problem, "bearing.B1.k", 1e7)
+    model = affine_model(problem, ["bearing.B1.c_scale"])  # a scale is a design variable
+    assert model.speed_dependent
 
 
 BAD = {

@@ -3,6 +3,7 @@ ground), and a bearing's or seal's coefficients against rotor speed (:class:`Spe
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -107,8 +108,12 @@ class SpeedTable:
     """Where it was declared, e.g. "bearing[1]", for messages."""
     key: str = "speed_rpm"
     """The field that gave the speeds, for messages."""
+    written: np.ndarray | None = field(default=None, compare=False, repr=False)
+    """The values as the problem gives them, kept once a design scale has been set
+    (:meth:`scaled`): every scale multiplies these. None: no scale set."""
     _pchip: Any = field(init=False, repr=False, compare=False)
     _slopes: tuple = field(init=False, repr=False, compare=False)
+    _derivative: Any = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         from scipy.interpolate import PchipInterpolator
@@ -120,6 +125,7 @@ class SpeedTable:
         pchip = PchipInterpolator(speed, values, axis=0, extrapolate=False)
         slope = pchip.derivative()
         object.__setattr__(self, "_pchip", pchip)
+        object.__setattr__(self, "_derivative", slope)
         object.__setattr__(self, "_slopes", (slope(speed[0]), slope(speed[-1])))
 
     @property
@@ -165,6 +171,37 @@ class SpeedTable:
                                                                    np.ndarray]:
         """(K, C, M) at ``speed_hz`` (:func:`coefficient_matrices` of :meth:`__call__`)."""
         return coefficient_matrices(self(speed_hz, checked))
+
+    def slopes(self, speed_hz) -> np.ndarray:
+        """d/dW of the ten coefficients (per Hz) at ``speed_hz``, as :meth:`__call__`
+        evaluates them: the interpolant's derivative inside the speeds, outside 0 under
+        "hold" and the end slope under "linear" (under "refuse" outside only at rest, where
+        the lowest speed's values are held: 0). At a table speed the one-sided derivatives
+        of PCHIP agree (it is C1)."""
+        w = np.asarray(speed_hz, dtype=float)
+        a, b = self.range_hz
+        slack = SPEED_SLACK * b
+        inside = (w >= a - slack) & (w <= b + slack)
+        value = self._derivative(np.clip(w, a, b))
+        if self.outside == "linear":
+            low, high = self._slopes
+            return np.where((w < a)[..., None], low, np.where((w > b)[..., None], high, value))
+        return np.where(inside[..., None], value, 0.0)
+
+    def slope_matrices(self, speed_hz) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(dK, dC, dM) / dW (per Hz) at ``speed_hz`` (:meth:`slopes` as matrices)."""
+        return coefficient_matrices(self.slopes(speed_hz))
+
+    def scaled(self, k_scale: float, c_scale: float) -> SpeedTable:
+        """The table with its stiffness coefficients times ``k_scale`` and its damping ones
+        times ``c_scale`` (mass coefficients as they are), relative to the values as written
+        (:attr:`written`): scaling twice is scaling once. PCHIP is homogeneous in the data
+        (each slope is a weighted harmonic mean of secants, and its shape tests compare
+        signs), so for positive factors the scaled table's interpolant is exactly the factor
+        times the written one between the speeds, and so are "hold" and "linear" outside."""
+        written = self.values if self.written is None else self.written
+        factors = np.array([k_scale] * 4 + [c_scale] * 4 + [1.0, 1.0])
+        return dataclasses.replace(self, values=written * factors[None, :], written=written)
 
     def _refuse(self, lowest: float, highest: float) -> None:
         from optirotor.spec.errors import ProblemError

@@ -97,29 +97,38 @@ def _verified(model: RotorModel, modes: ForwardModes, range_hz: tuple[float, flo
               refine) -> list[CriticalSpeed] | None:
     """The criticals in ``range_hz`` that ``refine`` reaches from each undamped critical
     below twice the range's top (seeds from half its bottom), ascending, once verified by
-    the counts of forward modes below 1X (:func:`_counts_agree`); None when a refinement
+    the counts of forward modes below 1X (:func:`_disagreeing`); None when a refinement
     fails or the counts disagree (the caller's scan decides). ``refine(seed)``:
     (critical, direction), None on failure, or False for a seed that leads outside."""
+    found: list[tuple[CriticalSpeed, int]] = []
+    seeds = undamped_critical_speeds(model, 2.0 * range_hz[1] + 1.0, real_tolerance=0.2)
+    if not _reach(refine, seeds, range_hz, found) or \
+            _disagreeing(modes, found, *range_hz):
+        return None
+    return [c for c, _ in found]
+
+
+def _reach(refine, seeds: list[float], range_hz: tuple[float, float],
+           found: list[tuple[CriticalSpeed, int]], lenient: bool = False) -> bool:
+    """Add to ``found`` (ascending, with its direction) each new critical in ``range_hz``
+    that ``refine`` reaches from a seed (from half the range's bottom); False when a
+    refinement fails, unless ``lenient`` (the seed is passed over: the counts between the
+    criticals found then tell whether it led to one)."""
     lo, hi = range_hz
-    found: list[CriticalSpeed] = []
-    directions: list[int] = []
-    for seed in undamped_critical_speeds(model, 2.0 * hi + 1.0, real_tolerance=0.2):
+    for seed in seeds:
         if seed < 0.5 * lo:
             continue
         refined = refine(seed)
-        if refined is None:
-            return None
-        if refined is False:
+        if refined is None and not lenient:
+            return False
+        if refined is None or refined is False:
             continue
         critical, direction = refined
         if lo <= critical.speed_hz <= hi and not any(
-                abs(critical.speed_hz - c.speed_hz) <= 1e-8 * hi for c in found):
-            found.append(critical)
-            directions.append(direction)
-    order = np.argsort([c.speed_hz for c in found])
-    found = [found[i] for i in order]
-    directions = [directions[i] for i in order]
-    return found if _counts_agree(modes, found, directions, lo, hi) else None
+                abs(critical.speed_hz - c.speed_hz) <= 1e-8 * hi for c, _ in found):
+            found.append((critical, direction))
+    found.sort(key=lambda pair: pair[0].speed_hz)
+    return True
 
 
 SECANT_ITERATIONS = 12
@@ -133,12 +142,15 @@ def _speed_dependent_critical_speeds(model: RotorModel, range_hz: tuple[float, f
 
     Every speed needs its own eigen-solve (the model at that speed), so the fast path is
     the constant model's with a secant in the Newton's place: from each undamped
-    critical of the model at rest, the iteration W <- f(W) (f: the forward mode at W most
-    like the seed's shape, each step following the last one's), then secant steps on
-    h(W) = f(W) - W until a step is below :data:`~optirotor.methods.scan.ROOT_TOLERANCE`
-    of the range. The criticals found are verified by the same counts of forward modes
-    below 1X (ends of the range and between criticals); any disagreement, or an iteration
-    that does not settle, hands the range to the count-verified scan."""
+    critical of the model at rest (and, where the counts then disagree, of the model at
+    the range's top: :func:`_top_seeds`), the iteration W <- f(W) (f: the forward mode at
+    W most like the seed's shape, each step following the last one's), then secant steps
+    on h(W) = f(W) - W until a step is below :data:`~optirotor.methods.scan.ROOT_TOLERANCE`
+    of the range. The criticals found are
+    verified by the same counts of forward modes below 1X (ends of the range and between
+    criticals); an interval between those checkpoints whose counts disagree (an iteration
+    that did not settle leaves its critical to them) is handed to the count-verified scan
+    alone, whose criticals replace the secants' there."""
     modes = ForwardModes(model, damped)
     undamped = modes if not damped else ForwardModes(model, damped=False)
     hi = range_hz[1]
@@ -151,9 +163,31 @@ def _speed_dependent_critical_speeds(model: RotorModel, range_hz: tuple[float, f
             return False
         return None if shape is None else _secant(modes, seed, hi, shape, reached)
 
-    found = _verified(model, modes, range_hz, refine)
-    return (found, []) if found is not None else scan_critical_speeds(model, range_hz,
-                                                                      step_hz, damped)
+    found: list[tuple[CriticalSpeed, int]] = []
+    seeds = undamped_critical_speeds(model, 2.0 * hi + 1.0, real_tolerance=0.2)
+    _reach(refine, seeds, range_hz, found, lenient=True)
+    disagreeing = _disagreeing(modes, found, *range_hz)
+    if disagreeing:  # a critical no rest critical leads to: seeds at the range's top
+        _reach(refine, _top_seeds(model, hi), range_hz, found, lenient=True)
+        disagreeing = _disagreeing(modes, found, *range_hz)
+    criticals, warnings = [c for c, _ in found], []
+    for a, b in disagreeing:  # scanned alone: every other interval's count holds
+        scanned, said = scan_critical_speeds(model, (a, b), step_hz, damped)
+        criticals = [c for c in criticals if not a <= c.speed_hz <= b] + scanned
+        warnings += said
+    return sorted(criticals, key=lambda c: c.speed_hz), warnings
+
+
+def _top_seeds(model: RotorModel, hi: float) -> list[float]:
+    """The undamped criticals below twice the range's top of the model at the top, where
+    the coefficients have moved furthest from rest (none when a table refuses that speed):
+    seeds for a critical far from every critical at rest (a mode the speed-dependent
+    coefficients reshape)."""
+    try:
+        at_top = model.at_spin(hi)
+    except ProblemError:
+        return []
+    return list(undamped_critical_speeds(at_top, 2.0 * hi + 1.0, real_tolerance=0.2))
 
 
 OUTSIDE = 1.25
@@ -238,22 +272,39 @@ def _newton(modes: ForwardModes, seed: float, scale: float, shape: np.ndarray | 
     return None
 
 
-def _counts_agree(modes: ForwardModes, found: list[CriticalSpeed], directions: list[int],
-                  lo: float, hi: float) -> bool:
-    """Forward-mode counts below 1X at lo, between consecutive criticals and at hi must step
-    exactly as the crossings found say."""
-    speeds = [c.speed_hz for c in found]
+def unverified_intervals(model: RotorModel, speeds: list[float], rising: list[bool],
+                         range_hz: tuple[float, float]) -> list[tuple[float, float]]:
+    """The intervals of ``range_hz`` where the criticals ``speeds`` (ascending; ``rising``:
+    whether the count of forward modes below 1X rises through each, i.e. d Im lambda / dW
+    < 1 there) do not account for the change of that count (:func:`_disagreeing`, on the
+    damped model); [] when they account for every change: then no critical in the range
+    is missing. Criticals found some other way (the optimiser continues them from one
+    design to the next) are proved complete by it."""
+    found = [(CriticalSpeed(float(s), 0.0, 1.0), 1 if r else -1)
+             for s, r in zip(speeds, rising, strict=True)]
+    return _disagreeing(ForwardModes(model, True), found, *range_hz)
+
+
+def _disagreeing(modes: ForwardModes, found: list[tuple[CriticalSpeed, int]], lo: float,
+                 hi: float) -> list[tuple[float, float]]:
+    """The intervals between checkpoints (lo, the midpoints between consecutive criticals
+    of ``found``, (critical, direction) ascending, and hi) where the forward-mode counts
+    below 1X do not step exactly as the crossings found in them say; [] when every one
+    does. A critical at an end of the range makes the whole range disagree (let the scan
+    decide)."""
+    speeds = [c.speed_hz for c, _ in found]
     if any(abs(s - lo) <= 1e-9 * hi or abs(s - hi) <= 1e-9 * hi for s in speeds):
-        return False  # a critical at an end of the range: let the scan decide
+        return [(lo, hi)]
     checkpoints = [lo] + [0.5 * (a + b)
                           for a, b in zip(speeds[:-1], speeds[1:], strict=True)] + [hi]
     counts = [int(np.sum(modes(s)[0] < s)) for s in checkpoints]
+    wrong = []
     for a, b, na, nb in zip(checkpoints[:-1], checkpoints[1:], counts[:-1], counts[1:],
                             strict=True):
-        expected = sum(d for s, d in zip(speeds, directions, strict=True) if a < s < b)
+        expected = sum(d for (c, d) in found if a < c.speed_hz < b)
         if nb - na != expected:
-            return False
-    return True
+            wrong.append((a, b))
+    return wrong
 
 
 def scan_critical_speeds(model: RotorModel, range_hz: tuple[float, float], step_hz: float,

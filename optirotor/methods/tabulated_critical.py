@@ -55,6 +55,7 @@ from optirotor.methods.scan import (
 )
 from optirotor.methods.whirl import forward_dominant, whirl_fractions
 from optirotor.model.assembly import RotorModel
+from optirotor.spec.errors import ProblemError
 
 TWO_PI = 2.0 * math.pi
 CUTOFF_FACTOR = 4.0
@@ -139,14 +140,20 @@ def eigenpair(model: RotorModel, speed_hz: float, value: complex, vector: np.nda
                ) -> tuple[complex, np.ndarray, complex]:
     """Newton on Z(lambda) x = 0, c^H x = 1 at fixed speed from (value, vector); returns
     lambda, x and d lambda / d omega (exact: left vector from the same bordered matrix).
-    The model is taken with K_D at ``speed_hz`` (Re K_D in K, Im K_D / w in C, as
-    :meth:`~optirotor.model.assembly.RotorModel.at_frequency`). Public: the optimiser's
-    critical-speed derivatives (:mod:`optirotor.optimize.sensitivity`) call it."""
+    The model is taken at the synchronous speed ``speed_hz``: K_D there (Re K_D in K,
+    Im K_D / w in C, as :meth:`~optirotor.model.assembly.RotorModel.at_frequency`) and
+    every bearing and seal given against speed at its coefficients there, so d lambda /
+    d omega holds dK_D/dw and the coefficient tables' slopes with the gyroscopic term.
+    Public: the optimiser's critical-speed derivatives
+    (:mod:`optirotor.optimize.sensitivity`) call it."""
     dofs = np.asarray(model.kd.rows, dtype=int)
     kd, dkd = model.kd.values_and_slopes(speed_hz)
     w = TWO_PI * speed_hz
     K, C = model.kd.add(model.K, model.C, speed_hz, values=kd, omega=w)
-    M, D = model.M, C + w * model.G
+    M = model.M
+    if model.kd.blocks:
+        M, K, C = model.kd.add_blocks(M, K, C, model.kd.block_values(speed_hz))
+    D = C + w * model.G
     n = len(vector)
     c = vector / np.vdot(vector, vector)
     x, lam = vector / np.vdot(c, vector), complex(value)
@@ -168,9 +175,14 @@ def eigenpair(model: RotorModel, speed_hz: float, value: complex, vector: np.nda
                                  np.r_[np.zeros(n), 1.0], trans=2)[:n]
     if w == 0.0:
         raise ZeroDivisionError("K_D's damping enters as Im K_D / w: no slope at rest")
-    # dZ/domega = lambda (G + dC) + dK, dK and dC diagonal on the support dofs
+    # dZ/domega = lambda (G + dC) + dK, dK and dC diagonal on the support dofs, and each
+    # coefficient block's lambda^2 dM + lambda dC + dK on its dofs
     dZx = lam * (model.G @ x)
     dZx[dofs] += (lam * (dkd.imag / w - kd.imag / w**2) + dkd.real) * x[dofs]
+    for block in model.kd.blocks:
+        dK, dC, dM = (slope / TWO_PI for slope in block.slopes(speed_hz))
+        index = list(block.dofs)
+        dZx[index] += (lam**2 * dM + lam * dC + dK) @ x[index]
     return lam, x, -(left.conj() @ dZx)
 
 
@@ -186,7 +198,9 @@ def refine(model: RotorModel, speed_hz: float, value: complex, vector: np.ndarra
     ArithmeticError (the caller falls back), not the tables' input error. ``model`` may
     also be an isotropic rotor's complex-coordinate system
     (:meth:`~optirotor.methods.isotropic.Plane.system`; ``vector`` then on its dofs): the
-    same equations on half the dofs.
+    same equations on half the dofs. Bearings and seals given against speed are taken at
+    the iterate's W, and dZ/dW holds their tables' slopes (the critical of a model that
+    depends on speed; the tables of supports, if any, also bound W).
 
     With ``spin_hz`` the spin is fixed and W is the frequency at which K_D is taken: the
     own-K_D root |Im lambda| = W of :mod:`optirotor.methods.tabulated` (dZ/dW then without
@@ -199,20 +213,33 @@ def refine(model: RotorModel, speed_hz: float, value: complex, vector: np.ndarra
     J = np.zeros((n + 1, n + 1), dtype=complex)
     J[n, :n] = c.conj()
     rhs = np.zeros((n + 1, 2), dtype=complex)
-    lo, hi = model.kd.range_hz
+    lo, hi = model.kd.range_hz if model.kd.rows else (0.0, math.inf)
     dofs = np.asarray(model.kd.rows, dtype=int)
+    blocks = model.kd.blocks if spin_hz is None else ()
     for _ in range(NEWTON_ITERATIONS):
         if not (w > 0.0 and lo <= w / TWO_PI <= hi):
             raise ArithmeticError("critical-speed Newton left the tables' range")
         kd, dkd = model.kd.values_and_slopes(w / TWO_PI)
         K, C = model.kd.add(model.K, model.C, w / TWO_PI, values=kd, omega=w)
+        M = model.M
+        if blocks:  # bearings and seals given against speed, at the synchronous speed
+            try:
+                M, K, C = model.kd.add_blocks(M, K, C, model.kd.block_values(w / TWO_PI))
+            except ProblemError:
+                raise ArithmeticError("critical-speed Newton left a coefficient table "
+                                      "that refuses speeds outside it") from None
         D = C + (w if spin_hz is None else TWO_PI * spin_hz) * model.G
-        Z = lam**2 * model.M + lam * D + K
-        J[:n, :n], J[:n, n] = Z, (2 * lam * model.M + D) @ x
+        Z = lam**2 * M + lam * D + K
+        J[:n, :n], J[:n, n] = Z, (2 * lam * M + D) @ x
         rhs[:n, 0], rhs[n, 0] = -(Z @ x), 1.0 - np.vdot(c, x)
-        # dZ/domega x = lambda (G + dC) x + dK x, dK and dC diagonal on the support dofs
+        # dZ/domega x = lambda (G + dC) x + dK x, dK and dC diagonal on the support dofs,
+        # and each coefficient block's (lambda^2 dM + lambda dC + dK) x on its dofs
         rhs[:n, 1] = -lam * (model.G @ x) if spin_hz is None else 0.0
         rhs[dofs, 1] -= (lam * (dkd.imag / w - kd.imag / w**2) + dkd.real) * x[dofs]
+        for block in blocks:
+            dK, dC, dM = (slope / TWO_PI for slope in block.slopes(w / TWO_PI))
+            index = list(block.dofs)
+            rhs[index, 1] -= (lam**2 * dM + lam * dC + dK) @ x[index]
         (u, v) = scipy.linalg.lu_solve(scipy.linalg.lu_factor(J, check_finite=False), rhs,
                                        check_finite=False).T
         denominator = 1.0 - sign * v[n].imag

@@ -63,14 +63,8 @@ class CoefficientBlock:
     def changes(self, values: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(dK, dC, dM) on :attr:`dofs` of the element's ``values`` (:meth:`at`) against
         its values at rest: 2 x 2, or the 4 x 4 link pattern [[S, -S], [-S, S]]."""
-        changes = []
-        for value, rest in zip(values, self.rest, strict=True):
-            change = value - rest
-            if len(self.dofs) == 4:
-                change = np.concatenate([np.concatenate([change, -change], -1),
-                                         np.concatenate([-change, change], -1)], -2)
-            changes.append(change)
-        return tuple(changes)
+        return tuple(self.pattern(value - rest)
+                     for value, rest in zip(values, self.rest, strict=True))
 
     def dynamic_change(self, omega: np.ndarray) -> np.ndarray:
         """dK - W^2 dM + i W dC on :attr:`dofs` at the synchronous speeds ``omega`` (rad/s,
@@ -79,6 +73,20 @@ class CoefficientBlock:
         w = np.asarray(omega, dtype=float)
         dK, dC, dM = self.changes(self.at(w / TWO_PI))
         return dK - (w ** 2)[:, None, None] * dM + 1j * w[:, None, None] * dC
+
+    def pattern(self, matrix: np.ndarray) -> np.ndarray:
+        """A 2 x 2 (stacked) element matrix on :attr:`dofs`: itself to ground, the link
+        pattern [[S, -S], [-S, S]] between a journal and its support."""
+        if len(self.dofs) == 4:
+            return np.concatenate([np.concatenate([matrix, -matrix], -1),
+                                   np.concatenate([-matrix, matrix], -1)], -2)
+        return matrix
+
+    def slopes(self, x_hz) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """d/dx of (K, C, M) on :attr:`dofs` at ``x_hz``, per Hz (the table's
+        :meth:`~optirotor.elements.bearing.SpeedTable.slope_matrices`): what the block adds
+        to dZ/dW where W moves the argument."""
+        return tuple(self.pattern(slope) for slope in self.table.slope_matrices(x_hz))
 
 
 @dataclass(frozen=True)

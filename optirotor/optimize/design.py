@@ -22,7 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from optirotor.model.assembly import assemble
+from optirotor.model.assembly import assemble, speed_blocks
+from optirotor.model.kd import CoefficientBlock
 from optirotor.spec.errors import ProblemError
 from optirotor.spec.problem import Bearing, DesignVariable, Problem
 from optirotor.spec.targets import DIRECT, SCALES, clash, matrix_symbol
@@ -63,7 +64,7 @@ def get_value(problem: Problem, target: str) -> float:
             raise ProblemError(f"{target} is anisotropic ({pair[0]:g}, {pair[1]:g}); a design "
                                "variable needs one value", _file(problem), f"support {name}")
         return pair[0]
-    b = _constant_bearing(problem, target)
+    b = _bearing(problem, target)
     if quantity in SCALES:
         return b.scales[_axis(quantity)]
     matrix = b.stiffness if matrix_symbol(quantity) == "k" else b.damping
@@ -85,7 +86,11 @@ def target_reading(problem: Problem, target: str):
     match."""
     kind, _, quantity = _split(target)
     if kind == "bearing" and quantity in SCALES:
-        b = _constant_bearing(problem, target)
+        b = _bearing(problem, target)
+        if b.coefficients is not None:  # every speed's coefficients of the scaled matrix
+            columns = slice(0, 4) if SCALES[quantity] == "k" else slice(4, 8)
+            return tuple(tuple(float(v) for v in row)
+                         for row in b.coefficients.values[:, columns])
         return b.stiffness if SCALES[quantity] == "k" else b.damping
     return get_value(problem, target)
 
@@ -106,23 +111,21 @@ def _variable_table(problem: Problem, target: str) -> str:
 
 
 def speed_table_refusal(problem: Problem, target: str) -> ProblemError:
-    """The error for a design target on a bearing given against rotor speed."""
+    """The error for a single-value design target on a bearing given against rotor speed."""
     _, name, quantity = _split(target)
     return ProblemError(f"{target}: bearing {name} is given against rotor speed (a speed "
-                        f"table): {quantity} on a speed table is not supported by the "
-                        "optimiser yet. Its model is one matrix pencil M, K, C for every speed "
-                        "(eigenvalue derivatives and undamped seeds assume it), so coefficients "
-                        "that depend on rotor speed cannot follow it; give the bearing constant "
-                        "coefficients to make them a design variable", _file(problem),
+                        f"table), and one value of {quantity} cannot replace a table; "
+                        f"bearing.{name}.k_scale and bearing.{name}.c_scale scale its "
+                        "stiffness or damping at every speed", _file(problem),
                         _variable_table(problem, target), "target")
 
 
-def _constant_bearing(problem: Problem, target: str) -> Bearing:
-    """The bearing a target names, refused when it is given against rotor speed (a single
-    value cannot replace its table)."""
-    _, name, _ = _split(target)
+def _bearing(problem: Problem, target: str) -> Bearing:
+    """The bearing a target names; one given against rotor speed carries only the scales
+    (a single value cannot replace its table)."""
+    _, name, quantity = _split(target)
     bearing = next(b for b in problem.bearings if b.name == name)
-    if bearing.coefficients is not None:
+    if bearing.coefficients is not None and quantity not in SCALES:
         raise speed_table_refusal(problem, target)
     return bearing
 
@@ -140,8 +143,9 @@ def _set_bearing(bearing: Bearing, target: str, value: float, file: str) -> Bear
     if quantity in SCALES:
         written = written or (bearing.stiffness, bearing.damping)
         scales = (value, bearing.scales[1]) if axis == 0 else (bearing.scales[0], value)
+        table = None if bearing.coefficients is None else bearing.coefficients.scaled(*scales)
         return dataclasses.replace(bearing, **{field: _scaled(written[axis], value)},
-                                   written=written, scales=scales)
+                                   written=written, scales=scales, coefficients=table)
     if written is not None and bearing.scales[axis] != 1.0:
         raise ProblemError(f"{target}: bearing {name}'s {field} is scaled "
                            f"({('k_scale', 'c_scale')[axis]} {bearing.scales[axis]:g}); a "
@@ -178,7 +182,7 @@ def set_value(problem: Problem, target: str, value: float) -> Problem:
         supports = tuple(dataclasses.replace(s, **{field: new}) if s.name == name else s
                          for s in problem.supports)
         return dataclasses.replace(problem, supports=supports)
-    bearing = _constant_bearing(problem, target)
+    bearing = _bearing(problem, target)
     bearings = tuple(_set_bearing(b, target, value, _file(problem)) if b is bearing else b
                      for b in problem.bearings)
     return dataclasses.replace(problem, bearings=bearings)
@@ -255,12 +259,39 @@ class Scaling:
 
 
 @dataclass(frozen=True)
-class AffineModel:
-    """M, K, C of the problem as M0 + sum_j v_j dM_j (G does not depend on the targets).
+class SpeedElement:
+    """A bearing or seal given against rotor speed as the design model carries it: its block
+    with the coefficients as written (every scale multiplies those) and the factor on its
+    stiffness and on its damping, each a design variable or fixed."""
 
-    The interface the NLP uses (any design model provides it): ``matrices(values)`` ->
-    M, K, C, G; ``derivatives(values)`` -> dM, dK, dC, dG with respect to each physical
-    value; ``rotor_model(values)``; ``base`` (a RotorModel: dof map, mesh, problem).
+    block: CoefficientBlock
+    """The element's coefficients as written, at rest as the assembly puts them in M, K, C
+    (times the scales)."""
+    k_variable: int | None
+    """The index of its ``k_scale`` target, or None (then :attr:`k_fixed`)."""
+    c_variable: int | None
+    k_fixed: float = 1.0
+    c_fixed: float = 1.0
+
+    def scales(self, values: np.ndarray) -> tuple[float, float]:
+        """(k factor, c factor) at the physical values."""
+        return (self.k_fixed if self.k_variable is None else float(values[self.k_variable]),
+                self.c_fixed if self.c_variable is None else float(values[self.c_variable]))
+
+
+@dataclass(frozen=True)
+class AffineModel:
+    """M, K, C of the problem as M0 + sum_j v_j dM_j (G does not depend on the targets), the
+    model at rest; with bearings or seals given against rotor speed, at a rotor speed W also
+    each element's change from rest, its stiffness and damping times their scales:
+    K(v, W) = K(v) + sum_e s_k,e(v) (K_e(W) - K_e(0)), the same for C, M without a scale. A
+    scale is a design value itself, so the model stays affine in the values at every speed.
+
+    The interface the NLP uses (any design model provides it): ``matrices(values,
+    speed_hz=None)`` -> M, K, C, G (at rest, or at rotor speed ``speed_hz``);
+    ``derivatives(values, speed_hz=None)`` -> dM, dK, dC, dG with respect to each physical
+    value; ``rotor_model(values)``; ``base`` (a RotorModel: dof map, mesh, problem);
+    ``speed_dependent``.
     """
 
     base: object
@@ -276,23 +307,68 @@ class AffineModel:
     """(variables, n, n) derivatives of M with respect to each physical value."""
     dK: np.ndarray
     dC: np.ndarray
+    speed_elements: tuple[SpeedElement, ...] = ()
+    """The bearings and seals given against rotor speed."""
 
-    def matrices(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                     np.ndarray]:
-        """M, K, C, G at the physical values."""
-        return (self.M0 + np.tensordot(values, self.dM, 1),
-                self.K0 + np.tensordot(values, self.dK, 1),
-                self.C0 + np.tensordot(values, self.dC, 1), self.base.G)
+    @property
+    def speed_dependent(self) -> bool:
+        """True when a bearing or seal is given against rotor speed: the model then has no
+        single matrix pencil, and M, K, C hold at one speed (:meth:`matrices`)."""
+        return bool(self.speed_elements)
 
-    def derivatives(self, values: np.ndarray) -> tuple[np.ndarray, ...]:
-        """dM, dK, dC, dG at the physical values, each (variables, n, n): constant here (the
-        same arrays at every call)."""
+    def matrices(self, values: np.ndarray, speed_hz: float | None = None
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """M, K, C, G at the physical values: at rest, or at rotor speed ``speed_hz``
+        (every element given against speed at its coefficients there)."""
+        M = self.M0 + np.tensordot(values, self.dM, 1)
+        K = self.K0 + np.tensordot(values, self.dK, 1)
+        C = self.C0 + np.tensordot(values, self.dC, 1)
+        if speed_hz is not None:
+            for element, (dK, dC, dM) in zip(self.speed_elements,
+                                              self.speed_changes(speed_hz), strict=True):
+                k, c = element.scales(values)
+                index = np.ix_(element.block.dofs, element.block.dofs)
+                K[index] += k * dK
+                C[index] += c * dC
+                M[index] += dM
+        return M, K, C, self.base.G
+
+    def speed_changes(self, speed_hz) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """Per speed element, (dK, dC, dM) on its block's dofs at ``speed_hz`` against rest,
+        as written (before the scales); stacked over an array of speeds."""
+        return [element.block.changes(element.block.at(speed_hz))
+                for element in self.speed_elements]
+
+    def speed_slopes(self, speed_hz) -> list[tuple[int, tuple[int, ...], np.ndarray, str]]:
+        """What each scale variable adds to dK or dC at ``speed_hz`` (float or array):
+        (variable, dofs, change from rest as written, "K" or "C") per scale variable of an
+        element given against speed (:meth:`derivatives` adds them to the constant part)."""
+        out = []
+        for element, (dK, dC, _) in zip(self.speed_elements, self.speed_changes(speed_hz),
+                                        strict=True):
+            for variable, change, name in ((element.k_variable, dK, "K"),
+                                           (element.c_variable, dC, "C")):
+                if variable is not None:
+                    out.append((variable, element.block.dofs, change, name))
+        return out
+
+    def derivatives(self, values: np.ndarray, speed_hz: float | None = None
+                    ) -> tuple[np.ndarray, ...]:
+        """dM, dK, dC, dG at the physical values, each (variables, n, n): constant at rest
+        (the same arrays at every call); at rotor speed ``speed_hz`` a scale of an element
+        given against speed adds its coefficients' change from rest there."""
         zero = self.__dict__.get("_zero_dG")
         if zero is None:
             zero = np.zeros_like(self.dM)
             zero.setflags(write=False)
             object.__setattr__(self, "_zero_dG", zero)  # frozen dataclass
-        return self.dM, self.dK, self.dC, zero
+        slopes = self.speed_slopes(speed_hz) if speed_hz is not None else []
+        if not slopes:
+            return self.dM, self.dK, self.dC, zero
+        dK, dC = self.dK.copy(), self.dC.copy()
+        for variable, dofs, change, name in slopes:
+            (dK if name == "K" else dC)[variable][np.ix_(dofs, dofs)] += change
+        return self.dM, dK, dC, zero
 
     def rotor_model(self, values: np.ndarray):
         """A RotorModel with the matrices at the physical values and its problem holding
@@ -308,10 +384,12 @@ def affine_model(problem: Problem, targets: list[str]) -> AffineModel:
 
     The dof map does not depend on the values (a support of zero mass keeps its dofs, which
     are then massless), so it never changes during a search. Tabulated supports and disk
-    positions are not affine and are refused here, and so are bearings and seals given
-    against rotor speed (the model is one pencil for every speed; a target on such a bearing
-    is refused naming it), and two targets of one bearing's matrix of which one is a scale
-    (their product is not affine; the loader refuses them too).
+    positions are not affine and are refused here, and so are single-value targets on a
+    bearing given against rotor speed (only its scales apply to every speed), scales of a
+    table read from a CSV file (the design could not be written back), and two targets of
+    one bearing's matrix of which one is a scale (their product is not affine; the loader
+    refuses them too). Bearings and seals given against speed are the model's
+    :class:`SpeedElement` s.
     """
     for i, target in enumerate(targets):
         kind, name, quantity = _split(target)
@@ -320,7 +398,7 @@ def affine_model(problem: Problem, targets: list[str]) -> AffineModel:
                                "optirotor.optimize.morph.morphed_model", _file(problem),
                                "optimize.variable")
         if kind == "bearing":
-            _constant_bearing(problem, target)
+            _bearing(problem, target)
             for other in targets[:i]:
                 if other.startswith(f"bearing.{name}.") and clash(quantity, _split(other)[2]):
                     raise ProblemError(f"{target} and {other} both move bearing {name}'s "
@@ -333,16 +411,7 @@ def affine_model(problem: Problem, targets: list[str]) -> AffineModel:
                            "(give realisation_modes = N in the support): with K_D(W) read "
                            "directly from the table it is not implemented yet", _file(problem),
                            "optimize")
-    varying = [f"{kind} {e.name}" for kind, items in (("bearing", problem.bearings),
-               ("seal", problem.seals)) for e in items if e.coefficients is not None]
-    if varying:
-        raise ProblemError(f"{', '.join(varying)}: coefficients that depend on rotor speed "
-                           "(a speed table); the optimiser's model "
-                           "is one matrix pencil M, K, C for every speed (its eigenvalue "
-                           "derivatives and undamped seeds assume it), so their coefficients "
-                           "cannot follow the rotor speed; analyze or check the problem, or "
-                           "give constant coefficients to optimise", _file(problem),
-                           "optimize")
+    _refuse_unwritable_scales(problem, targets)
     base = assemble(with_values(problem, targets, np.zeros(len(targets))))
     dM, dK, dC = [], [], []
     for j in range(len(targets)):
@@ -353,4 +422,42 @@ def affine_model(problem: Problem, targets: list[str]) -> AffineModel:
         dK.append(model.K - base.K)
         dC.append(model.C - base.C)
     return AffineModel(base, tuple(targets), base.M, base.K, base.C, np.array(dM), np.array(dK),
-                       np.array(dC))
+                       np.array(dC), _speed_elements(problem, targets, base))
+
+
+def _speed_elements(problem: Problem, targets: list[str], base) -> tuple[SpeedElement, ...]:
+    """Every bearing and seal given against rotor speed, with its coefficients as written
+    (the problem with every such bearing's scales at 1) and its scales: a design variable's
+    index, or the factor the problem already holds (``base``: the model with the targets at
+    0, whose problem holds the fixed factors)."""
+    tables = [b.name for b in problem.bearings if b.coefficients is not None]
+    written = with_values(problem, [f"bearing.{name}.{q}" for name in tables for q in SCALES],
+                          np.ones(len(tables) * len(SCALES)))
+    held = {b.name: b.scales for b in base.problem.bearings}
+    elements = []
+    for block in speed_blocks(written, base.mesh, base.dofs):
+        k, c = (f"bearing.{block.name}.{q}" for q in SCALES)
+        k_fixed, c_fixed = held.get(block.name, (1.0, 1.0))
+        elements.append(SpeedElement(block, targets.index(k) if k in targets else None,
+                                     targets.index(c) if c in targets else None,
+                                     k_fixed, c_fixed))
+    return tuple(elements)
+
+
+def _refuse_unwritable_scales(problem: Problem, targets: list[str]) -> None:
+    """Refuse a scale of a bearing whose coefficients come from a CSV file: the design is
+    written back into the problem file's lines (:mod:`optirotor.spec.writer`), and the
+    scaled coefficients have no line there."""
+    for target in targets:
+        kind, name, quantity = _split(target)
+        if kind != "bearing" or quantity not in SCALES:
+            continue
+        table = next(b for b in problem.bearings if b.name == name).coefficients
+        if table is not None and table.key == "coefficients":  # a CSV file's table
+            raise ProblemError(f"{target}: bearing {name} reads its coefficients from a "
+                               "file (coefficients = { file = ... }), and a design is written "
+                               "into the problem file's lines, where the scaled coefficients "
+                               "have none; give "
+                               "the table in the problem file (speed_rpm and the coefficient "
+                               "arrays) to scale it", _file(problem),
+                               _variable_table(problem, target), "target")

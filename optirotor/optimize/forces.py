@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
@@ -64,6 +64,41 @@ class BearingCoefficients:
     """d K_b / d v, (variables, 2, 2)."""
     damping_derivative: np.ndarray
     """d C_b / d v, (variables, 2, 2)."""
+    mass: np.ndarray = field(default_factory=lambda: np.zeros((2, 2)))
+    """M_b, (2, 2) (no design target moves it)."""
+
+    def at(self, omega: np.ndarray) -> BearingCoefficients:
+        """The coefficients at each spin speed of ``omega`` (rad/s): themselves, for a
+        bearing with constant coefficients (:class:`SpeedCoefficients` holds a table's)."""
+        return self
+
+
+@dataclass(frozen=True)
+class SpeedCoefficients(BearingCoefficients):
+    """A bearing given against rotor speed: its coefficients at the design values are those
+    of its (scaled) table at each spin speed, and a scale's derivative is the table as
+    written there (:meth:`at`); the fields hold the values at rest."""
+
+    table: object = None
+    """The bearing's scaled :class:`~optirotor.elements.bearing.SpeedTable`."""
+    k_variable: int | None = None
+    """The index of the bearing's ``k_scale`` target, or None."""
+    c_variable: int | None = None
+    def at(self, omega: np.ndarray) -> BearingCoefficients:
+        """K_b, C_b, M_b (speeds, 2, 2) at each spin speed of ``omega`` (rad/s) and d / d v
+        (speeds, variables, 2, 2)."""
+        f = np.asarray(omega, dtype=float) / TWO_PI
+        K, C, M = self.table.matrices(f)
+        written = self.table.scaled(1.0, 1.0) if self.table.written is not None else self.table
+        K_w, C_w, _ = written.matrices(f)
+        count = self.stiffness_derivative.shape[0]
+        dK = np.zeros((len(f), count, 2, 2))
+        dC = np.zeros((len(f), count, 2, 2))
+        if self.k_variable is not None:
+            dK[:, self.k_variable] = K_w
+        if self.c_variable is not None:
+            dC[:, self.c_variable] = C_w
+        return BearingCoefficients(self.journal, self.support, K, C, dK, dC, M)
 
 def bearing_coefficients(model, values: np.ndarray, name: str,
                          targets: Sequence[str] | None = None) -> BearingCoefficients:
@@ -83,15 +118,18 @@ def bearing_coefficients(model, values: np.ndarray, name: str,
     rotor = model.base
     bearing = next(b for b in rotor.problem.bearings if b.name == name)
     journal = rotor.journal(name)
+    targets = targets if targets is not None else getattr(model, "targets", None)
+    if bearing.coefficients is not None:
+        return _from_table(rotor, values, name, journal, list(targets or ()))
     _, K, C, _ = model.matrices(values)
     _, dK, dC, _ = model.derivatives(values)
+    mass = np.asarray(bearing.mass, dtype=float)
     if bearing.support is not None:
         support = rotor.dofs.support(bearing.support)
         block = np.ix_(journal, support)
         return BearingCoefficients(journal, support, -K[block], -C[block],
                                    -dK[:, journal][:, :, support],
-                                   -dC[:, journal][:, :, support])
-    targets = targets if targets is not None else getattr(model, "targets", None)
+                                   -dC[:, journal][:, :, support], mass)
     if targets is not None:
         return _from_targets(rotor, values, name, journal, list(targets))
     _check_local(rotor, name, journal, dK, dC)
@@ -99,7 +137,23 @@ def bearing_coefficients(model, values: np.ndarray, name: str,
     return BearingCoefficients(
         journal, None, np.asarray(bearing.stiffness) + (K - rotor.K)[block],
         np.asarray(bearing.damping) + (C - rotor.C)[block],
-        dK[:, journal][:, :, journal], dC[:, journal][:, :, journal])
+        dK[:, journal][:, :, journal], dC[:, journal][:, :, journal], mass)
+
+
+def _from_table(rotor, values: np.ndarray, name: str, journal: list[int],
+                targets: list[str]) -> SpeedCoefficients:
+    """A bearing given against rotor speed (to ground or on a support): its scaled table
+    at the values; only its own scales move it."""
+    problem = with_values(rotor.problem, targets, np.asarray(values, dtype=float))
+    bearing = next(b for b in problem.bearings if b.name == name)
+    support = None if bearing.support is None else rotor.dofs.support(bearing.support)
+    index = {t: j for j, t in enumerate(targets)}
+    zero = np.zeros((len(targets), 2, 2))
+    return SpeedCoefficients(journal, support, np.asarray(bearing.stiffness),
+                             np.asarray(bearing.damping), zero, zero,
+                             np.asarray(bearing.mass), bearing.coefficients,
+                             index.get(f"bearing.{name}.k_scale"),
+                             index.get(f"bearing.{name}.c_scale"))
 
 
 def _from_targets(rotor, values: np.ndarray, name: str, journal: list[int],
@@ -112,7 +166,8 @@ def _from_targets(rotor, values: np.ndarray, name: str, journal: list[int],
     bearing = next(b for b in problem.bearings if b.name == name)
     dK, dC = bearing_derivatives(problem, name, targets)
     return BearingCoefficients(journal, None, np.asarray(bearing.stiffness),
-                               np.asarray(bearing.damping), dK, dC)
+                               np.asarray(bearing.damping), dK, dC,
+                               np.asarray(bearing.mass, dtype=float))
 
 
 def _check_local(rotor, name: str, journal: list[int], dK: np.ndarray,
@@ -143,10 +198,16 @@ def responses(model, values: np.ndarray, omega: np.ndarray, banded: bool | None 
 
     When the rotor and every variable's matrix derivatives are isotropic (each variable
     sets x and y alike), the response and its derivatives whirl forward and are solved in
-    complex coordinates (:func:`_plane_responses`), half the size. ``banded`` True or False
-    forces the banded or the dense solves (:func:`_solve`; tests compare them)."""
+    complex coordinates (:func:`_plane_responses`), half the size. A model with bearings or
+    seals given against speed takes each speed's coefficients, and its scales' derivatives
+    there. ``banded`` True or False forces the banded or the dense solves (:func:`_solve`;
+    tests compare them)."""
     rotor = model.rotor_model(values)
     dM, dK, dC, dG = model.derivatives(values)
+    if getattr(model, "speed_dependent", False):  # each speed's scales' coefficients
+        slopes = model.speed_slopes(omega / TWO_PI)
+        return _solve(rotor, unbalance_forces(rotor, omega), omega, dM, dK, dC, dG, banded,
+                      slopes)
     isotropic = isotropic_plane(rotor, dM, dK, dC, dG)
     if isotropic is not None:
         return _plane_responses(rotor, *isotropic, omega, banded)
@@ -154,22 +215,31 @@ def responses(model, values: np.ndarray, omega: np.ndarray, banded: bool | None 
 
 
 def _solve(model, forces: np.ndarray, omega: np.ndarray, dM: np.ndarray, dK: np.ndarray,
-           dC: np.ndarray, dG: np.ndarray, banded: bool | None = None
-           ) -> tuple[np.ndarray, np.ndarray]:
+           dC: np.ndarray, dG: np.ndarray, banded: bool | None = None,
+           slopes: list | None = None) -> tuple[np.ndarray, np.ndarray]:
     """x (speeds, dofs) of Z(W) x = ``forces`` and dx / dv = -Z^-1 dZ/dv x (speeds, dofs,
     variables), Z = K - W^2 M + i W (C + W G) of ``model`` (with its tables), one LU per
     speed for both: banded where it pays (:func:`~optirotor.methods.banded.banded_pencil`;
-    ``banded`` True or False forces a route), else dense."""
+    ``banded`` True or False forces a route), else dense. ``slopes``: what the scales of
+    elements given against speed add to dK or dC at each speed
+    (:meth:`~optirotor.optimize.design.AffineModel.speed_slopes` over ``omega``)."""
     n, nv = model.K.shape[0], len(dK)
     u = np.empty((len(omega), n), dtype=complex)
     du = np.empty((len(omega), n, nv), dtype=complex)
+
+    def dZ_times(k: int, w: float, x: np.ndarray, *derivatives) -> np.ndarray:
+        dZx = _dZ_times(w, x, *derivatives).reshape(nv, n)
+        for variable, dofs, change, name in slopes or ():
+            local = change[k] if name == "K" else 1j * w * change[k]
+            dZx[variable, list(dofs)] += local @ x[list(dofs)]
+        return dZx
+
     pencil = None if banded is False else banded_pencil(model, force=bool(banded))
     if pencil is not None:  # the derivatives as sparse as the matrices: O(n) per speed
         sparse = [scipy.sparse.csr_matrix(d.reshape(nv * n, n)) for d in (dM, dK, dC, dG)]
         for k, (w, lu) in enumerate(zip(omega, pencil.factors(omega), strict=True)):
             u[k] = lu.solve(forces[k])
-            dZx = _dZ_times(w, u[k], *sparse).reshape(nv, n)
-            du[k] = -lu.solve(dZx.T)
+            du[k] = -lu.solve(dZ_times(k, w, u[k], *sparse).T)
         return u, du
     buffer = np.empty((BATCH, n, n), dtype=complex)
     for start in range(0, len(omega), BATCH):
@@ -179,8 +249,8 @@ def _solve(model, forces: np.ndarray, omega: np.ndarray, dM: np.ndarray, dK: np.
             factors = scipy.linalg.lu_factor(z, check_finite=False)
             x = scipy.linalg.lu_solve(factors, forces[start + k], check_finite=False)
             u[start + k] = x
-            du[start + k] = -scipy.linalg.lu_solve(factors, _dZ_times(w, x, dM, dK, dC, dG).T,
-                                                   check_finite=False)
+            du[start + k] = -scipy.linalg.lu_solve(
+                factors, dZ_times(start + k, w, x, dM, dK, dC, dG).T, check_finite=False)
     return u, du
 
 
@@ -238,13 +308,18 @@ def amplitude_derivative(component: np.ndarray, derivative: np.ndarray,
 
 def _bearing_amplitude(b: BearingCoefficients, omega: np.ndarray, u: np.ndarray,
                        du: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Major semi-axis of one bearing's force orbit and its derivative (speeds, variables)."""
+    """Major semi-axis of one bearing's force orbit and its derivative (speeds, variables):
+    f = (K_b + i W C_b - W^2 M_b) r, as :func:`~optirotor.methods.unbalance.bearing_forces`."""
     relative, drelative = u[:, b.journal], du[:, b.journal]
     if b.support is not None:
         relative, drelative = relative - u[:, b.support], drelative - du[:, b.support]
     w = omega[:, None, None]
-    impedance = b.stiffness[None] + 1j * w * b.damping[None]  # (speeds, 2, 2)
-    dimpedance = b.stiffness_derivative[None] + 1j * w[..., None] * b.damping_derivative[None]
+    b = b.at(omega)
+    stack = np.ndim(b.stiffness) == 3  # per speed (a table), else constant
+    K, C, M = (a if stack else a[None] for a in (b.stiffness, b.damping, b.mass))
+    dK, dC = (a if stack else a[None] for a in (b.stiffness_derivative, b.damping_derivative))
+    impedance = K + 1j * w * C - w ** 2 * M  # (speeds, 2, 2)
+    dimpedance = dK + 1j * w[..., None] * dC  # (speeds, variables, 2, 2)
     force = np.einsum("fij,fj->fi", impedance, relative)
     dforce = (np.einsum("fij,fjv->fiv", impedance, drelative)
               + np.einsum("fvij,fj->fiv", dimpedance, relative))

@@ -87,6 +87,7 @@ def solve(statement: Statement, start: np.ndarray, splits: list[int],
     from :attr:`~optirotor.optimize.statement.Statement.warm_start` when its rows are these,
     and run again cold when that does not end in Solve_Succeeded (the iterations and history
     of both are kept)."""
+    statement.recount_criticals()  # its first evaluation proves its criticals complete
     if statement.min_log_dec is not None:  # the modes in range at the start: fixed rows
         statement.fix_stability_rows(start)
     rows = constraint_rows(statement, splits, row_count(statement, splits))

@@ -163,24 +163,40 @@ class MorphedModel:
         flat = blocks.reshape(-1, blocks.shape[-3] * 64)
         return (self.scatter @ flat.T).T.reshape(*lead, n, n)
 
-    def matrices(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                     np.ndarray]:
-        """M, K, C, G at the physical values."""
+    @property
+    def speed_dependent(self) -> bool:
+        """True when a bearing or seal is given against rotor speed (bearings stay where
+        they are as the disks move: their blocks keep their dofs)."""
+        return self.affine.speed_dependent
+
+    def matrices(self, values: np.ndarray, speed_hz: float | None = None
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """M, K, C, G at the physical values: at rest, or at rotor speed ``speed_hz``
+        (:meth:`AffineModel.matrices <optirotor.optimize.design.AffineModel.matrices>`)."""
         affine, _ = self._split(values)
         M_e, K_e, G_e, *_ = self._blocks(self.nodes(values))
         M0, K0, C0, G0 = self.fixed
-        return (M0 + np.tensordot(affine, self.affine.dM, 1) + self._assemble(M_e),
-                K0 + np.tensordot(affine, self.affine.dK, 1) + self._assemble(K_e),
-                C0 + np.tensordot(affine, self.affine.dC, 1), G0 + self._assemble(G_e))
+        M = M0 + np.tensordot(affine, self.affine.dM, 1) + self._assemble(M_e)
+        K = K0 + np.tensordot(affine, self.affine.dK, 1) + self._assemble(K_e)
+        C = C0 + np.tensordot(affine, self.affine.dC, 1)
+        if speed_hz is not None and self.affine.speed_dependent:
+            at_speed = self.affine.matrices(affine, speed_hz)[:3]
+            at_rest = self.affine.matrices(affine)[:3]
+            M, K, C = (a + (s - r) for a, s, r in zip((M, K, C), at_speed, at_rest,
+                                                       strict=True))
+        return M, K, C, G0 + self._assemble(G_e)
 
-    def derivatives(self, values: np.ndarray) -> tuple[np.ndarray, ...]:
-        """dM, dK, dC, dG with respect to each physical value, each (variables, n, n)."""
+    def derivatives(self, values: np.ndarray, speed_hz: float | None = None
+                    ) -> tuple[np.ndarray, ...]:
+        """dM, dK, dC, dG with respect to each physical value, each (variables, n, n), at
+        rest or at rotor speed ``speed_hz``."""
         _, _, _, dM_e, dK_e, dG_e, *by_end = self._blocks(self.nodes(values))
         slope = self.morph.length_slope  # (elements, disk targets)
         n, count = self.base.dofs.size, len(self.targets)
         out = [np.zeros((count, n, n)) for _ in range(4)]
         affine, disks = list(self.affine_columns), list(self.disk_columns)
-        for k, derivative in enumerate((self.affine.dM, self.affine.dK, self.affine.dC)):
+        own = self.affine.derivatives(self._split(values)[0], speed_hz)
+        for k, derivative in enumerate(own[:3]):
             out[k][affine] = derivative
         for k, blocks in ((0, dM_e), (1, dK_e), (3, dG_e)):
             out[k][disks] = self._assemble(np.einsum("eab,ej->jeab", blocks, slope))

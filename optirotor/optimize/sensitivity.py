@@ -37,10 +37,11 @@ from optirotor.methods.critical import (
     critical_speeds,
     forward_synchronous_roots,
     synchronous_roots,
+    unverified_intervals,
 )
 from optirotor.methods.isotropic import lift_matrix, plane_block, plane_dofs
 from optirotor.methods.statespace import StateSpace
-from optirotor.methods.tabulated_critical import eigenpair
+from optirotor.methods.tabulated_critical import eigenpair, refine
 from optirotor.methods.whirl import forward_dominant, whirl_fractions
 from optirotor.optimize.design import AffineModel
 from optirotor.optimize.stability import left_vector
@@ -263,27 +264,156 @@ def damped_forward_criticals(model, values: np.ndarray, top_hz: float, step_hz: 
     with d lambda / d v = -y^H (lambda^2 dM + lambda (dC + omega dG) + dK) x / y^H Z' x and
     d lambda / d omega from the same left and right vectors (with K_D(W) the criticals are
     no eigenvalues of one pencil, so they are differentiated through the implicit-function
-    theorem: docs/theory.md)."""
+    theorem: docs/theory.md).
+
+    With bearings or seals given against rotor speed the model at each critical is the
+    model at that speed: d Im lambda / d omega holds the tables' slopes
+    (:func:`~optirotor.methods.tabulated_critical.eigenpair`) and dZ / dv the scales'
+    coefficients there (``model.derivatives(values, speed)``)."""
+    speeds, slopes, _ = tracked_forward_criticals(model, values, top_hz, step_hz)
+    return speeds, slopes
+
+
+@dataclass(frozen=True)
+class Track:
+    """The damped criticals of one design point as roots (speed Hz, lambda, x on every
+    dof): where :func:`tracked_forward_criticals` continues from at the next point."""
+
+    roots: tuple[tuple[float, complex, np.ndarray], ...]
+    values: np.ndarray | None = None
+    """The physical design values they belong to."""
+
+
+TRACK_STEP = 0.05
+"""A tracked critical that moves further than this fraction from the last point's is not
+trusted (Newton may have changed modes): the point is searched afresh."""
+
+
+def tracked_forward_criticals(model, values: np.ndarray, top_hz: float, step_hz: float,
+                              previous: Track | None = None, recount: bool = False
+                              ) -> tuple[np.ndarray, np.ndarray, Track]:
+    """:func:`damped_forward_criticals` and the :class:`Track` of its roots. From a
+    ``previous`` point's track each critical is continued by Newton on (x, lambda, W)
+    (:func:`~optirotor.methods.tabulated_critical.refine`: Z(lambda, W) x = 0 with
+    Im lambda = W, exact at convergence), instead of a critical-speed search: the same
+    roots where the continuation holds. A critical is lost to a step when its Newton fails,
+    it moves by more than :data:`TRACK_STEP`, or it reaches another's root; the step is
+    then taken in halves along the straight path between the points
+    (:data:`CONTINUATION_DEPTH`). What is continued then is proved complete by the counts
+    of forward modes below 1X (:func:`~optirotor.methods.critical.unverified_intervals`: a
+    critical may have vanished, two merging into a heavily damped pair), and where they
+    disagree the point is searched afresh
+    (:func:`~optirotor.methods.critical.critical_speeds`, count-verified).
+    A critical that enters the range between the points is not seen by a continuation:
+    the optimiser's rows hold the count fixed within a solve, each solve starts with a
+    search, and its verification counts the criticals
+    (:func:`~optirotor.optimize.driver.search`). With ``recount`` (a solve starts) the
+    continued criticals are proved complete by the counts of forward modes below 1X
+    (:func:`~optirotor.methods.critical.unverified_intervals`, a few eigen-solves instead
+    of a search), and searched afresh when they are not. A critical continued above
+    ``top_hz`` leaves the list, as the search would not report it."""
+    values = np.asarray(values, dtype=float)
     rotor = model.rotor_model(values)
+    roots, complete = None, False
+    if previous is not None:
+        roots, complete = _continued(model, previous, values, top_hz, CONTINUATION_DEPTH)
+    slopes = None
+    if roots is not None and (recount or not complete):
+        slopes, rising = _slopes(model, values, rotor, roots)
+        if unverified_intervals(rotor, [r[0] for r in roots], rising, (0.0, top_hz)):
+            roots = None
+    if roots is None:
+        roots, slopes = _searched(model, rotor, top_hz, step_hz), None
+    if slopes is None:
+        slopes, _ = _slopes(model, values, rotor, roots)
+    speeds = np.array([root[0] for root in roots])
+    return speeds, np.array(slopes).reshape(len(roots), -1), Track(tuple(roots), values)
+
+
+def _slopes(model, values: np.ndarray, rotor, roots: list) -> tuple[list, list[bool]]:
+    """d W / d v of each critical (:func:`_critical_slope`) and whether the count of
+    forward modes below 1X rises through it."""
+    pairs = [_critical_slope(model, values, rotor, *root) for root in roots]
+    return [slope for slope, _ in pairs], [rising for _, rising in pairs]
+
+
+CONTINUATION_DEPTH = 3
+"""A continuation refused over the whole step from the last point is tried in halves,
+down to 2^-3 of it; what still fails there is left to the counts."""
+
+
+def _continued(model, previous: Track, values: np.ndarray, top_hz: float, depth: int
+               ) -> tuple[list, bool]:
+    """The previous track's criticals at ``values`` by Newton (:func:`_step`), over the
+    straight path from the track's values in halves where a whole step loses one (at most
+    ``depth`` halvings), and whether every one was continued (else the criticals that were,
+    for the counts to judge)."""
+    roots, complete = _step(model.rotor_model(values), previous, top_hz)
+    if complete or depth == 0 or previous.values is None:
+        return roots, complete
+    middle = 0.5 * (previous.values + values)
+    half, _ = _continued(model, previous, middle, top_hz, depth - 1)
+    return _continued(model, Track(tuple(half), middle), values, top_hz, depth - 1)
+
+
+def _step(rotor, previous: Track, top_hz: float) -> tuple[list, bool]:
+    """The previous track's criticals on ``rotor`` by Newton, and whether each one was
+    continued: a critical whose Newton fails, that moves by more than :data:`TRACK_STEP`,
+    or that reaches one already continued is left out (see
+    :func:`tracked_forward_criticals`)."""
+    roots, complete = [], True
+    for speed_hz, value, x in previous.roots:
+        try:
+            root = refine(rotor, speed_hz, value, x)
+        except (ArithmeticError, np.linalg.LinAlgError):
+            complete = False
+            continue
+        if not np.isfinite(root[0]) or abs(root[0] - speed_hz) > TRACK_STEP * speed_hz or \
+                any(abs(root[0] - r[0]) <= 1e-8 * top_hz for r in roots):
+            complete = False
+            continue
+        if root[0] <= top_hz:
+            roots.append(root)
+    return sorted(roots, key=lambda r: r[0]), complete
+
+
+def _searched(model, rotor, top_hz: float, step_hz: float) -> list:
+    """Every critical in [0, ``top_hz``] by the count-verified search, with its root and
+    vector (the forward root nearest 1X at the critical, refined by
+    :func:`~optirotor.methods.tabulated_critical.eigenpair`)."""
     found, _ = critical_speeds(rotor, (0.0, top_hz), step_hz)
-    dM, dK, dC, dG = model.derivatives(values)
-    state = StateSpace(rotor)
+    speed_dependent = getattr(model, "speed_dependent", False)
+    state = None if speed_dependent else StateSpace(rotor)
     x_rows, y_rows = rotor.dofs.shaft_rows()
-    speeds, slopes = [], []
+    roots = []
     for critical in found:
         w = TWO_PI * critical.speed_hz
-        roots = state.roots(w)
-        vectors, fraction = whirl_fractions(roots.eigenvalues, roots.vectors, x_rows, y_rows,
-                                            state.pencil(w))
+        if speed_dependent:  # the model at the critical, as the search solved it
+            state = StateSpace(rotor.at_spin(critical.speed_hz))
+        state_roots = state.roots(w)
+        vectors, fraction = whirl_fractions(state_roots.eigenvalues, state_roots.vectors,
+                                            x_rows, y_rows, state.pencil(w))
         candidates = np.flatnonzero(forward_dominant(fraction))
-        k = candidates[np.argmin(np.abs(roots.eigenvalues[candidates].imag - w))]
-        value, x, dlam_dw = eigenpair(rotor, critical.speed_hz, roots.eigenvalues[k],
-                                       vectors[:, k])
-        D = rotor.C + w * rotor.G
-        Z = value**2 * rotor.M + value * D + rotor.K
-        y = left_vector(Z, 2 * value * rotor.M + D, x)
-        dZ = value**2 * dM + value * (dC + w * dG) + dK
-        dlam_dv = -np.einsum("i,vij,j->v", y.conj(), dZ, x)
-        speeds.append(critical.speed_hz)
-        slopes.append(-dlam_dv.imag / (dlam_dw.imag - 1.0) / TWO_PI)
-    return np.array(speeds), np.array(slopes).reshape(len(speeds), -1)
+        k = candidates[np.argmin(np.abs(state_roots.eigenvalues[candidates].imag - w))]
+        value, x, _ = eigenpair(rotor, critical.speed_hz, state_roots.eigenvalues[k],
+                                vectors[:, k])
+        roots.append((critical.speed_hz, value, x))
+    return roots
+
+
+def _critical_slope(model, values: np.ndarray, rotor, speed_hz: float, value: complex,
+                    x: np.ndarray) -> tuple[np.ndarray, bool]:
+    """d W / d v (Hz per unit of each value) of the critical at ``speed_hz`` with root
+    ``value`` and vector ``x`` (:func:`damped_forward_criticals`), and whether the count
+    of forward modes below 1X rises through it (d Im lambda / d omega < 1)."""
+    w = TWO_PI * speed_hz
+    value, x, dlam_dw = eigenpair(rotor, speed_hz, value, x)
+    at = rotor.at_spin(speed_hz)  # itself when nothing depends on speed
+    dM, dK, dC, dG = model.derivatives(values, speed_hz) \
+        if getattr(model, "speed_dependent", False) else model.derivatives(values)
+    D = at.C + w * at.G
+    Z = value**2 * at.M + value * D + at.K
+    y = left_vector(Z, 2 * value * at.M + D, x)
+    dZ = value**2 * dM + value * (dC + w * dG) + dK
+    dlam_dv = -np.einsum("i,vij,j->v", y.conj(), dZ, x)
+    return -dlam_dv.imag / (dlam_dw.imag - 1.0) / TWO_PI, bool(dlam_dw.imag < 1.0)

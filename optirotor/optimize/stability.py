@@ -33,24 +33,53 @@ def left_vector(Z: np.ndarray, Zl: np.ndarray, x: np.ndarray) -> np.ndarray:
                                  np.r_[np.zeros(n), 1.0], trans=2)[:n]
 
 
-def log_decrements(model, values: np.ndarray, speed_hz: float, max_hz: float
+def log_decrements(model, values: np.ndarray, speed_hz: float, max_hz: float,
+                   previous: list | None = None
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(damped frequencies Hz, log decrements, d log dec / d v) of every root with damped
     frequency up to ``max_hz`` at spin ``speed_hz``, ascending by frequency.
 
-    ``model``: a design model (:class:`~optirotor.optimize.design.AffineModel` interface).
+    ``model``: a design model (:class:`~optirotor.optimize.design.AffineModel` interface);
+    bearings and seals given against rotor speed are taken at ``speed_hz``. ``previous``:
+    the roots of :func:`continued_log_decrements` at another point, continued from instead
+    of the dense eigen-solve.
     """
-    M, K, C, G = model.matrices(values)
-    dM, dK, dC, dG = model.derivatives(values)
+    frequency, delta, slope, _ = continued_log_decrements(model, values, speed_hz, max_hz,
+                                                          previous)
+    return frequency, delta, slope
+
+
+CONTINUATION_STEP = 0.05
+"""A continued root whose damped frequency moves by more than this fraction is not trusted
+(Newton may have changed modes): the roots are solved afresh."""
+
+
+def continued_log_decrements(model, values: np.ndarray, speed_hz: float, max_hz: float,
+                             previous: list | None = None
+                             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list]:
+    """:func:`log_decrements` and its roots [(lambda, x)], for the next point to continue
+    from. With ``previous`` each root is continued by Newton on Z(lambda) x = 0 at the new
+    values (:func:`~optirotor.methods.tabulated_critical.eigenpair`: the same root, exact at
+    convergence) instead of the dense eigen-solve; when a Newton fails, a root moves by
+    more than :data:`CONTINUATION_STEP` or leaves ``max_hz``, or two reach one root, the
+    roots are solved afresh. A mode entering the range is not seen by a continuation: the
+    optimiser fixes its log-decrement rows per solve at a dense solve
+    (:meth:`~optirotor.optimize.statement.Statement.fix_stability_rows`), and its
+    verification judges every mode."""
+    at = speed_hz if getattr(model, "speed_dependent", False) else None
+    M, K, C, G = model.matrices(values, at) if at is not None else model.matrices(values)
+    dM, dK, dC, dG = model.derivatives(values, at) if at is not None else \
+        model.derivatives(values)
     W = TWO_PI * speed_hz
-    state = StateSpace.of_matrices(M, K, C, G)
-    roots = state.roots(W)
-    keep = roots.eigenvalues.imag / TWO_PI <= max_hz
-    lam, X = roots.eigenvalues[keep], roots.vectors[:, keep]
+    roots = _continued(model, values, speed_hz, max_hz, previous) if previous else None
+    if roots is None:
+        state = StateSpace.of_matrices(M, K, C, G)
+        found = state.roots(W)
+        keep = found.eigenvalues.imag / TWO_PI <= max_hz
+        roots = list(zip(found.eigenvalues[keep], found.vectors[:, keep].T, strict=True))
     D = C + W * G
     frequency, delta, slope = [], [], []
-    for k in range(len(lam)):
-        value, x = lam[k], X[:, k]
+    for value, x in roots:
         Z = value**2 * M + value * D + K
         y = left_vector(Z, 2 * value * M + D, x)
         dZ = value**2 * dM + value * (dC + W * dG) + dK
@@ -59,4 +88,26 @@ def log_decrements(model, values: np.ndarray, speed_hz: float, max_hz: float
         frequency.append(omega / TWO_PI)
         delta.append(-TWO_PI * sigma / omega)
         slope.append(-TWO_PI * (dlam.real * omega - sigma * dlam.imag) / omega**2)
-    return np.array(frequency), np.array(delta), np.array(slope).reshape(len(lam), -1)
+    return (np.array(frequency), np.array(delta), np.array(slope).reshape(len(roots), -1),
+            roots)
+
+
+def _continued(model, values: np.ndarray, speed_hz: float, max_hz: float,
+               previous: list) -> list | None:
+    """The ``previous`` roots continued to ``values`` (see :func:`continued_log_decrements`),
+    ascending by frequency, or None."""
+    from optirotor.methods.tabulated_critical import eigenpair
+
+    rotor = model.rotor_model(values)
+    roots = []
+    for value, x in previous:
+        try:
+            new, vector, _ = eigenpair(rotor, speed_hz, value, x)
+        except (ArithmeticError, np.linalg.LinAlgError, ZeroDivisionError):
+            return None
+        if not (0.0 < new.imag / TWO_PI <= max_hz) or \
+                abs(new.imag - value.imag) > CONTINUATION_STEP * abs(value.imag) or \
+                any(abs(new - r) <= 1e-8 * abs(new) for r, _ in roots):
+            return None
+        roots.append((new, vector))
+    return sorted(roots, key=lambda r: r[0].imag)

@@ -43,10 +43,12 @@ import numpy as np
 from optirotor.optimize.budget import Budget
 from optirotor.optimize.design import AffineModel, Scaling, affine_model, get_value
 from optirotor.optimize.sensitivity import (
+    Track,
     critical_hessians,
     damped_forward_criticals,
     forward_modes,
     plane_derivatives,
+    tracked_forward_criticals,
 )
 from optirotor.optimize.solution import Solution
 from optirotor.spec.errors import NumericalError, ProblemError
@@ -85,7 +87,8 @@ class Statement:
     """False: undamped synchronous criticals (one pencil solve per evaluation); True: the
     result's damped crossings (a critical-speed search per evaluation, derivatives by the
     implicit-function theorem), which the driver switches to when damping moves a critical
-    further than tightening may absorb (:meth:`switch_to_damped`)."""
+    further than tightening may absorb (:meth:`switch_to_damped`), and which a model that
+    depends on speed has from the start (:attr:`speed_dependent`)."""
     warm_start: Solution | None = None
     """A previous solve the next one starts from (its point's extra variable and its
     multipliers, Ipopt warm-started) when that one has the same constraint rows (splits,
@@ -105,6 +108,19 @@ class Statement:
     budget: Budget | None = None
     """The optimisation's iteration and time limits (:mod:`optirotor.optimize.budget`),
     spent by Ipopt's iteration callback; None: no limit."""
+    track: Track | None = None
+    """The damped criticals of the last point evaluated, on a model that depends on speed:
+    the next point's are continued from them
+    (:func:`~optirotor.optimize.sensitivity.tracked_forward_criticals`); None until the
+    first evaluation, which searches."""
+    stability_track: list | None = None
+    """The log-decrement roots of the last point evaluated, on a model that depends on
+    speed: the next point's are continued from them
+    (:func:`~optirotor.optimize.stability.continued_log_decrements`); None at the start of
+    a solve (:meth:`fix_stability_rows`)."""
+    recount: bool = False
+    """Whether the next continued criticals are to be proved complete by the counts (the
+    first evaluation of a solve: :meth:`recount_criticals`)."""
     reserve: float = 0.0
     """Separation margin kept beyond every required one (``[optimize] reserve``, a fraction
     of speed): the rows aim at margin + reserve, and a design is verified only when each of
@@ -116,10 +132,25 @@ class Statement:
         verified on the tables themselves too (:mod:`optirotor.optimize.measured`)."""
         return any(s.tables is not None for s in self.problem.supports)
 
+    @property
+    def speed_dependent(self) -> bool:
+        """Whether a bearing or seal is given against rotor speed: the model has no single
+        pencil whose undamped roots are the criticals, so the NLP takes the result's damped
+        criticals from the start (:attr:`damped`)."""
+        return bool(getattr(self.model, "speed_dependent", False))
+
     def reset(self) -> None:
-        """Back to the state a search starts from: undamped criticals, an empty cache, no
-        warm start (:func:`~optirotor.optimize.driver.search`)."""
-        self.damped, self.cache, self.warm_start = False, {}, None
+        """Back to the state a search starts from: undamped criticals (the damped ones on a
+        model that depends on speed), an empty cache, no warm start
+        (:func:`~optirotor.optimize.driver.search`)."""
+        self.damped, self.cache, self.warm_start = self.speed_dependent, {}, None
+        self.recount = True  # a kept track is continued to the start and counted there
+
+    def recount_criticals(self) -> None:
+        """The next evaluation proves its continued criticals complete by the counts
+        (:attr:`recount`): a solve starts, and a critical may have entered the range on the
+        last one's path, which a continuation does not see."""
+        self.recount = True
 
     def switch_to_damped(self) -> None:
         """The damped criticals from here on (:attr:`damped`), the cache of the undamped
@@ -153,7 +184,10 @@ class Statement:
 
     def fix_stability_rows(self, z: np.ndarray) -> None:
         """Fix how many log-decrement rows a solve has (:attr:`stability_rows`): the modes
-        in the speed range at z, its start."""
+        in the speed range at z, its start, by a dense solve (the roots a model that
+        depends on speed continues from within the solve: :attr:`stability_track`)."""
+        self.stability_track = None
+        self.cache.pop(("stability",) + _point(z), None)
         self.stability_rows = len(self.log_decrements(z)[0])
 
     def collect_callback_errors(self) -> None:
@@ -182,12 +216,16 @@ class Statement:
         """Log decrements (ascending by frequency) of the modes in the speed range at the
         maximum continuous speed (where the stability check judges them), and d log dec /
         d z."""
-        from optirotor.optimize.stability import log_decrements
+        from optirotor.optimize.stability import continued_log_decrements
 
         key = ("stability",) + _point(z)
         if key not in self.cache:
             top = self.problem.analysis.speed_range_hz[1]
-            _, delta, dv = log_decrements(self.model, self.values(z), self.problem.mcs_hz, top)
+            previous = self.stability_track if self.speed_dependent else None
+            _, delta, dv, roots = continued_log_decrements(
+                self.model, self.values(z), self.problem.mcs_hz, top, previous)
+            if self.speed_dependent:
+                self.stability_track = roots
             scale = self.dvalues_dz(z)
             self.cache[key] = (delta, dv * scale[None, :])
         return self.cache[key]
@@ -200,9 +238,14 @@ class Statement:
         if key not in self.cache:
             values = self.values(z)
             scale = self.dvalues_dz(z)
+            solved: dict[bytes, dict] = {}  # limits on the same speeds share one sweep
+            for speeds in {s.tobytes(): s for _, s, _ in self.forces}.values():
+                bearings = sorted({b for b, s, _ in self.forces if np.array_equal(s, speeds)})
+                solved[speeds.tobytes()] = bearing_force_amplitudes(self.model, values,
+                                                                    speeds, bearings)
             out = []
             for bearing, speeds, _ in self.forces:
-                a, da = bearing_force_amplitudes(self.model, values, speeds, [bearing])[bearing]
+                a, da = solved[speeds.tobytes()][bearing]
                 out.append((a, da * scale[None, :]))
             self.cache[key] = out
         return self.cache[key]
@@ -223,7 +266,12 @@ class Statement:
         key = ("damped" if self.damped else "undamped",) + point
         if key not in self.cache:
             self.evaluations += 1
-            if self.damped:
+            if self.damped and self.speed_dependent:  # continued from the last point
+                speeds, dv, self.track = tracked_forward_criticals(
+                    self.model, self.values(z), self.search_top_hz(),
+                    self.problem.analysis.speed_step_hz, self.track, self.recount)
+                self.recount = False
+            elif self.damped:
                 speeds, dv = damped_forward_criticals(self.model, self.values(z),
                                                       self.search_top_hz(),
                                                       self.problem.analysis.speed_step_hz)
@@ -308,9 +356,11 @@ def transcribe(problem: Problem, objective: Callable | None = None) -> Statement
         model = morphed_model(problem, targets)
     else:
         model = affine_model(problem, targets)
-    return Statement(problem, targets, scalings, model, bands, name, _force_rows(problem),
-                     custom=objective, min_log_dec=problem.min_log_dec,
-                     reserve=problem.optimize.reserve)
+    statement = Statement(problem, targets, scalings, model, bands, name, _force_rows(problem),
+                          custom=objective, min_log_dec=problem.min_log_dec,
+                          reserve=problem.optimize.reserve)
+    statement.reset()
+    return statement
 
 
 def _force_rows(problem: Problem) -> list[tuple[str, np.ndarray, float]]:

@@ -119,7 +119,7 @@ def with_values(text: str, values: dict[str, float], file: str = "") -> str:
         for edit in _edits(entry, kind, quantity, new, target, where):
             if edit.old == edit.new:
                 continue
-            note = COMMENT.format(target=edit.label, old=float(edit.old), new=edit.new)
+            note = COMMENT.format(target=edit.label, old=_times(edit.old, 1.0), new=edit.new)
             if inline is not None:
                 _set_inline(lines, above, inline, index, edit, note, target, where)
             elif edit.rename is not None:
@@ -182,8 +182,8 @@ def _edits(entry: dict, kind: str, quantity: str, new: float, target: str,
         symbol = SCALES[quantity]
         keys = [k for k in (symbol, *(symbol + s for s in ("xx", "xy", "yx", "yy")))
                 if k in entry]
-        return [_Edit(key, old, float(old) * new, f"{target} = {new!r}, {key}")
-                for key, old in ((key, _number(entry, key, None, target, where))
+        return [_Edit(key, old, _times(old, new), f"{target} = {new!r}, {key}")
+                for key, old in ((key, _number(entry, key, None, target, where, arrays=True))
                                  for key in keys)]
     if kind == "bearing" and quantity in DIRECT:
         symbol, axis = DIRECT[quantity]
@@ -200,13 +200,34 @@ def _edits(entry: dict, kind: str, quantity: str, new: float, target: str,
                                                                where)]
 
 
-def _number(entry: dict, key: str, default: float | None, target: str, where: str) -> float:
-    """The number the table gives ``key`` (``default`` when absent; None: required)."""
+def _number(entry: dict, key: str, default: float | None, target: str, where: str,
+            arrays: bool = False) -> float | list[float]:
+    """The number the table gives ``key`` (``default`` when absent; None: required); with
+    ``arrays`` also an array of numbers (a coefficient against speed)."""
     old = entry.get(key, default)
-    if isinstance(old, bool) or not isinstance(old, int | float):
-        what = "is missing" if old is None else f"is {old!r}, not a number"
+    if arrays and isinstance(old, list) and old and all(_is_number(v) for v in old):
+        return old
+    if not _is_number(old):
+        what = "is missing" if old is None else \
+            f"is {old!r}, not a number" + (" or an array of numbers" if arrays else "")
         raise ValueError(f"{where}: target {target!r}: '{key}' {what}")
     return old
+
+
+def _is_number(value) -> bool:
+    return not isinstance(value, bool) and isinstance(value, int | float)
+
+
+def _times(old: float | list[float], factor: float) -> float | list[float]:
+    """``old`` (a number or an array of them, a coefficient against speed) times ``factor``."""
+    return [float(v) * factor for v in old] if isinstance(old, list) else float(old) * factor
+
+
+def _text(value: float | list[float]) -> str:
+    """A value as written: ``repr(float)``, or an array of them on one line."""
+    if isinstance(value, list):
+        return "[" + ", ".join(repr(float(v)) for v in value) + "]"
+    return repr(float(value))
 
 
 def _keys(entry: dict, kind: str, quantity: str, target: str,
@@ -277,7 +298,7 @@ def _set_inline(lines: list[str], above: dict[int, list[str]], statement: _State
         chunk = chunk[:key_first] + f"{edit.key} = {edit.new!r}{companion}" + chunk[last:]
     elif edit.key in pairs:
         _, first, last = pairs[edit.key]
-        chunk = chunk[:first] + repr(edit.new) + chunk[last:]
+        chunk = chunk[:first] + _text(edit.new) + chunk[last:]
     else:
         last = len(chunk[:end - 1].rstrip())  # the last value's end; "}" at end - 1
         chunk = chunk[:last] + f", {edit.key} = {edit.new!r}{companion}" + chunk[last:]
@@ -346,13 +367,47 @@ def _inline_pairs(chunk: str, start: int, end: int) -> dict[str, tuple[int, int,
 
 
 def _replace(lines: list[str], above: dict[int, list[str]], statement: _Statement, key: str,
-             note: str, new: float, target: str, where: str) -> None:
+             note: str, new: float | list[float], target: str, where: str) -> None:
+    """The value of the ``key`` line set to ``new``, the line's comment kept. An array
+    (a coefficient against speed) may run over several lines: it is written on the first,
+    the comment after its closing bracket kept, and its other lines left empty (so every
+    other statement keeps its line)."""
     line = lines[statement.first]
-    match = re.match(r"(\s*)([^=]*=\s*)([^\s#]+)", line)
-    if statement.last != statement.first or match is None:
-        raise ValueError(f"{where}: target {target!r}: cannot edit the '{key}' line {line!r}")
-    lines[statement.first] = match.group(1) + match.group(2) + repr(new) + line[match.end():]
+    if isinstance(new, list):
+        match = re.match(r"(\s*)([^=]*=\s*)\[", line)
+        if match is None:
+            raise ValueError(f"{where}: target {target!r}: cannot edit the '{key}' line "
+                             f"{line!r}")
+        tail = _after_array(lines, statement, match.end() - 1)
+        lines[statement.first] = match.group(1) + match.group(2) + _text(new) + tail
+        for i in range(statement.first + 1, statement.last + 1):
+            lines[i] = _cr(lines[i])
+    else:
+        match = re.match(r"(\s*)([^=]*=\s*)([^\s#]+)", line)
+        if statement.last != statement.first or match is None:
+            raise ValueError(f"{where}: target {target!r}: cannot edit the '{key}' line "
+                             f"{line!r}")
+        lines[statement.first] = match.group(1) + match.group(2) + _text(new) + \
+            line[match.end():]
     above.setdefault(statement.first, []).append(match.group(1) + note + _cr(line))
+
+
+def _after_array(lines: list[str], statement: _Statement, start: int) -> str:
+    """What follows the closing bracket of the array that opens at column ``start`` of the
+    statement's first line (its comment, and the line's carriage return)."""
+    text = "\n".join(lines[statement.first:statement.last + 1])
+    depth, j = 0, start
+    while j < len(text):
+        char = text[j]
+        if char == "#":  # a comment inside a multi-line array runs to its line's end
+            newline = text.find("\n", j)
+            j = len(text) if newline < 0 else newline
+            continue
+        depth += {"[": 1, "]": -1}.get(char, 0)
+        if depth == 0:
+            break
+        j += 1
+    return text[j + 1:].split("\n")[-1] if "\n" in text[j + 1:] else text[j + 1:]
 
 
 def _rename(lines: list[str], above: dict[int, list[str]], below: dict[int, list[str]],

@@ -131,3 +131,26 @@ def assert_campbell_matches(model, rows: list[dict], tolerance: float) -> None:
                                            rtol=tolerance)
         np.testing.assert_allclose(ours.log_dec[i][:count], row["log_dec"][:count],
                                    atol=tolerance)
+
+
+def central_differences(function, values, j: int, h: float):
+    """(f(v + h e_j) - f(v - h e_j)) / 2h: a central difference of ``function`` in value j."""
+    up, down = values.copy(), values.copy()
+    up[j] += h
+    down[j] -= h
+    return (function(up) - function(down)) / (2.0 * h)
+
+
+def fine_jeffcott(elements: int, points: int):
+    """problems/jeffcott.toml with its shaft cut into ``elements`` elements and ``points``
+    sweep speeds, loaded from its own file (so messages name it): the model
+    ``benchmarks/bench_scaling.py`` times."""
+    import sys
+    from pathlib import Path
+
+    benchmarks = str(Path(__file__).resolve().parent.parent / "benchmarks")
+    if benchmarks not in sys.path:
+        sys.path.insert(0, benchmarks)
+    from bench_scaling import problem
+
+    return problem(elements, points)

@@ -22,10 +22,10 @@ compared is what rounding allows:
 from __future__ import annotations
 
 import math
-import sys
 
 import numpy as np
 import pytest
+from builders import fine_jeffcott
 from conftest import ROOT
 
 import optirotor
@@ -41,9 +41,6 @@ from optirotor.methods.unbalance import (
 )
 from optirotor.optimize import forces
 from optirotor.optimize.design import affine_model, get_value
-
-sys.path.insert(0, str(ROOT / "benchmarks"))
-from bench_scaling import problem as fine_jeffcott  # noqa: E402
 
 TWO_PI = 2.0 * math.pi
 EPS = np.finfo(float).eps

@@ -13,7 +13,7 @@ import re
 
 import numpy as np
 import pytest
-from builders import bearing, rotor_problem, segment
+from builders import bearing, central_differences, rotor_problem, segment
 from conftest import ROOT
 
 import optirotor
@@ -49,13 +49,6 @@ def design(tmp_path, replace: dict[str, str], variables: list[tuple[str, float, 
     path = tmp_path / name
     path.write_text(text)
     return path
-
-
-def central_differences(function, values: np.ndarray, j: int, h: float) -> np.ndarray:
-    up, down = values.copy(), values.copy()
-    up[j] += h
-    down[j] -= h
-    return (function(up) - function(down)) / (2.0 * h)
 
 
 def test_undamped_critical_derivatives_on_a_cross_coupled_bearing_are_exact(tmp_path):

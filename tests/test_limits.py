@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 
 import pytest
+from builders import fine_jeffcott
 from conftest import ROOT
 
 import optirotor
@@ -151,19 +152,6 @@ def test_explore_refuses_an_iteration_limit_without_searches(tmp_path, capsys):
 
 
 JEFFCOTT = ROOT / "problems" / "jeffcott.toml"
-
-
-def fine_jeffcott(elements: int, points: int):
-    """The Jeffcott rotor with ``elements`` shaft elements and ``points`` speeds, from its
-    own file (the refusal names it)."""
-    import tomllib
-
-    from optirotor.spec.loader import problem_from_dict
-
-    data = tomllib.loads(JEFFCOTT.read_text())
-    data["rotor"]["shaft"][0]["elements"] = elements
-    data["analysis"]["speed_step_hz"] = 100.0 / (points - 1)
-    return problem_from_dict(data, str(JEFFCOTT), source=JEFFCOTT)
 
 
 def machine_with(monkeypatch, gib: float) -> None:

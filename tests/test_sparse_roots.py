@@ -21,13 +21,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 
 import numpy as np
 import pytest
 import scipy.linalg
 import scipy.sparse
-from builders import rotor_problem, segment
+from builders import fine_jeffcott, rotor_problem, segment
 from conftest import ROOT
 
 import optirotor
@@ -40,9 +39,6 @@ from optirotor.methods.sparse_roots import (
     roots_below,
     sparse_synchronous_roots,
 )
-
-sys.path.insert(0, str(ROOT / "benchmarks"))
-from bench_scaling import problem as fine_jeffcott  # noqa: E402
 
 TWO_PI = 2.0 * math.pi
 EPS = np.finfo(float).eps

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from builders import central_differences
 from conftest import ROOT
 
 import optirotor
@@ -53,13 +54,6 @@ def jeffcott_on_tables(tmp_path, variables=SCALES, objective="min_peak_force"):
     path = tmp_path / "tables.toml"
     path.write_text(text)
     return path
-
-
-def central(function, values: np.ndarray, j: int, h: float) -> np.ndarray:
-    up, down = values.copy(), values.copy()
-    up[j] += h
-    down[j] -= h
-    return (function(up) - function(down)) / (2.0 * h)
 
 
 VALUES = np.array([1.2, 0.8, 0.9, 1.3])
@@ -120,7 +114,7 @@ def test_damped_critical_and_log_decrement_derivatives_on_speed_tables_are_exact
         # continued from the central point's roots: Newton-converged criticals (error
         # ~ step^2, below 1e-12 Hz), so h = 1e-4 v leaves noise < 1e-8 Hz / unit and
         # truncation (h/v)^2 ~ 1e-8 of a slope; 1e-6 of the largest slope bounds both
-        fd = central(lambda v: tracked_forward_criticals(statement.model, v, top, step,
+        fd = central_differences(lambda v: tracked_forward_criticals(statement.model, v, top, step,
                                                          track)[0], VALUES, j, 1e-4 * VALUES[j])
         np.testing.assert_allclose(slopes[:, j], fd, rtol=1e-6, atol=1e-6 * np.abs(slopes).max())
     assert np.all(slopes[:, [0, 2]] > 0.0)  # stiffer bearings raise both criticals
@@ -129,8 +123,8 @@ def test_damped_critical_and_log_decrement_derivatives_on_speed_tables_are_exact
     for j in range(len(VALUES)):
         # eigenvalues of a fixed-speed model: rounding ~1e-13 of |lambda| over h = 1e-4 v,
         # truncation 1e-8; measured 1e-7 of each column's largest slope
-        fd = central(lambda v: log_decrements(statement.model, v, mcs, top)[1], VALUES, j,
-                     1e-4 * VALUES[j])
+        fd = central_differences(lambda v: log_decrements(statement.model, v, mcs, top)[1],
+                                 VALUES, j, 1e-4 * VALUES[j])
         np.testing.assert_allclose(ddelta[:, j], fd, rtol=0,
                                    atol=1e-5 * np.abs(ddelta[:, j]).max())
     assert np.all(ddelta[:, [1, 3]] > 0.0)  # more bearing damping, more log decrement
@@ -169,8 +163,9 @@ def test_bearing_forces_on_speed_tables_are_the_analysis_and_their_derivatives_e
         for j in range(len(VALUES)):
             # h = 1e-4 v: truncation (h/v)^2 ~ 1e-8, rounding 1e-16 / 1e-4; measured below
             # 2e-8 of each column's largest slope
-            fd = central(lambda v, n=name: bearing_force_amplitudes(model, v, speeds, [n])[n][0],
-                         VALUES, j, 1e-4 * VALUES[j])
+            fd = central_differences(
+                lambda v, n=name: bearing_force_amplitudes(model, v, speeds, [n])[n][0],
+                VALUES, j, 1e-4 * VALUES[j])
             np.testing.assert_allclose(gradient[:, j], fd, rtol=0,
                                        atol=1e-6 * np.abs(gradient[:, j]).max())
 

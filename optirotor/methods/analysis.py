@@ -183,15 +183,17 @@ def at_rest_warnings(problem: Problem) -> list[str]:
 
 
 def _response(problem: Problem, model, grid: np.ndarray) -> tuple[dict, dict, dict, dict]:
-    """Unbalance response amplitude (m) and x phase (deg) of every disk and bearing journal,
-    the bearing force amplitudes (N) and every probe's peak-to-peak reading (um), on
-    ``grid``."""
+    """Unbalance response amplitude (m) and x phase (deg; 0 where there is no motion) of
+    every disk and bearing journal, the bearing force amplitudes (N) and every probe's
+    peak-to-peak reading (um), on ``grid``."""
     sweep = unbalance_sweep(model, grid)
     amplitude, phase = {}, {}
     for name, z in _response_points(problem):
         x, y = sweep.displacement[:, model.dofs.translation(model.mesh.node_at(z))].T
         amplitude[name] = major_semi_axis(x, y)
-        phase[name] = np.degrees(np.angle(x))
+        # no motion (at rest: no unbalance force) has no phase: 0, whatever the sign of
+        # the solver's zero
+        phase[name] = np.where(x == 0, 0.0, np.degrees(np.angle(x)))
     forces = {name: major_semi_axis(f[:, 0], f[:, 1]) for name, f in sweep.bearing_force.items()}
     return amplitude, phase, forces, probe_pkpk_um(problem, model, sweep.displacement)
 

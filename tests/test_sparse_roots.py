@@ -77,11 +77,16 @@ def condition(K: np.ndarray, B: np.ndarray, mu: np.ndarray, vectors: np.ndarray)
     return (np.linalg.norm(K, 2) + mu * np.linalg.norm(B, 2)) * norms / (mu * quotient)
 
 
-def assert_dense_roots(K: np.ndarray, B: np.ndarray, found: tuple, below: float) -> None:
-    """The sparse route's roots are the dense roots below ``below``, each to 10 eps kappa."""
+def assert_dense_roots(K: np.ndarray, B: np.ndarray, found: tuple,
+                       below: float | None = None) -> None:
+    """The sparse route's roots are the dense roots below ``below`` (None: the dense route's
+    lowest as many), each to 10 eps kappa. The lowest n are compared by rank, not by a cut
+    at the sparse n-th root: the near-massless shaft modes of jeffcott_design (mu ~ 1e13)
+    have kappa ~ 1e8, so the two routes put them ~1e-7 apart (another BLAS kernel moves the
+    dense one across any cut closer than that)."""
     mu, vectors = found
     reference = dense(K, B)
-    reference = reference[reference < below]
+    reference = reference[reference < below] if below is not None else reference[:len(mu)]
     assert len(mu) == len(reference)
     tolerance = 10.0 * EPS * condition(K, B, mu, vectors)
     np.testing.assert_array_less(np.abs(mu - reference), tolerance * mu)
@@ -118,7 +123,7 @@ def test_sparse_roots_are_the_dense_ones_on_the_bundled_rotors(name):
     assert_dense_roots(K, B, below, max_mu)
     lowest = sparse_synchronous_roots(K, B, lowest=4)
     assert lowest is not None and len(lowest[0]) >= 4
-    assert_dense_roots(K, B, lowest, lowest[0][-1] * (1.0 + 1e-9))
+    assert_dense_roots(K, B, lowest)
 
 
 def map_condition(problem, stiffness: np.ndarray) -> float:

@@ -84,6 +84,7 @@ class SpeedCoefficients(BearingCoefficients):
     k_variable: int | None = None
     """The index of the bearing's ``k_scale`` target, or None."""
     c_variable: int | None = None
+
     def at(self, omega: np.ndarray) -> BearingCoefficients:
         """K_b, C_b, M_b (speeds, 2, 2) at each spin speed of ``omega`` (rad/s) and d / d v
         (speeds, variables, 2, 2)."""

@@ -285,8 +285,8 @@ class Track:
 
 
 TRACK_STEP = 0.05
-"""A tracked critical that moves further than this fraction from the last point's is not
-trusted (Newton may have changed modes): the point is searched afresh."""
+"""A continued critical that moves further than this fraction from the last point's is not
+trusted (Newton may have changed modes): it is lost to that step."""
 
 
 def tracked_forward_criticals(model, values: np.ndarray, top_hz: float, step_hz: float,
@@ -304,13 +304,10 @@ def tracked_forward_criticals(model, values: np.ndarray, top_hz: float, step_hz:
     critical may have vanished, two merging into a heavily damped pair), and where they
     disagree the point is searched afresh
     (:func:`~optirotor.methods.critical.critical_speeds`, count-verified).
-    A critical that enters the range between the points is not seen by a continuation:
-    the optimiser's rows hold the count fixed within a solve, each solve starts with a
-    search, and its verification counts the criticals
-    (:func:`~optirotor.optimize.driver.search`). With ``recount`` (a solve starts) the
-    continued criticals are proved complete by the counts of forward modes below 1X
-    (:func:`~optirotor.methods.critical.unverified_intervals`, a few eigen-solves instead
-    of a search), and searched afresh when they are not. A critical continued above
+    A critical that enters the range between two points is not seen by a continuation
+    that loses none: ``recount`` (the first evaluation of every solve, whose rows then
+    hold the count fixed) has the counts prove the continued criticals complete anyway,
+    and the verification of every design is the analysis. A critical continued above
     ``top_hz`` leaves the list, as the search would not report it."""
     values = np.asarray(values, dtype=float)
     rotor = model.rotor_model(values)

@@ -20,6 +20,7 @@ import numpy as np
 import scipy.linalg
 
 from optirotor.methods.statespace import StateSpace
+from optirotor.methods.tabulated_critical import eigenpair
 
 TWO_PI = 2.0 * math.pi
 
@@ -96,8 +97,6 @@ def _continued(model, values: np.ndarray, speed_hz: float, max_hz: float,
                previous: list) -> list | None:
     """The ``previous`` roots continued to ``values`` (see :func:`continued_log_decrements`),
     ascending by frequency, or None."""
-    from optirotor.methods.tabulated_critical import eigenpair
-
     rotor = model.rotor_model(values)
     roots = []
     for value, x in previous:
